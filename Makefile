@@ -1,0 +1,65 @@
+# dexlfd — every set-up step lives here, so a fresh clone needs only `make demo` / `make test`.
+#
+#   make demo    the main job end to end on embedded defaults (sets everything up first)
+#   make test    all tests (sets everything up first)
+#   make setup   the Python virtual environment (.venv) from the pinned requirements
+#   make build   release build of the workspace
+#   make bench   the benchmarks; results go in BENCHMARKS.md
+#   make check-deps   the crate dependency rules of ARCHITECTURE.md
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+VPY := $(VENV)/bin/python
+PIP := $(VPY) -m pip --disable-pip-version-check -q
+STAMP := $(VENV)/.dexlfd-setup
+CARGO ?= cargo
+# Tests and the demo build with these; one target directory for everything.
+export CARGO_TERM_COLOR ?= never
+
+.PHONY: setup build build-dev test test-rust test-doc demo bench check-deps clean
+
+setup: $(STAMP)
+
+$(STAMP): python/requirements.txt python/constraints.txt python/requirements-viewer.txt
+	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; dexlfd needs CPython 3.11"; exit 1; }
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else 1)' || \
+	  { echo "error: dexlfd's pinned packages need CPython 3.11 (found $$($(PYTHON) --version))"; exit 1; }
+	@[ -x $(VPY) ] || { echo "creating $(VENV)"; $(PYTHON) -m venv $(VENV); }
+	@echo "installing the pinned Python packages into $(VENV) (first time: a few minutes)"
+	$(PIP) install -r python/requirements.txt -c python/constraints.txt
+	@# mediapipe pulls opencv-contrib-python into the same cv2/ as the headless build; the
+	@# contrib build needs libGL/X11, so the headless one must be what is installed.
+	$(PIP) uninstall -y opencv-contrib-python opencv-python 2>/dev/null || true
+	$(PIP) install --force-reinstall --no-deps -c python/constraints.txt opencv-python-headless
+	$(PIP) install --no-deps -r python/requirements-viewer.txt
+	$(VPY) -c "import cv2, mediapipe, pybullet, mujoco, gymnasium_robotics, mcap, rerun" 2>/dev/null >/dev/null
+	@touch $(STAMP)
+
+build: setup
+	$(CARGO) build --release --workspace
+
+build-dev: setup
+	$(CARGO) build --workspace --all-targets
+
+test: setup check-deps
+	@if $(CARGO) nextest --version >/dev/null 2>&1; then \
+	  $(CARGO) nextest run --workspace --no-fail-fast; \
+	else \
+	  $(CARGO) test --workspace --no-fail-fast; \
+	fi
+	$(CARGO) test --workspace --doc
+	$(CARGO) run -q -- doctor
+
+demo: build
+	bash scripts/demo.sh
+
+bench: build
+	$(CARGO) bench --workspace
+
+check-deps:
+	bash scripts/check-deps.sh
+
+clean:
+	$(CARGO) clean
+	rm -rf $(VENV)
