@@ -10,7 +10,8 @@ fn main() {
     let config = pyo3_build_config::get();
     println!(
         "cargo:rustc-env=DEXLFD_PYTHON_VERSION={}.{}",
-        config.version().major, config.version().minor
+        config.version().major,
+        config.version().minor
     );
     println!("cargo:rerun-if-changed=../python");
 }

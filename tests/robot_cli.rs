@@ -100,7 +100,10 @@ fn a_missing_venv_says_to_run_make_setup() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("make setup") && err.contains("/nonexistent/venv"), "{err}");
+    assert!(
+        err.contains("make setup") && err.contains("/nonexistent/venv"),
+        "{err}"
+    );
     assert!(!err.contains("Traceback"), "{err}");
 }
 

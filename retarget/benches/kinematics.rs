@@ -10,7 +10,10 @@ use nalgebra::Isometry3;
 fn shadow_kinematics() -> Option<Kinematics> {
     let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join("../.venv");
     let Some(mjcf) = shadow::mjcf_in_venv(&venv) else {
-        eprintln!("skipping: no Shadow hand MJCF in {} (run `make setup`)", venv.display());
+        eprintln!(
+            "skipping: no Shadow hand MJCF in {} (run `make setup`)",
+            venv.display()
+        );
         return None;
     };
     let model = shadow::load_shadow_mjcf(&mjcf).ok()?.model;
@@ -18,7 +21,9 @@ fn shadow_kinematics() -> Option<Kinematics> {
 }
 
 fn bench(c: &mut Criterion) {
-    let Some(kin) = shadow_kinematics() else { return };
+    let Some(kin) = shadow_kinematics() else {
+        return;
+    };
     let q: Vec<f64> = kin
         .lower()
         .iter()
@@ -27,7 +32,10 @@ fn bench(c: &mut Criterion) {
         .collect();
     let mut poses = vec![Isometry3::identity(); kin.link_count()];
     c.bench_function("shadow_forward_kinematics", |b| {
-        b.iter(|| kin.forward_into(std::hint::black_box(&q), &mut poses).unwrap())
+        b.iter(|| {
+            kin.forward_into(std::hint::black_box(&q), &mut poses)
+                .unwrap()
+        })
     });
     let tips: Vec<usize> = shadow::FINGERTIPS
         .iter()

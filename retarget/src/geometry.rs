@@ -38,7 +38,11 @@ pub fn rotation_from_euler_seq(angles: [f64; 3], seq: &str) -> Option<UnitQuater
             _ => return None,
         };
         let ri = UnitQuaternion::from_axis_angle(&axis, a);
-        r = if c.is_ascii_lowercase() { r * ri } else { ri * r };
+        r = if c.is_ascii_lowercase() {
+            r * ri
+        } else {
+            ri * r
+        };
     }
     Some(r)
 }

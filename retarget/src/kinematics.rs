@@ -173,7 +173,10 @@ impl Kinematics {
         assert_eq!(out.len(), self.links.len(), "pose buffer length");
         out[0] = Isometry3::identity();
         for (l, fl) in self.links.iter().enumerate().skip(1) {
-            let parent = fl.parent.map(|p| out[p]).unwrap_or_else(Isometry3::identity);
+            let parent = fl
+                .parent
+                .map(|p| out[p])
+                .unwrap_or_else(Isometry3::identity);
             let joint_frame = parent * fl.parent_from_joint;
             out[l] = match (fl.kind, fl.dof) {
                 (JointKind::Revolute, Some(d)) => {
@@ -193,6 +196,25 @@ impl Kinematics {
         let mut out = vec![Isometry3::identity(); self.links.len()];
         self.forward_into(q, &mut out)?;
         Ok(out)
+    }
+
+    /// Axis direction and origin of dof `d`'s joint in the root frame, given the link poses.
+    pub fn dof_axis_origin(
+        &self,
+        poses: &[Isometry3<f64>],
+        d: usize,
+    ) -> (Vector3<f64>, Vector3<f64>) {
+        let link = self.dof_link[d];
+        let frame = &poses[link];
+        (
+            frame.rotation * self.links[link].axis.into_inner(),
+            frame.translation.vector,
+        )
+    }
+
+    /// Kind of dof `d`'s joint.
+    pub fn dof_kind(&self, d: usize) -> JointKind {
+        self.links[self.dof_link[d]].kind
     }
 
     /// Jacobian column of dof `d` for a point (in the root frame) moved by it, given the link
@@ -260,8 +282,10 @@ impl Coupling {
     pub fn new(model: &RobotModel) -> Self {
         let dofs = model.dof_joints();
         let actuated = model.actuated_joints();
-        let actuated_names: Vec<String> =
-            actuated.iter().map(|&j| model.joints[j].name.clone()).collect();
+        let actuated_names: Vec<String> = actuated
+            .iter()
+            .map(|&j| model.joints[j].name.clone())
+            .collect();
         let actuated_full = actuated
             .iter()
             .map(|j| dofs.iter().position(|d| d == j).unwrap_or(0))

@@ -18,14 +18,23 @@
 //! ```
 
 pub mod error;
+pub mod filter;
 pub mod geometry;
+pub mod hand;
 pub mod kinematics;
 pub mod mjcf;
 pub mod model;
+mod objective;
+pub mod retargeter;
 pub mod shadow;
+pub mod solver;
 pub mod urdf;
 mod xml;
 
 pub use error::{KinematicsError, ModelError};
+pub use hand::{HandKeypoints, Handedness};
 pub use kinematics::{Coupling, Kinematics};
-pub use model::{Geometry, Inertial, Joint, JointKind, JointLimits, Link, Mimic, RobotModel, Shape};
+pub use model::{
+    Geometry, Inertial, Joint, JointKind, JointLimits, Link, Mimic, RobotModel, Shape,
+};
+pub use retargeter::{Method, RetargetConfig, RetargetError, RetargetResult, Retargeter};

@@ -132,9 +132,12 @@ fn expand_includes(
     Ok(el)
 }
 
+/// Attributes per element kind (`geom`, `joint`, ...) of one default class.
+type ClassAttrs = HashMap<String, Vec<(String, String)>>;
+
 /// Default classes: class name -> (parent class, element kind -> attributes).
 struct Defaults {
-    classes: HashMap<String, (Option<String>, HashMap<String, Vec<(String, String)>>)>,
+    classes: HashMap<String, (Option<String>, ClassAttrs)>,
 }
 
 impl Defaults {
@@ -228,11 +231,7 @@ struct BodyPlace {
 }
 
 impl<'c> Converter<'c> {
-    fn new(
-        root: &Element,
-        base_dir: &Path,
-        conv: &'c MjcfConversion,
-    ) -> Result<Self, ModelError> {
+    fn new(root: &Element, base_dir: &Path, conv: &'c MjcfConversion) -> Result<Self, ModelError> {
         let defaults = Defaults::collect(root)?;
         let mut angle_to_rad = std::f64::consts::PI / 180.0;
         let mut eulerseq = "xyz".to_string();
@@ -360,7 +359,9 @@ impl<'c> Converter<'c> {
 
     /// `pos` plus one of the orientation attributes.
     fn frame(&self, el: &Element, kind: &str, cc: &str) -> Result<Isometry3<f64>, ModelError> {
-        let pos = self.floats_of(el, kind, "pos", 3, cc)?.unwrap_or(vec![0.0; 3]);
+        let pos = self
+            .floats_of(el, kind, "pos", 3, cc)?
+            .unwrap_or(vec![0.0; 3]);
         let rot = self.orientation(el, kind, cc)?;
         Ok(isometry([pos[0], pos[1], pos[2]], rot))
     }
@@ -384,15 +385,24 @@ impl<'c> Converter<'c> {
         let deg = self.angle_to_rad;
         let bad = |what: &str| el.error(format!("attribute '{what}' describes no rotation"));
         if let Some(q) = self.floats_of(el, kind, "quat", 4, cc)? {
-            return geometry::rotation_from_wxyz([q[0], q[1], q[2], q[3]]).ok_or_else(|| bad("quat"));
+            return geometry::rotation_from_wxyz([q[0], q[1], q[2], q[3]])
+                .ok_or_else(|| bad("quat"));
         }
         if let Some(a) = self.floats_of(el, kind, "axisangle", 4, cc)? {
             return geometry::rotation_from_axis_angle([a[0], a[1], a[2]], a[3] * deg)
                 .ok_or_else(|| bad("axisangle"));
         }
         if let Some(e) = self.floats_of(el, kind, "euler", 3, cc)? {
-            return geometry::rotation_from_euler_seq([e[0] * deg, e[1] * deg, e[2] * deg], &self.eulerseq)
-                .ok_or_else(|| el.error(format!("compiler eulerseq '{}' is not 3 of xyzXYZ", self.eulerseq)));
+            return geometry::rotation_from_euler_seq(
+                [e[0] * deg, e[1] * deg, e[2] * deg],
+                &self.eulerseq,
+            )
+            .ok_or_else(|| {
+                el.error(format!(
+                    "compiler eulerseq '{}' is not 3 of xyzXYZ",
+                    self.eulerseq
+                ))
+            });
         }
         if let Some(v) = self.floats_of(el, kind, "xyaxes", 6, cc)? {
             return geometry::rotation_from_xyaxes([v[0], v[1], v[2], v[3], v[4], v[5]])
@@ -405,7 +415,8 @@ impl<'c> Converter<'c> {
     }
 
     fn strip<'a>(&self, name: &'a str) -> &'a str {
-        name.strip_prefix(self.conv.strip_prefix.as_str()).unwrap_or(name)
+        name.strip_prefix(self.conv.strip_prefix.as_str())
+            .unwrap_or(name)
     }
 
     fn run(&mut self, root: &Element) -> Result<(), ModelError> {
@@ -497,7 +508,9 @@ impl<'c> Converter<'c> {
     }
 
     fn geom(&mut self, el: &Element, place: BodyPlace, cc: &str) -> Result<(), ModelError> {
-        let kind = self.get(el, "geom", "type", cc).unwrap_or_else(|| "sphere".into());
+        let kind = self
+            .get(el, "geom", "type", cc)
+            .unwrap_or_else(|| "sphere".into());
         let size = match self.get(el, "geom", "size", cc) {
             Some(t) => {
                 let n = t.split_whitespace().count();
@@ -535,9 +548,7 @@ impl<'c> Converter<'c> {
             half_len_from_fromto = Some(d.norm() * 0.5);
         }
         let shape = match kind.as_str() {
-            "sphere" => Shape::Sphere {
-                radius_m: need(0)?,
-            },
+            "sphere" => Shape::Sphere { radius_m: need(0)? },
             "capsule" | "cylinder" => {
                 let radius_m = need(0)?;
                 let half = match half_len_from_fromto {
@@ -608,7 +619,10 @@ impl<'c> Converter<'c> {
         }
         if contype != 0.0 || conaffinity != 0.0 {
             // Collision shapes carry no colour in URDF.
-            link.collisions.push(Geometry { rgba: None, ..geometry });
+            link.collisions.push(Geometry {
+                rgba: None,
+                ..geometry
+            });
         }
         Ok(())
     }
@@ -631,7 +645,14 @@ impl<'c> Converter<'c> {
                 link_from_com: Isometry3::identity(),
                 mass_kg: m,
                 // A 1 mm solid sphere of that mass: 2/5 m r^2.
-                inertia: [0.4 * m * 1e-6, 0.4 * m * 1e-6, 0.4 * m * 1e-6, 0.0, 0.0, 0.0],
+                inertia: [
+                    0.4 * m * 1e-6,
+                    0.4 * m * 1e-6,
+                    0.4 * m * 1e-6,
+                    0.0,
+                    0.0,
+                    0.0,
+                ],
             }),
             visuals: Vec::new(),
             collisions: Vec::new(),
@@ -650,7 +671,12 @@ impl<'c> Converter<'c> {
         Ok(())
     }
 
-    fn child_body(&mut self, body: &Element, parent: BodyPlace, cc: &str) -> Result<(), ModelError> {
+    fn child_body(
+        &mut self,
+        body: &Element,
+        parent: BodyPlace,
+        cc: &str,
+    ) -> Result<(), ModelError> {
         let parent_body_from_body = self.frame(body, "body", cc)?;
         let cc = body.attr("childclass").unwrap_or(cc).to_string();
         let cc = cc.as_str();
@@ -679,17 +705,20 @@ impl<'c> Converter<'c> {
         });
         let base = parent.link_from_body * parent_body_from_body;
         let (joint, jpos) = match mjcf_joints.first() {
-            None => (Joint {
-                name: format!("{link_name}_fixed"),
-                kind: JointKind::Fixed,
-                parent: parent.link,
-                child,
-                parent_from_joint: base,
-                axis: Vector3::z_axis(),
-                limits: None,
-                dynamics: JointDynamics::default(),
-                mimic: None,
-            }, Vector3::zeros()),
+            None => (
+                Joint {
+                    name: format!("{link_name}_fixed"),
+                    kind: JointKind::Fixed,
+                    parent: parent.link,
+                    child,
+                    parent_from_joint: base,
+                    axis: Vector3::z_axis(),
+                    limits: None,
+                    dynamics: JointDynamics::default(),
+                    mimic: None,
+                },
+                Vector3::zeros(),
+            ),
             Some(j) => self.joint(j, parent.link, child, base, cc)?,
         };
         self.joints.push(joint);
@@ -722,7 +751,9 @@ impl<'c> Converter<'c> {
             .find(|(m, _)| m == mjcf_name)
             .map(|(_, n)| n.clone())
             .unwrap_or_else(|| self.strip(mjcf_name).to_string());
-        let jtype = self.get(j, "joint", "type", cc).unwrap_or_else(|| "hinge".into());
+        let jtype = self
+            .get(j, "joint", "type", cc)
+            .unwrap_or_else(|| "hinge".into());
         let kind = match jtype.as_str() {
             "hinge" => JointKind::Revolute,
             "slide" => JointKind::Prismatic,
@@ -732,8 +763,12 @@ impl<'c> Converter<'c> {
                 )))
             }
         };
-        let pos = self.floats_of(j, "joint", "pos", 3, cc)?.unwrap_or(vec![0.0; 3]);
-        let axis = self.floats_of(j, "joint", "axis", 3, cc)?.unwrap_or(vec![0.0, 0.0, 1.0]);
+        let pos = self
+            .floats_of(j, "joint", "pos", 3, cc)?
+            .unwrap_or(vec![0.0; 3]);
+        let axis = self
+            .floats_of(j, "joint", "axis", 3, cc)?
+            .unwrap_or(vec![0.0, 0.0, 1.0]);
         let axis = Vector3::new(axis[0], axis[1], axis[2]);
         if axis.norm() < 1e-12 {
             return Err(j.error("attribute 'axis' is the zero vector"));
@@ -773,7 +808,9 @@ impl<'c> Converter<'c> {
         };
         let dynamics = JointDynamics {
             damping: self.float_of(j, "joint", "damping", cc)?.unwrap_or(0.0),
-            friction: self.float_of(j, "joint", "frictionloss", cc)?.unwrap_or(0.0),
+            friction: self
+                .float_of(j, "joint", "frictionloss", cc)?
+                .unwrap_or(0.0),
             armature: self.float_of(j, "joint", "armature", cc)?.unwrap_or(0.0),
         };
         let jpos = Vector3::new(pos[0], pos[1], pos[2]);

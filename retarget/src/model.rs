@@ -64,14 +64,27 @@ pub struct Geometry {
 /// Shape primitives. Sizes are full extents (URDF convention), not MJCF half sizes.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
-    Box { size_m: Vector3<f64> },
-    Sphere { radius_m: f64 },
+    Box {
+        size_m: Vector3<f64>,
+    },
+    Sphere {
+        radius_m: f64,
+    },
     /// Along the shape's z axis.
-    Cylinder { radius_m: f64, length_m: f64 },
+    Cylinder {
+        radius_m: f64,
+        length_m: f64,
+    },
     /// Along the shape's z axis; `length_m` is the cylinder part (without the end caps).
-    Capsule { radius_m: f64, length_m: f64 },
+    Capsule {
+        radius_m: f64,
+        length_m: f64,
+    },
     /// `filename` as written in the model (relative to the model file or absolute).
-    Mesh { filename: String, scale: Vector3<f64> },
+    Mesh {
+        filename: String,
+        scale: Vector3<f64>,
+    },
 }
 
 /// Joint kinds that the retargeter and the simulators support.
@@ -193,7 +206,10 @@ impl RobotModel {
             return Err("the model has no links".into());
         }
         if self.links[0].parent_joint.is_some() {
-            return Err(format!("root link '{}' has a parent joint", self.links[0].name));
+            return Err(format!(
+                "root link '{}' has a parent joint",
+                self.links[0].name
+            ));
         }
         let mut seen = std::collections::HashSet::new();
         for l in &self.links {
@@ -226,7 +242,10 @@ impl RobotModel {
             }
             let t = j.parent_from_joint.translation.vector;
             if !t.iter().all(|v| v.is_finite()) || !j.axis.iter().all(|v| v.is_finite()) {
-                return Err(format!("joint '{}' has a non-finite origin or axis", j.name));
+                return Err(format!(
+                    "joint '{}' has a non-finite origin or axis",
+                    j.name
+                ));
             }
             if let Some(lim) = j.limits {
                 if !(lim.lower.is_finite() && lim.upper.is_finite() && lim.lower <= lim.upper) {
@@ -250,7 +269,10 @@ impl RobotModel {
         }
         for (li, l) in self.links.iter().enumerate().skip(1) {
             if l.parent_joint.is_none() {
-                return Err(format!("link '{}' (#{li}) is not attached to the tree", l.name));
+                return Err(format!(
+                    "link '{}' (#{li}) is not attached to the tree",
+                    l.name
+                ));
             }
         }
         Ok(())
@@ -310,5 +332,10 @@ pub(crate) fn topological_sort(
             j
         })
         .collect();
-    RobotModel { name, links, joints, world_from_root }
+    RobotModel {
+        name,
+        links,
+        joints,
+        world_from_root,
+    }
 }

@@ -19,9 +19,8 @@ use crate::model::Mimic;
 
 /// All 24 joints in joint-vector order.
 pub const JOINT_NAMES: [&str; 24] = [
-    "WRJ2", "WRJ1", "FFJ4", "FFJ3", "FFJ2", "FFJ1", "MFJ4", "MFJ3", "MFJ2", "MFJ1", "RFJ4",
-    "RFJ3", "RFJ2", "RFJ1", "LFJ5", "LFJ4", "LFJ3", "LFJ2", "LFJ1", "THJ5", "THJ4", "THJ3",
-    "THJ2", "THJ1",
+    "WRJ2", "WRJ1", "FFJ4", "FFJ3", "FFJ2", "FFJ1", "MFJ4", "MFJ3", "MFJ2", "MFJ1", "RFJ4", "RFJ3",
+    "RFJ2", "RFJ1", "LFJ5", "LFJ4", "LFJ3", "LFJ2", "LFJ1", "THJ5", "THJ4", "THJ3", "THJ2", "THJ1",
 ];
 
 /// Coupled joints and the joint each follows.
@@ -44,9 +43,19 @@ pub const MJCF_IN_SITE_PACKAGES: &str = "gymnasium_robotics/envs/assets/hand/rea
 /// The conversion rules for the Gymnasium Robotics Shadow hand.
 pub fn conversion() -> MjcfConversion {
     let mut joint_names = Vec::new();
-    for (prefix, count) in [("WR", 2), ("FF", 4), ("MF", 4), ("RF", 4), ("LF", 5), ("TH", 5)] {
+    for (prefix, count) in [
+        ("WR", 2),
+        ("FF", 4),
+        ("MF", 4),
+        ("RF", 4),
+        ("LF", 5),
+        ("TH", 5),
+    ] {
         for n in 0..count {
-            joint_names.push((format!("robot0:{prefix}J{n}"), format!("{prefix}J{}", n + 1)));
+            joint_names.push((
+                format!("robot0:{prefix}J{n}"),
+                format!("{prefix}J{}", n + 1),
+            ));
         }
     }
     MjcfConversion {

@@ -74,7 +74,11 @@ fn write_link(s: &mut String, link: &Link, mesh_filename: &dyn Fn(&str) -> Strin
                 }
             }
             let _ = writeln!(s, "      {}", origin(&g.link_from_shape));
-            let _ = writeln!(s, "      <geometry>{}</geometry>", shape_xml(&g.shape, mesh_filename));
+            let _ = writeln!(
+                s,
+                "      <geometry>{}</geometry>",
+                shape_xml(&g.shape, mesh_filename)
+            );
             if tag == "visual" {
                 if let Some(c) = g.rgba {
                     let name = format!("{}_material", g.name.as_deref().unwrap_or(&link.name));
@@ -123,11 +127,23 @@ fn write_joint(s: &mut String, model: &RobotModel, j: &Joint) {
         (JointKind::Fixed, _) => "fixed",
     };
     let _ = writeln!(s, "  <joint name=\"{}\" type=\"{kind}\">", escape(&j.name));
-    let _ = writeln!(s, "    <parent link=\"{}\"/>", escape(&model.links[j.parent].name));
-    let _ = writeln!(s, "    <child link=\"{}\"/>", escape(&model.links[j.child].name));
+    let _ = writeln!(
+        s,
+        "    <parent link=\"{}\"/>",
+        escape(&model.links[j.parent].name)
+    );
+    let _ = writeln!(
+        s,
+        "    <child link=\"{}\"/>",
+        escape(&model.links[j.child].name)
+    );
     let _ = writeln!(s, "    {}", origin(&j.parent_from_joint));
     if j.kind != JointKind::Fixed {
-        let _ = writeln!(s, "    <axis xyz=\"{} {} {}\"/>", j.axis.x, j.axis.y, j.axis.z);
+        let _ = writeln!(
+            s,
+            "    <axis xyz=\"{} {} {}\"/>",
+            j.axis.x, j.axis.y, j.axis.z
+        );
         if let Some(l) = j.limits {
             let _ = writeln!(
                 s,
@@ -136,7 +152,11 @@ fn write_joint(s: &mut String, model: &RobotModel, j: &Joint) {
             );
         }
         let d = j.dynamics;
-        let _ = writeln!(s, "    <dynamics damping=\"{}\" friction=\"{}\"/>", d.damping, d.friction);
+        let _ = writeln!(
+            s,
+            "    <dynamics damping=\"{}\" friction=\"{}\"/>",
+            d.damping, d.friction
+        );
         if let Some(m) = &j.mimic {
             let _ = writeln!(
                 s,
@@ -313,7 +333,14 @@ fn read_link(l: &Element) -> Result<Link, ModelError> {
             let inertia = match i.child("inertia") {
                 Some(t) => {
                     let g = |k: &str| -> Result<f64, ModelError> { Ok(t.float(k)?.unwrap_or(0.0)) };
-                    [g("ixx")?, g("iyy")?, g("izz")?, g("ixy")?, g("ixz")?, g("iyz")?]
+                    [
+                        g("ixx")?,
+                        g("iyy")?,
+                        g("izz")?,
+                        g("ixy")?,
+                        g("ixz")?,
+                        g("iyz")?,
+                    ]
                 }
                 None => [0.0; 6],
             };

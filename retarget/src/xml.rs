@@ -51,7 +51,9 @@ impl Element {
     /// Parses a whitespace-separated list of exactly `n` finite numbers.
     pub fn parse_floats(&self, key: &str, text: &str, n: usize) -> Result<Vec<f64>, ModelError> {
         let vals = parse_float_list(text).map_err(|bad| {
-            self.error(format!("attribute '{key}': '{bad}' is not a number (in \"{text}\")"))
+            self.error(format!(
+                "attribute '{key}': '{bad}' is not a number (in \"{text}\")"
+            ))
         })?;
         if vals.len() != n {
             return Err(self.error(format!(

@@ -18,7 +18,10 @@ fn random_q(kin: &Kinematics, rng: &mut impl Rng) -> Vec<f64> {
 fn shadow_model_has_the_canonical_layout() {
     let m = common::shadow().model;
     let kin = Kinematics::new(&m);
-    assert_eq!(kin.dof_names(), shadow::JOINT_NAMES.map(String::from).as_slice());
+    assert_eq!(
+        kin.dof_names(),
+        shadow::JOINT_NAMES.map(String::from).as_slice()
+    );
     assert_eq!(m.actuated_joints().len(), 20);
     for (j, leader) in shadow::COUPLED {
         let joint = &m.joints[m.joint_id(j).unwrap()];
@@ -66,7 +69,10 @@ fn point_jacobian_matches_finite_differences() {
                 fd.set_column(d, &((pp - pm) / (2.0 * h)));
             }
             let err = (&jac - &fd).abs().max();
-            assert!(err < 1e-7, "{tip}: analytic and numeric Jacobians differ by {err}");
+            assert!(
+                err < 1e-7,
+                "{tip}: analytic and numeric Jacobians differ by {err}"
+            );
         }
     }
 }
@@ -102,7 +108,10 @@ fn coupling_expands_and_reduces_consistently() {
     let q_act: Vec<f64> = (0..20).map(|i| 0.01 * i as f64).collect();
     let q = c.expand(&q_act);
     for (j, leader) in shadow::COUPLED {
-        assert_eq!(q[kin.dof_index(j).unwrap()], q[kin.dof_index(leader).unwrap()]);
+        assert_eq!(
+            q[kin.dof_index(j).unwrap()],
+            q[kin.dof_index(leader).unwrap()]
+        );
     }
     assert_eq!(c.actuated_of(&q), q_act);
     // d tip / d q_act by the chain rule equals finite differences through expand().
@@ -132,7 +141,11 @@ fn urdf_round_trip_is_exact_for_kinematics() {
         assert_eq!(a.mimic, b.mimic);
         assert_eq!(a.limits, b.limits);
         if a.is_movable() {
-            assert!((a.axis.into_inner() - b.axis.into_inner()).norm() < 1e-12, "{}", a.name);
+            assert!(
+                (a.axis.into_inner() - b.axis.into_inner()).norm() < 1e-12,
+                "{}",
+                a.name
+            );
         }
     }
     let (ka, kb) = (Kinematics::new(&m), Kinematics::new(&back));
@@ -149,7 +162,10 @@ fn urdf_round_trip_is_exact_for_kinematics() {
         assert_eq!(a.name, b.name);
         assert_eq!(a.visuals.len(), b.visuals.len());
         assert_eq!(a.collisions.len(), b.collisions.len());
-        assert_eq!(a.inertial.as_ref().map(|i| i.mass_kg), b.inertial.as_ref().map(|i| i.mass_kg));
+        assert_eq!(
+            a.inertial.as_ref().map(|i| i.mass_kg),
+            b.inertial.as_ref().map(|i| i.mass_kg)
+        );
     }
 }
 

@@ -48,7 +48,10 @@ fn angles_default_to_degrees_and_joint_pos_offsets_the_axis() {
     let m = load_mjcf(&p, &conv("r:base")).unwrap().model;
     let j = &m.joints[m.joint_id("j").unwrap()];
     let lim = j.limits.unwrap();
-    assert!((lim.upper - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "range in degrees");
+    assert!(
+        (lim.upper - std::f64::consts::FRAC_PI_2).abs() < 1e-12,
+        "range in degrees"
+    );
     // Body rotated 90 deg about z: the tip is at (0, 0.2, 0) at q = 0.
     let t0 = tip_position(&p, &[0.0]);
     assert!((t0 - Vector3::new(0.0, 0.2, 0.0)).norm() < 1e-12, "{t0}");
@@ -81,8 +84,15 @@ fn radians_quaternions_w_first_and_default_classes() {
     let jb = &m.joints[m.joint_id("jb").unwrap()];
     assert_eq!(ja.limits.unwrap().upper, 1.0, "radian ranges unchanged");
     assert_eq!(ja.dynamics.damping, 0.3, "childclass default");
-    assert_eq!(jb.dynamics.damping, 0.7, "class overrides, inherits the rest");
-    assert_eq!(jb.axis.into_inner(), Vector3::y(), "inherited from the parent class");
+    assert_eq!(
+        jb.dynamics.damping, 0.7,
+        "class overrides, inherits the rest"
+    );
+    assert_eq!(
+        jb.axis.into_inner(),
+        Vector3::y(),
+        "inherited from the parent class"
+    );
     // quat (w x y z) = (0 0 0 1) is a half turn about z: z stays z.
     let t = tip_position(&p, &[0.0, 0.0]);
     assert!((t - Vector3::new(0.0, 0.0, 2.0)).norm() < 1e-12);
@@ -112,7 +122,11 @@ fn includes_meshes_and_fromto_capsules() {
     assert_eq!(m.mesh_files, vec![dir.path().join("meshes").join("m.stl")]);
     let base = &m.model.links[0];
     assert_eq!(base.visuals.len(), 1, "group 3 is not visual");
-    assert_eq!(base.collisions.len(), 1, "contype=conaffinity=0 is not collision");
+    assert_eq!(
+        base.collisions.len(),
+        1,
+        "contype=conaffinity=0 is not collision"
+    );
     match &base.collisions[0].shape {
         Shape::Capsule { radius_m, length_m } => {
             assert_eq!(*radius_m, 0.01);
@@ -139,7 +153,10 @@ fn bad_mjcf_names_the_file_element_and_line() {
     let e = mjcf_error(
         "<mujoco><worldbody>\n<body name=\"r:base\">\n<body name=\"r:x\"><joint name=\"r:j\" range=\"a b\"/></body></body></worldbody></mujoco>",
     );
-    assert!(e.contains(":3: <joint>") && e.contains("'a' is not a number"), "{e}");
+    assert!(
+        e.contains(":3: <joint>") && e.contains("'a' is not a number"),
+        "{e}"
+    );
     let e = mjcf_error(
         "<mujoco><worldbody><body name=\"r:base\"><geom class=\"nope\"/></body></worldbody></mujoco>",
     );
@@ -155,7 +172,10 @@ fn bad_mjcf_names_the_file_element_and_line() {
     let e = mjcf_error("<mujoco><worldbody><body name=\"other\"/></worldbody></mujoco>");
     assert!(e.contains("no <body name=\"r:base\">"), "{e}");
     let e = mjcf_error("<mujoco><include file=\"missing.xml\"/></mujoco>");
-    assert!(e.contains("missing.xml") && e.contains("does not exist"), "{e}");
+    assert!(
+        e.contains("missing.xml") && e.contains("does not exist"),
+        "{e}"
+    );
     let e = mjcf_error("<robot/>");
     assert!(e.contains("must be <mujoco>"), "{e}");
 }
@@ -183,11 +203,17 @@ fn urdf_error(text: &str) -> String {
 #[test]
 fn bad_urdf_names_the_file_and_element() {
     let e = urdf_error("<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/></robot>");
-    assert!(e.contains("exactly one root link") && e.contains("a, b"), "{e}");
+    assert!(
+        e.contains("exactly one root link") && e.contains("a, b"),
+        "{e}"
+    );
     let e = urdf_error(
         "<robot name=\"r\"><link name=\"a\"/><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"c\"/></joint></robot>",
     );
-    assert!(e.contains("<child>") && e.contains("no link named 'c'"), "{e}");
+    assert!(
+        e.contains("<child>") && e.contains("no link named 'c'"),
+        "{e}"
+    );
     let e = urdf_error(
         "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"floating\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>",
     );
@@ -201,5 +227,8 @@ fn bad_urdf_names_the_file_and_element() {
     );
     assert!(e.contains("not an ordered finite range"), "{e}");
     let e = urdf_error("<robot name=\"r\"><link name=\"a\"><visual><geometry><box size=\"1 x 1\"/></geometry></visual></link></robot>");
-    assert!(e.contains("<box>") && e.contains("'x' is not a number"), "{e}");
+    assert!(
+        e.contains("<box>") && e.contains("'x' is not a number"),
+        "{e}"
+    );
 }

@@ -36,7 +36,10 @@ pub fn find_venv() -> Result<PathBuf, VenvError> {
             Ok(v)
         } else {
             Err(VenvError {
-                message: format!("{VENV_ENV}={} is not a virtual environment (no pyvenv.cfg)", v.display()),
+                message: format!(
+                    "{VENV_ENV}={} is not a virtual environment (no pyvenv.cfg)",
+                    v.display()
+                ),
             })
         };
     }

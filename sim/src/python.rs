@@ -33,7 +33,9 @@ pub enum PythonError {
         found: String,
         expected: String,
     },
-    #[error("the embedded Python interpreter did not start with {venv}: {message}; run `make setup`")]
+    #[error(
+        "the embedded Python interpreter did not start with {venv}: {message}; run `make setup`"
+    )]
     Init { venv: PathBuf, message: String },
     #[error("Python module '{module}' cannot be imported from the virtual environment {venv} ({message}); run `make setup`")]
     Import {
@@ -148,12 +150,14 @@ fn initialize_with_executable(venv: &Path, exe: &Path) -> Result<(), PythonError
         let mut config = config.assume_init();
         // Leave SIGINT to Rust, like Py_InitializeEx(0).
         config.install_signal_handlers = 0;
-        let status = ffi::PyConfig_SetBytesString(&mut config, &mut config.executable, exe_c.as_ptr());
+        let status =
+            ffi::PyConfig_SetBytesString(&mut config, &mut config.executable, exe_c.as_ptr());
         if ffi::PyStatus_Exception(status) != 0 {
             ffi::PyConfig_Clear(&mut config);
             return Err(init_err(status_message(&status)));
         }
-        let status = ffi::PyConfig_SetBytesString(&mut config, &mut config.program_name, exe_c.as_ptr());
+        let status =
+            ffi::PyConfig_SetBytesString(&mut config, &mut config.program_name, exe_c.as_ptr());
         if ffi::PyStatus_Exception(status) != 0 {
             ffi::PyConfig_Clear(&mut config);
             return Err(init_err(status_message(&status)));
@@ -228,12 +232,17 @@ const MODULES: &[(&str, &str)] = &[(
 
 /// Imports one of dexlfd's embedded modules (once per process).
 pub(crate) fn embedded_module<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyModule>> {
-    let modules = py.import("sys")?.getattr("modules")?.cast_into::<PyDict>()?;
+    let modules = py
+        .import("sys")?
+        .getattr("modules")?
+        .cast_into::<PyDict>()?;
     if let Some(m) = modules.get_item(name)? {
         return Ok(m.cast_into::<PyModule>()?);
     }
     let Some((_, code)) = MODULES.iter().find(|(n, _)| *n == name) else {
-        return Err(PyImportError::new_err(format!("dexlfd has no embedded module '{name}'")));
+        return Err(PyImportError::new_err(format!(
+            "dexlfd has no embedded module '{name}'"
+        )));
     };
     let to_c = |s: &str| CString::new(s).map_err(|e| PyImportError::new_err(e.to_string()));
     PyModule::from_code(

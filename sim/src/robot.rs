@@ -92,7 +92,10 @@ pub fn default_mjcf() -> Result<PathBuf, RobotError> {
     let venv = find_venv()?;
     shadow::mjcf_in_venv(&venv).ok_or(RobotError::NoMjcf {
         venv,
-        wanted: format!("lib/python3.*/site-packages/{}", shadow::MJCF_IN_SITE_PACKAGES),
+        wanted: format!(
+            "lib/python3.*/site-packages/{}",
+            shadow::MJCF_IN_SITE_PACKAGES
+        ),
     })
 }
 
@@ -104,7 +107,11 @@ pub fn shadow_model(source: &ModelSource) -> Result<ShadowModel, RobotError> {
     };
     let converted = shadow::load_shadow_mjcf(&mjcf)?;
     let hash = source_hash(&converted)?;
-    let root = source.data_dir.clone().unwrap_or_else(data_dir).join("robot");
+    let root = source
+        .data_dir
+        .clone()
+        .unwrap_or_else(data_dir)
+        .join("robot");
     let dir = root.join(format!("shadow_hand-{}", &hash[..16]));
     let urdf_path = dir.join("shadow_hand.urdf");
     let meta_path = dir.join("model.json");
@@ -136,7 +143,11 @@ fn source_hash(m: &MjcfModel) -> Result<String, RobotError> {
             path: f.clone(),
             source,
         })?;
-        h.update(f.file_name().map(|n| n.as_encoded_bytes()).unwrap_or_default());
+        h.update(
+            f.file_name()
+                .map(|n| n.as_encoded_bytes())
+                .unwrap_or_default(),
+        );
         h.update((bytes.len() as u64).to_le_bytes());
         h.update(&bytes);
     }
@@ -239,7 +250,12 @@ pub fn pybullet_link_frames(
         let m = embedded_module(py, "dexlfd_robot_check")?;
         m.call_method1(
             "pybullet_link_frames",
-            (urdf_path.to_string_lossy().into_owned(), joint_names.to_vec(), configs.to_vec(), link_names.to_vec()),
+            (
+                urdf_path.to_string_lossy().into_owned(),
+                joint_names.to_vec(),
+                configs.to_vec(),
+                link_names.to_vec(),
+            ),
         )?
         .extract()
     })?;

@@ -33,7 +33,13 @@ pub fn random_configurations(kin: &Kinematics, n: usize, seed: u64) -> Vec<Vec<f
             kin.lower()
                 .iter()
                 .zip(kin.upper())
-                .map(|(&lo, &hi)| if hi > lo { rng.random_range(lo..=hi) } else { lo })
+                .map(|(&lo, &hi)| {
+                    if hi > lo {
+                        rng.random_range(lo..=hi)
+                    } else {
+                        lo
+                    }
+                })
                 .collect()
         })
         .collect()
@@ -104,7 +110,13 @@ pub fn check_kinematics(
         .iter()
         .map(|&l| format!("{}{}", conv.strip_prefix, link_names[l]))
         .collect();
-    let mj = mujoco_frames(&hand.mjcf, &mjcf_joint_names, &configs, &body_names, &site_names)?;
+    let mj = mujoco_frames(
+        &hand.mjcf,
+        &mjcf_joint_names,
+        &configs,
+        &body_names,
+        &site_names,
+    )?;
     let mut mj_tip = 0.0f64;
     let mut mj_body = 0.0f64;
     let mut mj_body_rot = 0.0f64;
@@ -115,7 +127,8 @@ pub fn check_kinematics(
         }
         for (i, &l) in body_links.iter().enumerate() {
             let p = hand.world_from_root * ours[l];
-            mj_body = mj_body.max((p.translation.vector - frames.bodies[i].translation.vector).norm());
+            mj_body =
+                mj_body.max((p.translation.vector - frames.bodies[i].translation.vector).norm());
             mj_body_rot = mj_body_rot.max(p.rotation.angle_to(&frames.bodies[i].rotation));
         }
     }

@@ -24,7 +24,10 @@ fn forward_kinematics_agrees_with_pybullet_and_mujoco() {
         "URDF link frames vs PyBullet: {c:?}"
     );
     assert!(c.pybullet_max_rotation_error_rad < 1e-5, "{c:?}");
-    assert!(c.mujoco_max_fingertip_error_m < 1e-5, "fingertip sites vs MuJoCo: {c:?}");
+    assert!(
+        c.mujoco_max_fingertip_error_m < 1e-5,
+        "fingertip sites vs MuJoCo: {c:?}"
+    );
     assert!(c.mujoco_max_body_error_m < 1e-5, "{c:?}");
     assert!(c.mujoco_max_body_rotation_error_rad < 1e-5, "{c:?}");
 }
@@ -39,7 +42,10 @@ fn the_urdf_references_meshes_that_exist() {
         .skip(1)
         .filter_map(|s| s.split('"').next())
         .collect();
-    assert!(meshes.len() >= 12, "visual and collision meshes: {meshes:?}");
+    assert!(
+        meshes.len() >= 12,
+        "visual and collision meshes: {meshes:?}"
+    );
     for m in meshes {
         assert!(m.starts_with("meshes/"), "relative to the URDF: {m}");
         assert!(hand.dir.join(m).is_file(), "{m} is in the cache entry");
@@ -111,24 +117,42 @@ fn a_broken_mjcf_is_reported_with_its_file() {
     let e = shadow_model(&src).unwrap_err();
     assert!(matches!(e, RobotError::Model(_)), "{e:?}");
     let msg = e.to_string();
-    assert!(msg.contains("robot.xml") && msg.contains("not well-formed"), "{msg}");
+    assert!(
+        msg.contains("robot.xml") && msg.contains("not well-formed"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn the_runtime_uses_the_project_venv_with_headless_opencv() {
     let info = python::runtime().unwrap();
     let prefix = info.prefix.canonicalize().unwrap();
-    assert_eq!(prefix, info.venv.canonicalize().unwrap(), "sys.prefix is the venv");
+    assert_eq!(
+        prefix,
+        info.venv.canonicalize().unwrap(),
+        "sys.prefix is the venv"
+    );
     let pkgs = python::check_packages(&["cv2", "numpy", "pybullet", "mujoco"]).unwrap();
     for p in &pkgs {
         let file = Path::new(&p.file).canonicalize().unwrap();
-        assert!(file.starts_with(&prefix), "{} imported from {}", p.module, p.file);
+        assert!(
+            file.starts_with(&prefix),
+            "{} imported from {}",
+            p.module,
+            p.file
+        );
     }
-    assert!(pkgs[1].version.starts_with("1.26"), "numpy pin: {}", pkgs[1].version);
+    assert!(
+        pkgs[1].version.starts_with("1.26"),
+        "numpy pin: {}",
+        pkgs[1].version
+    );
     let dists = python::installed_distributions().unwrap();
     assert!(dists.contains(&"opencv-python-headless".to_string()));
     assert!(
-        !dists.iter().any(|d| d == "opencv-contrib-python" || d == "opencv-python"),
+        !dists
+            .iter()
+            .any(|d| d == "opencv-contrib-python" || d == "opencv-python"),
         "a GUI OpenCV build is installed: {dists:?}"
     );
 }
@@ -164,5 +188,8 @@ fn missing_python_modules_say_to_run_make_setup() {
     let e = python::check_packages(&["dexlfd_no_such_module"]).unwrap_err();
     assert!(matches!(e, PythonError::Import { .. }), "{e:?}");
     let msg = e.to_string();
-    assert!(msg.contains("dexlfd_no_such_module") && msg.contains("make setup"), "{msg}");
+    assert!(
+        msg.contains("dexlfd_no_such_module") && msg.contains("make setup"),
+        "{msg}"
+    );
 }

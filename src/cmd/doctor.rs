@@ -45,7 +45,10 @@ pub fn run(args: DoctorArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!("venv    {}", info.venv.display());
-        println!("python  {}", info.version.lines().next().unwrap_or_default());
+        println!(
+            "python  {}",
+            info.version.lines().next().unwrap_or_default()
+        );
         for p in &packages {
             println!("  {:<20} {:<12} {}", p.module, p.version, p.file);
         }

@@ -1,6 +1,8 @@
 //! One module per subcommand.
 
+mod bench;
 mod doctor;
+mod retarget;
 mod robot;
 
 use clap::{Parser, Subcommand};
@@ -19,11 +21,31 @@ enum Command {
     Robot(robot::RobotArgs),
     /// Checks the Python environment dexlfd embeds (venv, packages, versions).
     Doctor(doctor::DoctorArgs),
+    /// Retargets a keypoint file (.npz or .jsonl) to Shadow hand joint targets (.csv or .npz).
+    Retarget(retarget::RetargetArgs),
+    /// Benchmarks on real data: `dexlfd bench retarget`.
+    Bench(bench::BenchArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Robot(a) => robot::run(a),
         Command::Doctor(a) => doctor::run(a),
+        Command::Retarget(a) => retarget::run(a),
+        Command::Bench(a) => bench::run(a),
     }
+}
+
+/// A progress bar on stderr (hidden when stderr is not a terminal).
+pub fn progress(len: u64, what: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(len);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg:>12} [{bar:40}] {pos}/{len} ({per_sec}, eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_message(what.to_string());
+    bar
 }

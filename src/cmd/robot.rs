@@ -75,10 +75,10 @@ pub fn run(args: RobotArgs) -> anyhow::Result<()> {
                 .into_iter()
                 .map(|j| {
                     let joint = &m.joints[j];
-                    let (lower, upper) = joint.limits.map(|l| (l.lower, l.upper)).unwrap_or((
-                        f64::NEG_INFINITY,
-                        f64::INFINITY,
-                    ));
+                    let (lower, upper) = joint
+                        .limits
+                        .map(|l| (l.lower, l.upper))
+                        .unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
                     JointInfo {
                         name: joint.name.clone(),
                         lower,
@@ -108,7 +108,11 @@ pub fn run(args: RobotArgs) -> anyhow::Result<()> {
                 println!(
                     "URDF  {} ({})",
                     info.urdf.display(),
-                    if info.generated { "generated now" } else { "cached" }
+                    if info.generated {
+                        "generated now"
+                    } else {
+                        "cached"
+                    }
                 );
                 println!("from  {}", hand.mjcf.display());
                 println!("{:<6} {:>8} {:>8}  coupled to", "joint", "lower", "upper");
@@ -149,7 +153,9 @@ pub fn run(args: RobotArgs) -> anyhow::Result<()> {
                 .max(c.mujoco_max_fingertip_error_m)
                 .max(c.mujoco_max_body_error_m);
             if worst > tolerance {
-                anyhow::bail!("forward kinematics disagree by {worst:.2e} m (tolerance {tolerance:.0e} m)");
+                anyhow::bail!(
+                    "forward kinematics disagree by {worst:.2e} m (tolerance {tolerance:.0e} m)"
+                );
             }
         }
     }
