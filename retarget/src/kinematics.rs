@@ -198,6 +198,26 @@ impl Kinematics {
         Ok(out)
     }
 
+    /// Parent link of `link` (`None` for the root).
+    pub fn parent_link(&self, link: LinkId) -> Option<LinkId> {
+        self.links[link].parent
+    }
+
+    /// For every non-root link: (parent link, child link, `parent_from_child`), from the poses
+    /// of one configuration — what a transform tree (tf, rerun) wants.
+    pub fn parent_transforms(
+        &self,
+        poses: &[Isometry3<f64>],
+    ) -> Vec<(LinkId, LinkId, Isometry3<f64>)> {
+        (1..self.links.len())
+            .filter_map(|l| {
+                self.links[l]
+                    .parent
+                    .map(|p| (p, l, poses[p].inverse() * poses[l]))
+            })
+            .collect()
+    }
+
     /// Axis direction and origin of dof `d`'s joint in the root frame, given the link poses.
     pub fn dof_axis_origin(
         &self,

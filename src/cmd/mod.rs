@@ -1,7 +1,9 @@
 //! One module per subcommand.
 
 mod bench;
+mod dataset;
 mod doctor;
+mod plot;
 mod retarget;
 mod robot;
 
@@ -23,8 +25,10 @@ enum Command {
     Doctor(doctor::DoctorArgs),
     /// Retargets a keypoint file (.npz or .jsonl) to Shadow hand joint targets (.csv or .npz).
     Retarget(retarget::RetargetArgs),
-    /// Benchmarks on real data: `dexlfd bench retarget`.
+    /// Benchmarks on real data: `dexlfd bench retarget`, `dexlfd bench mcap`.
     Bench(bench::BenchArgs),
+    /// MCAP demo datasets: info, validate [--repair], stats, merge, filter, synth.
+    Dataset(dataset::DatasetArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -33,6 +37,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Doctor(a) => doctor::run(a),
         Command::Retarget(a) => retarget::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Dataset(a) => dataset::run(a),
     }
 }
 

@@ -1,0 +1,391 @@
+//! `dexlfd dataset`: inspect, check, repair and curate MCAP demo datasets.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context as _};
+use clap::{Args, Subcommand};
+use dexlfd_datasets::stats::{self, EpisodeFilter};
+use dexlfd_datasets::validate::{repair, validate};
+use dexlfd_datasets::*;
+use dexlfd_retarget::Kinematics;
+use dexlfd_sim::robot::{shadow_model, ModelSource, ShadowModel};
+use nalgebra::Isometry3;
+use rand::{Rng, SeedableRng};
+
+use super::progress;
+
+#[derive(Debug, Args)]
+pub struct DatasetArgs {
+    #[command(subcommand)]
+    command: DatasetCommand,
+}
+
+#[derive(Debug, Subcommand)]
+enum DatasetCommand {
+    /// What dataset.json says: task, episodes, success rate, mean return.
+    Info {
+        dir: PathBuf,
+        /// JSON: {task, episodes, success_rate, mean_return, total_steps, schema_version, robot_hash, sources}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Reads every episode and checks it against dataset.json; exits non-zero if anything is wrong.
+    Validate {
+        dir: PathBuf,
+        /// Fix what a crash leaves: move partial and unreadable files to quarantine/, index
+        /// finished episodes that dataset.json misses, drop entries without files.
+        #[arg(long)]
+        repair: bool,
+        /// JSON: {episodes, finished, partial, valid, problems[, repair]}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Success rate, returns, lengths and the goal-distance histogram d(g_init, g_o).
+    Stats {
+        dir: PathBuf,
+        #[arg(long, default_value_t = 10)]
+        bins: usize,
+        /// Also draw the goal-distance and return histograms into this PNG.
+        #[arg(long)]
+        png: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Copies the episodes of several datasets (same task and dimensions) into a new one.
+    Merge {
+        /// The new dataset.
+        #[arg(long)]
+        out: PathBuf,
+        inputs: Vec<PathBuf>,
+    },
+    /// Copies the episodes that pass the filters into a new dataset.
+    Filter {
+        input: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Only successful episodes.
+        #[arg(long, conflicts_with = "failed")]
+        success: bool,
+        /// Only failed episodes.
+        #[arg(long)]
+        failed: bool,
+        #[arg(long)]
+        min_return: Option<f64>,
+        #[arg(long)]
+        max_return: Option<f64>,
+        /// Only episodes of this source kind (video, lmc, keypoints, policy, scripted, synthetic).
+        #[arg(long)]
+        source: Option<String>,
+    },
+    /// Writes synthetic Shadow-hand episodes (random smooth joint motion, the block-rotate
+    /// layout): for trying the tools, benchmarks and tests.
+    Synth {
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value_t = 5)]
+        episodes: usize,
+        /// Env steps per episode.
+        #[arg(long, default_value_t = 99)]
+        steps: u32,
+        /// Sleep between steps (to simulate a live recording).
+        #[arg(long, default_value_t = 0)]
+        step_delay_ms: u64,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
+}
+
+pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
+    match args.command {
+        DatasetCommand::Info { dir, json } => {
+            let index = DatasetIndex::read(&dir)?;
+            let i = stats::info(&index);
+            if json {
+                println!("{}", serde_json::to_string_pretty(&i)?);
+            } else {
+                println!(
+                    "{}: task {}, schema v{}",
+                    dir.display(),
+                    i.task,
+                    i.schema_version
+                );
+                println!(
+                    "  {} episodes, {} steps, success rate {:.1}%, mean return {:.2}",
+                    i.episodes,
+                    i.total_steps,
+                    100.0 * i.success_rate,
+                    i.mean_return
+                );
+                for (k, n) in &i.sources {
+                    println!("  source {k}: {n} episodes");
+                }
+            }
+        }
+        DatasetCommand::Validate {
+            dir,
+            repair: fix,
+            json,
+        } => {
+            let mut report = validate(&dir)?;
+            let mut repaired = None;
+            if fix && !report.valid {
+                repaired = Some(repair(&dir)?);
+                report = validate(&dir)?;
+            }
+            if json {
+                let mut v = serde_json::to_value(&report)?;
+                if let Some(r) = &repaired {
+                    v["repair"] = serde_json::to_value(r)?;
+                }
+                println!("{}", serde_json::to_string_pretty(&v)?);
+            } else {
+                if let Some(r) = &repaired {
+                    for f in &r.quarantined {
+                        println!("moved to quarantine: {f}");
+                    }
+                    for f in &r.added {
+                        println!("indexed: {f}");
+                    }
+                    for f in &r.dropped {
+                        println!("dropped from the index (no file): {f}");
+                    }
+                }
+                println!(
+                    "{}: {} indexed, {} finished episode files intact, {} partial -> {}",
+                    dir.display(),
+                    report.episodes,
+                    report.finished,
+                    report.partial,
+                    if report.valid { "valid" } else { "NOT valid" }
+                );
+                for p in &report.problems {
+                    println!("  {} [{}]: {}", p.file, p.kind, p.message);
+                }
+                if !report.valid && !fix {
+                    println!("run `dexlfd dataset validate --repair {}` to fix (nothing finished is deleted)", dir.display());
+                }
+            }
+            if !report.valid {
+                std::process::exit(1);
+            }
+        }
+        DatasetCommand::Stats {
+            dir,
+            bins,
+            png,
+            json,
+        } => {
+            let r = DatasetReader::open(&dir)?;
+            let s = stats::stats(&r, bins)?;
+            if let Some(p) = &png {
+                super::plot::histograms_png(
+                    p,
+                    &[
+                        ("goal distance d(g_init, g_o)", &s.goal_distance_histogram),
+                        ("episode return", &s.return_histogram),
+                    ],
+                )?;
+            }
+            if json {
+                println!("{}", serde_json::to_string_pretty(&s)?);
+            } else {
+                println!(
+                    "{}: task {}, {} episodes",
+                    dir.display(),
+                    s.task,
+                    s.episodes
+                );
+                println!("  success rate {:.1}%", 100.0 * s.success_rate);
+                println!("  return {:.2} +- {:.2}", s.mean_return, s.std_return);
+                println!(
+                    "  steps {:.1} (min {}, max {})",
+                    s.mean_steps, s.min_steps, s.max_steps
+                );
+                println!(
+                    "  goal distance d(g_init, g_o): mean {:.3} ({:?})",
+                    s.mean_goal_distance,
+                    r.index().goal_distance
+                );
+                print!("{}", s.goal_distance_histogram.to_text(40));
+                if let Some(p) = &png {
+                    println!("histograms: {}", p.display());
+                }
+            }
+        }
+        DatasetCommand::Merge { out, inputs } => {
+            if inputs.is_empty() {
+                bail!("nothing to merge: give the input dataset directories");
+            }
+            let refs: Vec<&Path> = inputs.iter().map(|p| p.as_path()).collect();
+            let n = stats::merge(&refs, &out)?;
+            println!(
+                "{n} episodes from {} datasets -> {}",
+                inputs.len(),
+                out.display()
+            );
+        }
+        DatasetCommand::Filter {
+            input,
+            out,
+            success,
+            failed,
+            min_return,
+            max_return,
+            source,
+        } => {
+            let f = EpisodeFilter {
+                success: if success {
+                    Some(true)
+                } else if failed {
+                    Some(false)
+                } else {
+                    None
+                },
+                min_return,
+                max_return,
+                source_kind: source,
+            };
+            let n = stats::filter(&input, &out, &f)?;
+            println!("{n} episodes kept -> {}", out.display());
+        }
+        DatasetCommand::Synth {
+            out,
+            episodes,
+            steps,
+            step_delay_ms,
+            seed,
+        } => synth(&out, episodes, steps, step_delay_ms, seed)?,
+    }
+    Ok(())
+}
+
+/// `(parent, child, transform)` of every link as dataset transforms, the root placed in `world`.
+pub fn link_transforms(
+    kin: &Kinematics,
+    poses: &[Isometry3<f64>],
+    world_from_root: &Isometry3<f64>,
+) -> Vec<Transform> {
+    let names = kin.link_names();
+    let tf = |parent: &str, child: &str, t: &Isometry3<f64>| {
+        let v = t.translation.vector;
+        let q = t.rotation;
+        Transform {
+            parent: parent.to_string(),
+            child: child.to_string(),
+            translation: [v.x, v.y, v.z],
+            rotation_xyzw: [q.i, q.j, q.k, q.w],
+        }
+    };
+    let mut out = vec![tf("world", &names[0], world_from_root)];
+    for (p, c, t) in kin.parent_transforms(poses) {
+        out.push(tf(&names[p], &names[c], &t));
+    }
+    out
+}
+
+/// The dataset robot files of the generated Shadow hand model.
+pub fn robot_files(hand: &ShadowModel) -> RobotFiles {
+    RobotFiles {
+        urdf: hand.urdf.clone(),
+        asset_dirs: vec!["meshes".into()],
+        hash: hand.hash.clone(),
+    }
+}
+
+fn synth(out: &Path, episodes: usize, steps: u32, delay_ms: u64, seed: u64) -> anyhow::Result<()> {
+    let hand = shadow_model(&ModelSource::default())?;
+    let kin = Kinematics::new(&hand.model);
+    let dims = Dims {
+        observation: 53,
+        action: 20,
+        goal: 7,
+    };
+    let index = DatasetIndex::new(
+        "synthetic-shadow",
+        dims,
+        GoalDistance::RotationAngle,
+        0.04,
+        serde_json::json!({"synthetic": true}),
+    );
+    let mut ds = DatasetWriter::create_or_append(out, index, Some(&robot_files(&hand)))
+        .with_context(|| format!("dataset {}", out.display()))?;
+    let urdf = ds.episode_urdf()?;
+    let bar = progress(episodes as u64, "episodes");
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut poses = vec![Isometry3::identity(); kin.link_count()];
+    for e in 0..episodes {
+        let meta = EpisodeMeta {
+            seed: seed + e as u64,
+            source_kind: "synthetic".into(),
+            source_path: "dexlfd dataset synth".into(),
+            ..Default::default()
+        };
+        let header = EpisodeHeader {
+            task: "synthetic-shadow".into(),
+            dt_secs: 0.04,
+            t0_ns: 0,
+            meta: meta.clone(),
+            urdf: urdf.clone(),
+            env_config_json: Some("{\"synthetic\":true}".into()),
+        };
+        let mut w = ds.begin_episode(header)?;
+        let phase: Vec<f64> = (0..24)
+            .map(|_| rng.random_range(0.0..std::f64::consts::TAU))
+            .collect();
+        // A random target orientation: the block starts at identity.
+        let start = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+        let axis = nalgebra::Unit::new_normalize(nalgebra::Vector3::new(
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        ));
+        let q = nalgebra::UnitQuaternion::from_axis_angle(
+            &axis,
+            rng.random_range(0.0..std::f64::consts::PI),
+        );
+        let goal = [0.0, 0.0, 0.0, q.w, q.i, q.j, q.k];
+        let success = rng.random_bool(0.5);
+        for k in 0..=steps {
+            let t = k as f64 * 0.04;
+            let q: Vec<f64> = (0..24)
+                .map(|i| {
+                    let (lo, hi) = (kin.lower()[i], kin.upper()[i]);
+                    lo + (hi - lo) * (0.5 + 0.4 * (t * 2.0 + phase[i]).sin())
+                })
+                .collect();
+            kin.forward_into(&q, &mut poses)?;
+            let step = StepRecord {
+                step: k,
+                sim_time: t,
+                human_keypoints: Some((0..63).map(|i| 0.001 * i as f32).collect()),
+                joint_targets: q.iter().map(|&v| v as f32).collect(),
+                joint_positions: q.iter().map(|&v| v as f32).collect(),
+                action: if k == 0 { vec![] } else { vec![0.0; 20] },
+                observation: vec![t; 53],
+                achieved_goal: start.to_vec(),
+                desired_goal: goal.to_vec(),
+                reward: if k == 0 || (success && k == steps) {
+                    0.0
+                } else {
+                    -1.0
+                },
+                success: success && k == steps,
+                ..Default::default()
+            };
+            let viz = VizFrame {
+                transforms: link_transforms(&kin, &poses, &hand.world_from_root),
+                ..Default::default()
+            };
+            w.write_step(&step, Some(&viz))?;
+            if delay_ms > 0 {
+                std::thread::sleep(std::time::Duration::from_millis(delay_ms));
+            }
+        }
+        let summary = w.finish()?;
+        ds.commit(&summary, &meta)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    println!("{episodes} synthetic episodes -> {}", out.display());
+    Ok(())
+}

@@ -1,0 +1,217 @@
+//! Small PNG charts without system dependencies (no fonts to install): a raster canvas with
+//! a built-in 5x7 pixel font, used for dataset histograms.
+
+use std::path::Path;
+
+use anyhow::Context as _;
+use dexlfd_datasets::stats::Histogram;
+
+/// 5x7 glyphs, one byte per row (low 5 bits, most significant bit on the left).
+fn glyph(c: char) -> [u8; 7] {
+    match c.to_ascii_uppercase() {
+        '0' => [14, 17, 19, 21, 25, 17, 14],
+        '1' => [4, 12, 4, 4, 4, 4, 14],
+        '2' => [14, 17, 1, 2, 4, 8, 31],
+        '3' => [31, 2, 4, 2, 1, 17, 14],
+        '4' => [2, 6, 10, 18, 31, 2, 2],
+        '5' => [31, 16, 30, 1, 1, 17, 14],
+        '6' => [6, 8, 16, 30, 17, 17, 14],
+        '7' => [31, 1, 2, 4, 8, 8, 8],
+        '8' => [14, 17, 17, 14, 17, 17, 14],
+        '9' => [14, 17, 17, 15, 1, 2, 12],
+        'A' => [14, 17, 17, 31, 17, 17, 17],
+        'B' => [30, 17, 17, 30, 17, 17, 30],
+        'C' => [14, 17, 16, 16, 16, 17, 14],
+        'D' => [28, 18, 17, 17, 17, 18, 28],
+        'E' => [31, 16, 16, 30, 16, 16, 31],
+        'F' => [31, 16, 16, 30, 16, 16, 16],
+        'G' => [14, 17, 16, 23, 17, 17, 15],
+        'H' => [17, 17, 17, 31, 17, 17, 17],
+        'I' => [14, 4, 4, 4, 4, 4, 14],
+        'J' => [7, 2, 2, 2, 2, 18, 12],
+        'K' => [17, 18, 20, 24, 20, 18, 17],
+        'L' => [16, 16, 16, 16, 16, 16, 31],
+        'M' => [17, 27, 21, 21, 17, 17, 17],
+        'N' => [17, 17, 25, 21, 19, 17, 17],
+        'O' => [14, 17, 17, 17, 17, 17, 14],
+        'P' => [30, 17, 17, 30, 16, 16, 16],
+        'Q' => [14, 17, 17, 17, 21, 18, 13],
+        'R' => [30, 17, 17, 30, 20, 18, 17],
+        'S' => [15, 16, 16, 14, 1, 1, 30],
+        'T' => [31, 4, 4, 4, 4, 4, 4],
+        'U' => [17, 17, 17, 17, 17, 17, 14],
+        'V' => [17, 17, 17, 17, 17, 10, 4],
+        'W' => [17, 17, 17, 21, 21, 21, 10],
+        'X' => [17, 17, 10, 4, 10, 17, 17],
+        'Y' => [17, 17, 10, 4, 4, 4, 4],
+        'Z' => [31, 1, 2, 4, 8, 16, 31],
+        '.' => [0, 0, 0, 0, 0, 12, 12],
+        ',' => [0, 0, 0, 0, 12, 4, 8],
+        '-' => [0, 0, 0, 31, 0, 0, 0],
+        '+' => [0, 4, 4, 31, 4, 4, 0],
+        '(' => [2, 4, 8, 8, 8, 4, 2],
+        ')' => [8, 4, 2, 2, 2, 4, 8],
+        ':' => [0, 12, 12, 0, 12, 12, 0],
+        '%' => [24, 25, 2, 4, 8, 19, 3],
+        '/' => [0, 1, 2, 4, 8, 16, 0],
+        '=' => [0, 0, 31, 0, 31, 0, 0],
+        '_' => [0, 0, 0, 0, 0, 0, 31],
+        '[' => [14, 8, 8, 8, 8, 8, 14],
+        ']' => [14, 2, 2, 2, 2, 2, 14],
+        _ => [0; 7],
+    }
+}
+
+/// An RGB raster.
+pub struct Canvas {
+    pub width: usize,
+    pub height: usize,
+    pixels: Vec<[u8; 3]>,
+}
+
+pub const WHITE: [u8; 3] = [255, 255, 255];
+pub const BLACK: [u8; 3] = [20, 20, 20];
+pub const GREY: [u8; 3] = [200, 200, 200];
+/// Series colours (colour-blind friendly).
+pub const PALETTE: [[u8; 3]; 6] = [
+    [0, 114, 178],
+    [213, 94, 0],
+    [0, 158, 115],
+    [204, 121, 167],
+    [230, 159, 0],
+    [86, 180, 233],
+];
+
+impl Canvas {
+    pub fn new(width: usize, height: usize) -> Self {
+        Canvas {
+            width,
+            height,
+            pixels: vec![WHITE; width * height],
+        }
+    }
+
+    pub fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
+        if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
+            self.pixels[y as usize * self.width + x as usize] = c;
+        }
+    }
+
+    pub fn rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, c: [u8; 3]) {
+        for y in y0.min(y1)..=y0.max(y1) {
+            for x in x0.min(x1)..=x0.max(x1) {
+                self.set(x, y, c);
+            }
+        }
+    }
+
+    /// A line `thick` pixels wide.
+    pub fn line(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), c: [u8; 3], thick: i64) {
+        let n = ((x1 - x0).abs().max((y1 - y0).abs()).ceil() as usize).max(1);
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let (x, y) = (
+                (x0 + t * (x1 - x0)).round() as i64,
+                (y0 + t * (y1 - y0)).round() as i64,
+            );
+            self.rect(
+                x - thick / 2,
+                y - thick / 2,
+                x + (thick - 1) / 2,
+                y + (thick - 1) / 2,
+                c,
+            );
+        }
+    }
+
+    /// Text at (x, y) (top left), each font pixel `scale` pixels.
+    pub fn text(&mut self, x: i64, y: i64, s: &str, c: [u8; 3], scale: i64) {
+        for (i, ch) in s.chars().enumerate() {
+            let g = glyph(ch);
+            let ox = x + i as i64 * 6 * scale;
+            for (row, bits) in g.iter().enumerate() {
+                for col in 0..5 {
+                    if bits & (16 >> col) != 0 {
+                        let (px, py) = (ox + col * scale, y + row as i64 * scale);
+                        self.rect(px, py, px + scale - 1, py + scale - 1, c);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Width in pixels of `s` at `scale`.
+    pub fn text_width(s: &str, scale: i64) -> i64 {
+        s.chars().count() as i64 * 6 * scale
+    }
+
+    pub fn save_png(&self, path: &Path) -> anyhow::Result<()> {
+        let file =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let mut enc = png::Encoder::new(
+            std::io::BufWriter::new(file),
+            self.width as u32,
+            self.height as u32,
+        );
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut w = enc
+            .write_header()
+            .with_context(|| format!("writing {}", path.display()))?;
+        let data: Vec<u8> = self.pixels.iter().flatten().copied().collect();
+        w.write_image_data(&data)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(())
+    }
+}
+
+/// Short number labels: 3 significant digits.
+pub fn label(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (0.01..10000.0).contains(&a) {
+        let digits = (2 - a.log10().floor() as i32).max(0) as usize;
+        format!("{v:.digits$}")
+    } else {
+        format!("{v:.1e}")
+    }
+}
+
+/// Side-by-side bar charts of histograms, one panel each, into a PNG.
+pub fn histograms_png(path: &Path, panels: &[(&str, &Histogram)]) -> anyhow::Result<()> {
+    let (pw, ph) = (420i64, 300i64);
+    let mut c = Canvas::new((pw * panels.len() as i64) as usize, ph as usize);
+    for (i, (title, h)) in panels.iter().enumerate() {
+        let ox = i as i64 * pw;
+        let (l, r, t, b) = (ox + 50, ox + pw - 15, 35i64, ph - 40);
+        c.text(ox + 10, 10, title, BLACK, 2);
+        let max = h.counts.iter().copied().max().unwrap_or(0).max(1);
+        c.line((l as f64, b as f64), (r as f64, b as f64), BLACK, 1);
+        c.line((l as f64, t as f64), (l as f64, b as f64), BLACK, 1);
+        let n = h.counts.len().max(1) as i64;
+        let bw = (r - l) / n;
+        for (k, &count) in h.counts.iter().enumerate() {
+            let x0 = l + k as i64 * bw + 1;
+            let top = b - ((count as f64 / max as f64) * (b - t) as f64) as i64;
+            if count > 0 {
+                c.rect(x0, top, x0 + bw - 2, b - 1, PALETTE[i % PALETTE.len()]);
+            }
+        }
+        c.text(
+            l - 8 - Canvas::text_width(&max.to_string(), 1),
+            t,
+            &max.to_string(),
+            BLACK,
+            1,
+        );
+        c.text(l - 14, b - 4, "0", BLACK, 1);
+        let lo = label(h.edges[0]);
+        let hi = label(*h.edges.last().unwrap_or(&0.0));
+        c.text(l, b + 8, &lo, BLACK, 1);
+        c.text(r - Canvas::text_width(&hi, 1), b + 8, &hi, BLACK, 1);
+        c.text(l + (r - l) / 2 - 30, b + 22, "episodes per bin", GREY, 1);
+    }
+    c.save_png(path)
+}

@@ -1,0 +1,224 @@
+//! End-to-end: `dexlfd dataset ...`, including a recording killed with SIGKILL.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn dexlfd(args: &[&str], data: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .args(args)
+        .env("DEXLFD_DATA_DIR", data)
+        .output()
+        .expect("the dexlfd binary runs")
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
+        panic!(
+            "{e}: {}\n{}",
+            String::from_utf8_lossy(&o.stdout),
+            String::from_utf8_lossy(&o.stderr)
+        )
+    })
+}
+
+fn indexed(dir: &Path) -> usize {
+    std::fs::read_to_string(dir.join("dataset.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .and_then(|v| v["episodes"].as_array().map(|a| a.len()))
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_killed_recording_keeps_every_finished_episode() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("demos");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .args([
+            "dataset",
+            "synth",
+            "--out",
+            ds.to_str().unwrap(),
+            "--episodes",
+            "1000",
+            "--steps",
+            "20",
+            "--step-delay-ms",
+            "4",
+        ])
+        .env("DEXLFD_DATA_DIR", tmp.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while indexed(&ds) < 3 {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the recorder did not get going"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    // Kill it in the middle of the next episode.
+    std::thread::sleep(Duration::from_millis(30));
+    unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
+    child.wait().unwrap();
+
+    let v = json(&dexlfd(
+        &["dataset", "validate", ds.to_str().unwrap(), "--json"],
+        tmp.path(),
+    ));
+    let (episodes, finished, partial) = (
+        v["episodes"].as_u64().unwrap(),
+        v["finished"].as_u64().unwrap(),
+        v["partial"].as_u64().unwrap(),
+    );
+    assert!(episodes >= 3);
+    assert!(partial <= 1, "{v}");
+    // Every finished file reads back; at most the one renamed-but-not-yet-indexed is extra.
+    assert!(finished == episodes || finished == episodes + 1, "{v}");
+    assert_eq!(v["valid"], partial == 0 && finished == episodes, "{v}");
+    let fixed = json(&dexlfd(
+        &[
+            "dataset",
+            "validate",
+            ds.to_str().unwrap(),
+            "--repair",
+            "--json",
+        ],
+        tmp.path(),
+    ));
+    assert_eq!(fixed["valid"], true, "{fixed}");
+    assert_eq!(
+        fixed["finished"].as_u64().unwrap(),
+        finished,
+        "repair keeps every finished episode"
+    );
+    let info = json(&dexlfd(
+        &["dataset", "info", ds.to_str().unwrap(), "--json"],
+        tmp.path(),
+    ));
+    assert_eq!(info["episodes"].as_u64().unwrap(), finished);
+    assert_eq!(info["total_steps"].as_u64().unwrap(), 20 * finished);
+}
+
+#[test]
+fn info_validate_stats_filter_merge() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("a");
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    assert!(dexlfd(
+        &[
+            "dataset",
+            "synth",
+            "--out",
+            &s(&ds),
+            "--episodes",
+            "12",
+            "--steps",
+            "5"
+        ],
+        tmp.path()
+    )
+    .status
+    .success());
+    let info = json(&dexlfd(&["dataset", "info", &s(&ds), "--json"], tmp.path()));
+    for key in ["episodes", "success_rate", "mean_return", "task"] {
+        assert!(info.get(key).is_some(), "info lacks {key}: {info}");
+    }
+    assert_eq!(info["episodes"], 12);
+    assert_eq!(info["task"], "synthetic-shadow");
+    let v = json(&dexlfd(
+        &["dataset", "validate", &s(&ds), "--json"],
+        tmp.path(),
+    ));
+    for key in ["episodes", "finished", "partial", "valid"] {
+        assert!(v.get(key).is_some(), "validate lacks {key}: {v}");
+    }
+    assert_eq!(v["valid"], true);
+
+    let png = tmp.path().join("stats.png");
+    let st = json(&dexlfd(
+        &["dataset", "stats", &s(&ds), "--json", "--png", &s(&png)],
+        tmp.path(),
+    ));
+    assert_eq!(st["goal_distances"].as_array().unwrap().len(), 12);
+    assert_eq!(
+        st["goal_distance_histogram"]["counts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_u64().unwrap())
+            .sum::<u64>(),
+        12
+    );
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let frame = reader.next_frame(&mut buf).unwrap();
+    let ink = buf[..frame.buffer_size()]
+        .chunks(3)
+        .filter(|p| p != &[255, 255, 255])
+        .count();
+    assert!(
+        ink * 50 > (frame.width * frame.height) as usize,
+        "the histogram PNG is not blank ({ink} coloured pixels)"
+    );
+
+    let ok = tmp.path().join("ok");
+    let o = dexlfd(
+        &["dataset", "filter", &s(&ds), "--out", &s(&ok), "--success"],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let n_ok = json(&dexlfd(&["dataset", "info", &s(&ok), "--json"], tmp.path()))["episodes"]
+        .as_u64()
+        .unwrap();
+    let rate = info["success_rate"].as_f64().unwrap();
+    assert_eq!(n_ok, (rate * 12.0).round() as u64);
+    let merged = tmp.path().join("m");
+    let o = dexlfd(
+        &["dataset", "merge", "--out", &s(&merged), &s(&ds), &s(&ok)],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        json(&dexlfd(
+            &["dataset", "info", &s(&merged), "--json"],
+            tmp.path()
+        ))["episodes"]
+            .as_u64()
+            .unwrap(),
+        12 + n_ok
+    );
+    assert_eq!(
+        json(&dexlfd(
+            &["dataset", "validate", &s(&merged), "--json"],
+            tmp.path()
+        ))["valid"],
+        true
+    );
+}
+
+#[test]
+fn bad_dataset_paths_get_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = dexlfd(
+        &["dataset", "info", tmp.path().to_str().unwrap()],
+        tmp.path(),
+    );
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("not a dexlfd dataset") && e.contains(tmp.path().to_str().unwrap()),
+        "{e}"
+    );
+    std::fs::write(tmp.path().join("dataset.json"), "{ not json").unwrap();
+    let o = dexlfd(
+        &["dataset", "info", tmp.path().to_str().unwrap()],
+        tmp.path(),
+    );
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("dataset.json") && e.contains("not JSON"), "{e}");
+}
