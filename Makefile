@@ -33,6 +33,8 @@ $(STAMP): python/requirements.txt python/constraints.txt python/requirements-vie
 	$(PIP) uninstall -y opencv-contrib-python opencv-python 2>/dev/null || true
 	$(PIP) install --force-reinstall --no-deps -c python/constraints.txt opencv-python-headless
 	$(PIP) install --no-deps -r python/requirements-viewer.txt
+	@# No usage-data prompt or uploads from the rerun viewer (CI and most labs are offline).
+	-@$(VENV)/bin/rerun analytics disable >/dev/null 2>&1
 	$(VPY) -c "import cv2, mediapipe, pybullet, mujoco, gymnasium_robotics, mcap, rerun" 2>/dev/null >/dev/null
 	@touch $(STAMP)
 

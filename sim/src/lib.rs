@@ -1,20 +1,36 @@
 //! # dexlfd-sim
 //!
-//! Goal-conditioned environments for dexlfd and what they stand on: the embedded Python
-//! runtime ([`python`], the project's only Python boundary), the Shadow hand robot model
-//! generated from the installed gymnasium-robotics MJCF and cached as URDF ([`robot`]),
-//! and checks of our kinematics against PyBullet and MuJoCo ([`robot_check`]).
+//! Goal-conditioned environments for dexlfd and what they stand on:
+//! - [`env`]: the [`GoalEnv`] trait, [`EnvSpec`] with the pure `compute_reward` HER relies on;
+//! - [`point`]: `point-reach` and `point-push`, tiny pure-Rust tasks for exact tests;
+//! - [`shadow`]: the PyBullet Shadow hand tasks (`shadow-block-rotate-{z,parallel,xyz}`,
+//!   `shadow-reach`) with joint-target control for teleop;
+//! - [`gym`]: `gym:<id>` Gymnasium-Robotics tasks (MuJoCo);
+//! - [`worker`]: environments in worker processes (`--workers N`);
+//! - [`python`]: the embedded Python runtime, the project's only Python boundary;
+//! - [`robot`], [`robot_check`]: the Shadow hand URDF generated from gymnasium-robotics'
+//!   MJCF and checks of our kinematics against PyBullet and MuJoCo.
 //!
 //! ```no_run
-//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! let hand = dexlfd_sim::robot::shadow_model(&Default::default())?;
-//! println!("URDF at {} ({} links)", hand.urdf.display(), hand.model.links.len());
-//! let check = dexlfd_sim::robot_check::check_kinematics(&hand, 10, 0)?;
-//! assert!(check.pybullet_max_position_error_m < 1e-6);
+//! use dexlfd_sim::{make, GoalEnv};
+//! # fn main() -> Result<(), dexlfd_sim::SimError> {
+//! let mut env = make("point-reach", &serde_json::Value::Null)?;
+//! let obs = env.reset(7)?;
+//! let step = env.step(&[1.0, 0.0])?;
+//! assert_eq!(step.reward, env.compute_reward(&step.obs.achieved_goal, &obs.desired_goal));
 //! # Ok(()) }
 //! ```
 
+pub mod env;
+pub mod gym;
 pub mod paths;
+pub mod point;
 pub mod python;
+pub mod registry;
 pub mod robot;
 pub mod robot_check;
+pub mod shadow;
+pub mod worker;
+
+pub use env::{EnvSpec, GoalDistance, GoalEnv, Image, Obs, SimError, Step, StepInfo};
+pub use registry::{make, TASKS};

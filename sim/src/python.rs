@@ -225,10 +225,25 @@ fn convert_error(py: Python<'_>, err: PyErr, context: &str, venv: &Path) -> Pyth
 }
 
 /// dexlfd's own Python modules, compiled into the binary.
-const MODULES: &[(&str, &str)] = &[(
-    "dexlfd_robot_check",
-    include_str!("../../python/dexlfd_py/robot_check.py"),
-)];
+/// Listed before the modules that import them (`dexlfd_common` first).
+const MODULES: &[(&str, &str)] = &[
+    (
+        "dexlfd_common",
+        include_str!("../../python/dexlfd_py/common.py"),
+    ),
+    (
+        "dexlfd_robot_check",
+        include_str!("../../python/dexlfd_py/robot_check.py"),
+    ),
+    (
+        "dexlfd_shadow_scene",
+        include_str!("../../python/dexlfd_py/shadow_scene.py"),
+    ),
+    (
+        "dexlfd_gym",
+        include_str!("../../python/dexlfd_py/gym_env.py"),
+    ),
+];
 
 /// Imports one of dexlfd's embedded modules (once per process).
 pub(crate) fn embedded_module<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyModule>> {
@@ -244,13 +259,15 @@ pub(crate) fn embedded_module<'py>(py: Python<'py>, name: &str) -> PyResult<Boun
             "dexlfd has no embedded module '{name}'"
         )));
     };
+    if name != "dexlfd_common" {
+        embedded_module(py, "dexlfd_common")?;
+    }
     let to_c = |s: &str| CString::new(s).map_err(|e| PyImportError::new_err(e.to_string()));
-    PyModule::from_code(
-        py,
-        &to_c(code)?,
-        &to_c(&format!("python/dexlfd_py/{name}.py"))?,
-        &to_c(name)?,
-    )
+    let file = format!("python/dexlfd_py/{}.py", name.trim_start_matches("dexlfd_"));
+    let m = PyModule::from_code(py, &to_c(code)?, &to_c(&file)?, &to_c(name)?)?;
+    // Registered so that the other embedded modules can `import` it.
+    modules.set_item(name, &m)?;
+    Ok(m)
 }
 
 /// One installed Python package as the embedded interpreter sees it.

@@ -18,6 +18,19 @@ pub struct BenchArgs {
 
 #[derive(Debug, Subcommand)]
 enum BenchCommand {
+    /// Env steps/s: through dexlfd vs a plain Python loop over the same scene, and 2 worker
+    /// processes vs 1.
+    Env {
+        #[arg(long, default_value = "shadow-block-rotate-xyz")]
+        task: String,
+        /// Steps per measurement.
+        #[arg(long, default_value_t = 400)]
+        steps: usize,
+        /// JSON: {task, steps, dexlfd_steps_per_sec, python_loop_steps_per_sec, overhead_pct,
+        /// workers_1_steps_per_sec, workers_2_steps_per_sec, speedup_2_workers}.
+        #[arg(long)]
+        json: bool,
+    },
     /// Retargeting time per frame and tip-vector error on recorded keypoints.
     Retarget {
         /// Keypoints (.npz or .jsonl); default ../shared/data/human_hand_video.mediapipe.npz.
@@ -54,8 +67,132 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[i]
 }
 
+#[derive(Debug, Serialize)]
+struct EnvBench {
+    task: String,
+    steps: usize,
+    dexlfd_steps_per_sec: f64,
+    python_loop_steps_per_sec: Option<f64>,
+    overhead_pct: Option<f64>,
+    workers_1_steps_per_sec: f64,
+    workers_2_steps_per_sec: f64,
+    speedup_2_workers: f64,
+}
+
+/// Zero-action steps/s of an env, resetting at the horizon.
+fn env_rate(env: &mut dyn dexlfd_sim::GoalEnv, steps: usize) -> anyhow::Result<f64> {
+    env.reset(0)?;
+    let a = vec![0.0; env.spec().action_dim];
+    let t0 = Instant::now();
+    let mut t = 0;
+    for _ in 0..steps {
+        if t == env.spec().horizon {
+            env.reset(0)?;
+            t = 0;
+        }
+        env.step(&a)?;
+        t += 1;
+    }
+    Ok(steps as f64 / t0.elapsed().as_secs_f64())
+}
+
+fn pool_rate(task: &str, workers: usize, steps: usize) -> anyhow::Result<f64> {
+    let cmd = dexlfd_sim::worker::WorkerCommand::locate()?;
+    let mut pool =
+        dexlfd_sim::worker::WorkerPool::spawn(cmd, task, &serde_json::Value::Null, workers)?;
+    let seeds: Vec<u64> = (0..workers as u64).collect();
+    pool.reset(&seeds)?;
+    let a = vec![vec![0.0; pool.spec().action_dim]; workers];
+    let horizon = pool.spec().horizon;
+    let rounds = steps / workers;
+    let t0 = Instant::now();
+    let mut t = 0;
+    for _ in 0..rounds {
+        if t == horizon {
+            pool.reset(&seeds)?;
+            t = 0;
+        }
+        pool.step(&a)?;
+        t += 1;
+    }
+    Ok((rounds * workers) as f64 / t0.elapsed().as_secs_f64())
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Each rate is the median of three measurements, the in-process and plain-Python ones
+/// interleaved so that a slow moment of the machine does not favour either.
+fn bench_env(task: &str, steps: usize) -> anyhow::Result<EnvBench> {
+    let (mut d, mut p) = (Vec::new(), Vec::new());
+    if let Some(t) = dexlfd_sim::registry::shadow_task(task) {
+        let mut env = dexlfd_sim::shadow::ShadowEnv::new(t, Default::default())?;
+        for _ in 0..3 {
+            p.push(env.python_loop_rate(steps)?);
+            d.push(env_rate(&mut env, steps)?);
+        }
+    } else if let Some(id) = task.strip_prefix("gym:") {
+        let mut env = dexlfd_sim::gym::GymEnv::new(id)?;
+        for _ in 0..3 {
+            p.push(env.python_loop_rate(steps)?);
+            d.push(env_rate(&mut env, steps)?);
+        }
+    } else {
+        let mut env = dexlfd_sim::make(task, &serde_json::Value::Null)?;
+        for _ in 0..3 {
+            d.push(env_rate(env.as_mut(), steps)?);
+        }
+    }
+    let (mut w1, mut w2) = (Vec::new(), Vec::new());
+    for _ in 0..3 {
+        w1.push(pool_rate(task, 1, steps)?);
+        w2.push(pool_rate(task, 2, steps)?);
+    }
+    let (dexlfd, w1, w2) = (median(d), median(w1), median(w2));
+    let python = (!p.is_empty()).then(|| median(p));
+    Ok(EnvBench {
+        task: task.into(),
+        steps,
+        dexlfd_steps_per_sec: dexlfd,
+        python_loop_steps_per_sec: python,
+        overhead_pct: python.map(|p| 100.0 * (p / dexlfd - 1.0)),
+        workers_1_steps_per_sec: w1,
+        workers_2_steps_per_sec: w2,
+        speedup_2_workers: w2 / w1,
+    })
+}
+
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     match args.command {
+        BenchCommand::Env { task, steps, json } => {
+            let b = bench_env(&task, steps)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!("{} ({} zero-action steps per measurement)", b.task, b.steps);
+                println!(
+                    "  dexlfd, in process:     {:>8.0} steps/s",
+                    b.dexlfd_steps_per_sec
+                );
+                if let (Some(p), Some(o)) = (b.python_loop_steps_per_sec, b.overhead_pct) {
+                    println!(
+                        "  plain Python loop:      {:>8.0} steps/s  (dexlfd overhead {:+.1}%)",
+                        p, o
+                    );
+                }
+                println!(
+                    "  1 worker process:       {:>8.0} steps/s",
+                    b.workers_1_steps_per_sec
+                );
+                println!(
+                    "  2 worker processes:     {:>8.0} steps/s  ({:.2}x)",
+                    b.workers_2_steps_per_sec, b.speedup_2_workers
+                );
+            }
+            Ok(())
+        }
         BenchCommand::Retarget {
             keypoints,
             repeat,

@@ -3,6 +3,7 @@
 mod bench;
 mod dataset;
 mod doctor;
+mod env;
 mod plot;
 mod retarget;
 mod robot;
@@ -29,6 +30,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// MCAP demo datasets: info, validate [--repair], stats, merge, filter, synth.
     Dataset(dataset::DatasetArgs),
+    /// Environments: check, render, list.
+    Env(env::EnvArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -38,6 +41,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Retarget(a) => retarget::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Dataset(a) => dataset::run(a),
+        Command::Env(a) => env::run(a),
     }
 }
 

@@ -91,6 +91,13 @@ impl Canvas {
         }
     }
 
+    /// Replaces every pixel from row-major RGB bytes (3 per pixel).
+    pub fn set_rgb(&mut self, rgb: &[u8]) {
+        for (p, c) in self.pixels.iter_mut().zip(rgb.chunks_exact(3)) {
+            *p = [c[0], c[1], c[2]];
+        }
+    }
+
     pub fn set(&mut self, x: i64, y: i64, c: [u8; 3]) {
         if x >= 0 && y >= 0 && (x as usize) < self.width && (y as usize) < self.height {
             self.pixels[y as usize * self.width + x as usize] = c;

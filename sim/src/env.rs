@@ -1,0 +1,286 @@
+//! The goal-conditioned environment interface every task implements.
+//!
+//! Observations come as `observation`, `achieved_goal`, `desired_goal` (Gymnasium-Robotics'
+//! dict). Rewards are sparse: `-1` until the achieved goal is within the success threshold of
+//! the desired goal, then `0`, and [`EnvSpec::compute_reward`] is a pure function of the spec,
+//! so hindsight relabelling (HER) computes exactly what the env would have returned.
+
+use serde::{Deserialize, Serialize};
+
+use crate::python::PythonError;
+use crate::robot::RobotError;
+
+/// How the achieved and desired goals are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum GoalDistance {
+    /// Euclidean norm of the difference of the whole goal vectors.
+    Euclidean,
+    /// Rotation angle (radians) between the quaternions in the last four entries, w first
+    /// (`2 acos |<qa, qb>|`).
+    RotationAngle,
+    /// Position (first three entries, metres) and rotation (last four, w first): both must be
+    /// within their thresholds; the distance reported is the larger ratio to its threshold.
+    Pose {
+        position_threshold: f64,
+        rotation_threshold: f64,
+    },
+    /// Gymnasium-Robotics' hand-manipulation distance, as that code computes it: position part
+    /// (first three entries) and the angle `2 acos(clip(<qa, qb>))` of the quaternion part (so a
+    /// quaternion and its negation count as different); a part is ignored when its threshold
+    /// is `None`. Distance: the larger ratio to its threshold.
+    GymManipulate {
+        position_threshold: Option<f64>,
+        rotation_threshold: Option<f64>,
+    },
+}
+
+/// Static facts about a task.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvSpec {
+    /// Task name as `make` accepts it.
+    pub name: String,
+    pub observation_dim: usize,
+    pub action_dim: usize,
+    pub goal_dim: usize,
+    /// Steps per episode (the episode is truncated after this many).
+    pub horizon: usize,
+    /// Simulated seconds per step.
+    pub dt_secs: f64,
+    pub goal_distance: GoalDistance,
+    /// Success when the distance is below this (for `Pose`, 1.0: both within their own).
+    pub success_threshold: f64,
+    /// Actions are in `[-max_action, max_action]` per dimension.
+    pub max_action: f64,
+}
+
+fn quat_angle(a: &[f64], b: &[f64]) -> f64 {
+    let (qa, qb) = (&a[a.len() - 4..], &b[b.len() - 4..]);
+    let na = qa.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let nb = qb.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if na < 1e-12 || nb < 1e-12 {
+        return std::f64::consts::PI;
+    }
+    let dot = qa.iter().zip(qb).map(|(x, y)| x * y).sum::<f64>() / (na * nb);
+    2.0 * dot.abs().min(1.0).acos()
+}
+
+impl EnvSpec {
+    /// Distance between an achieved and a desired goal.
+    pub fn distance(&self, achieved: &[f64], desired: &[f64]) -> f64 {
+        match self.goal_distance {
+            GoalDistance::Euclidean => achieved
+                .iter()
+                .zip(desired)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt(),
+            GoalDistance::RotationAngle => {
+                if achieved.len() < 4 || desired.len() < 4 {
+                    return f64::INFINITY;
+                }
+                quat_angle(achieved, desired)
+            }
+            GoalDistance::Pose {
+                position_threshold,
+                rotation_threshold,
+            } => {
+                if achieved.len() < 7 || desired.len() < 7 {
+                    return f64::INFINITY;
+                }
+                let dp = achieved[..3]
+                    .iter()
+                    .zip(&desired[..3])
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
+                let dr = quat_angle(achieved, desired);
+                (dp / position_threshold).max(dr / rotation_threshold)
+            }
+            GoalDistance::GymManipulate {
+                position_threshold,
+                rotation_threshold,
+            } => {
+                if achieved.len() < 7 || desired.len() < 7 {
+                    return f64::INFINITY;
+                }
+                let dp = achieved[..3]
+                    .iter()
+                    .zip(&desired[..3])
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
+                let (qa, qb) = (&achieved[3..7], &desired[3..7]);
+                let w: f64 = qa.iter().zip(qb).map(|(x, y)| x * y).sum();
+                let dr = 2.0 * w.clamp(-1.0, 1.0).acos();
+                let p = position_threshold.map(|t| dp / t).unwrap_or(0.0);
+                let r = rotation_threshold.map(|t| dr / t).unwrap_or(0.0);
+                p.max(r)
+            }
+        }
+    }
+
+    /// Whether the achieved goal counts as reaching the desired one.
+    pub fn is_success(&self, achieved: &[f64], desired: &[f64]) -> bool {
+        self.distance(achieved, desired) < self.success_threshold
+    }
+
+    /// Sparse reward: `0` on success, else `-1`.
+    pub fn compute_reward(&self, achieved: &[f64], desired: &[f64]) -> f64 {
+        if self.is_success(achieved, desired) {
+            0.0
+        } else {
+            -1.0
+        }
+    }
+
+    /// Rewards for a batch of goal pairs laid out row-major (`n x goal_dim` each).
+    pub fn compute_rewards(&self, achieved: &[f64], desired: &[f64]) -> Vec<f64> {
+        let g = self.goal_dim.max(1);
+        achieved
+            .chunks_exact(g)
+            .zip(desired.chunks_exact(g))
+            .map(|(a, d)| self.compute_reward(a, d))
+            .collect()
+    }
+
+    /// Checks an action's length and values.
+    pub fn check_action(&self, action: &[f64]) -> Result<(), SimError> {
+        if action.len() != self.action_dim {
+            return Err(SimError::ActionShape {
+                task: self.name.clone(),
+                expected: self.action_dim,
+                found: action.len(),
+            });
+        }
+        if let Some((index, &value)) = action.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(SimError::NonFiniteAction {
+                task: self.name.clone(),
+                index,
+                value,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// One observation.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Obs {
+    pub observation: Vec<f64>,
+    pub achieved_goal: Vec<f64>,
+    pub desired_goal: Vec<f64>,
+}
+
+/// Per-step facts besides the reward.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct StepInfo {
+    pub is_success: bool,
+    /// The task ended on its own (not used by the fixed-horizon tasks).
+    pub terminated: bool,
+    /// The horizon was reached.
+    pub truncated: bool,
+}
+
+/// What `step` returns.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Step {
+    pub obs: Obs,
+    pub reward: f64,
+    pub info: StepInfo,
+}
+
+/// An RGB image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Image {
+    pub width: usize,
+    pub height: usize,
+    /// Row-major, 3 bytes per pixel.
+    pub rgb: Vec<u8>,
+}
+
+/// Errors of the environments.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum SimError {
+    #[error(transparent)]
+    Python(#[from] PythonError),
+    #[error("robot model: {0}")]
+    Robot(String),
+    #[error("task {task}: expected an action of {expected} numbers, got {found}")]
+    ActionShape {
+        task: String,
+        expected: usize,
+        found: usize,
+    },
+    #[error("task {task}: action[{index}] is not finite ({value})")]
+    NonFiniteAction {
+        task: String,
+        index: usize,
+        value: f64,
+    },
+    #[error("task {task}: expected {expected} joint targets, got {found}")]
+    TargetShape {
+        task: String,
+        expected: usize,
+        found: usize,
+    },
+    #[error("unknown task '{name}'; known tasks: {known}")]
+    UnknownTask { name: String, known: String },
+    #[error("task {task}: step() before reset()")]
+    NotReset { task: String },
+    #[error("task {task}: the episode is over (horizon {horizon} reached); call reset()")]
+    EpisodeOver { task: String, horizon: usize },
+    #[error("task {task}: {what} is not supported")]
+    Unsupported { task: String, what: String },
+    #[error("task {task}: configuration field '{field}': {message}")]
+    Config {
+        task: String,
+        field: String,
+        message: String,
+    },
+    #[error("env worker {worker} ({task}) failed: {message}")]
+    Worker {
+        worker: usize,
+        task: String,
+        message: String,
+    },
+}
+
+impl From<RobotError> for SimError {
+    fn from(e: RobotError) -> Self {
+        match e {
+            RobotError::Python(p) => SimError::Python(p),
+            other => SimError::Robot(other.to_string()),
+        }
+    }
+}
+
+/// A goal-conditioned environment.
+pub trait GoalEnv: Send {
+    fn spec(&self) -> &EnvSpec;
+
+    /// Starts an episode; the same seed gives the same episode.
+    fn reset(&mut self, seed: u64) -> Result<Obs, SimError>;
+
+    /// Applies an action (`spec().action_dim` numbers in `[-max_action, max_action]`; values
+    /// outside are clipped, non-finite ones are an error).
+    fn step(&mut self, action: &[f64]) -> Result<Step, SimError>;
+
+    /// The sparse reward for goal pairs, as the env computes it (pure, from the spec).
+    fn compute_reward(&self, achieved: &[f64], desired: &[f64]) -> f64 {
+        self.spec().compute_reward(achieved, desired)
+    }
+
+    /// An offscreen image of the scene, where the task has a renderer.
+    fn render(&mut self, _width: usize, _height: usize) -> Result<Image, SimError> {
+        Err(SimError::Unsupported {
+            task: self.spec().name.clone(),
+            what: "rendering".into(),
+        })
+    }
+}
+
+/// Clips an action into `[-max, max]`.
+pub fn clip_action(action: &[f64], max: f64) -> Vec<f64> {
+    action.iter().map(|a| a.clamp(-max, max)).collect()
+}

@@ -1,0 +1,208 @@
+//! `gym:<id>`: Gymnasium-Robotics goal environments (MuJoCo) through the embedded runtime,
+//! e.g. `gym:FetchReach-v4`, `gym:FetchPush-v4`, `gym:HandManipulateBlockRotateXYZ-v1`.
+//!
+//! The spec's goal distance and threshold are read from the environment (Fetch and HandReach:
+//! Euclidean with `distance_threshold`; hand manipulation: position and rotation thresholds,
+//! either ignored as the env's `target_position` / `target_rotation` say), so
+//! [`EnvSpec::compute_reward`] gives what the env's own `compute_reward` gives.
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::env::{EnvSpec, GoalDistance, GoalEnv, Obs, SimError, Step, StepInfo};
+use crate::python::{embedded_module, with_python};
+
+/// A Gymnasium-Robotics environment.
+pub struct GymEnv {
+    spec: EnvSpec,
+    env: Py<PyAny>,
+    t: usize,
+    started: bool,
+}
+
+impl GymEnv {
+    /// `id` without the `gym:` prefix.
+    pub fn new(id: &str) -> Result<Self, SimError> {
+        let name = format!("gym:{id}");
+        let (env, facts) = with_python(&format!("creating {name}"), |py| {
+            let m = embedded_module(py, "dexlfd_gym")?;
+            let env = m.getattr("GymEnv")?.call1((id,))?;
+            let facts = env.call_method0("spec")?.cast_into::<PyDict>()?;
+            let get_f = |k: &str| -> PyResult<f64> {
+                facts
+                    .get_item(k)?
+                    .map(|v| v.extract())
+                    .transpose()
+                    .map(|v| v.unwrap_or(0.0))
+            };
+            let get_s = |k: &str| -> PyResult<String> {
+                facts
+                    .get_item(k)?
+                    .map(|v| v.extract())
+                    .transpose()
+                    .map(|v| v.unwrap_or_default())
+            };
+            let f = GymFacts {
+                observation_dim: get_f("observation_dim")? as usize,
+                goal_dim: get_f("goal_dim")? as usize,
+                action_dim: get_f("action_dim")? as usize,
+                max_action: get_f("max_action")?,
+                horizon: get_f("horizon")? as usize,
+                dt_secs: get_f("dt_secs")?,
+                kind: get_s("kind")?,
+                distance_threshold: get_f("distance_threshold")?,
+                rotation_threshold: get_f("rotation_threshold")?,
+                target_position: get_s("target_position")?,
+                target_rotation: get_s("target_rotation")?,
+            };
+            Ok((env.unbind(), f))
+        })?;
+        let (goal_distance, success_threshold) = match facts.kind.as_str() {
+            "hand_manipulate" => (
+                GoalDistance::GymManipulate {
+                    position_threshold: (facts.target_position != "ignore")
+                        .then_some(facts.distance_threshold),
+                    rotation_threshold: (facts.target_rotation != "ignore")
+                        .then_some(facts.rotation_threshold),
+                },
+                1.0,
+            ),
+            _ => (GoalDistance::Euclidean, facts.distance_threshold),
+        };
+        let spec = EnvSpec {
+            name,
+            observation_dim: facts.observation_dim,
+            action_dim: facts.action_dim,
+            goal_dim: facts.goal_dim,
+            horizon: facts.horizon,
+            dt_secs: facts.dt_secs,
+            goal_distance,
+            success_threshold,
+            max_action: facts.max_action,
+        };
+        Ok(GymEnv {
+            spec,
+            env,
+            t: 0,
+            started: false,
+        })
+    }
+
+    /// Steps per second of a plain Python loop over the same environment (zero actions).
+    pub fn python_loop_rate(&mut self, steps: usize) -> Result<f64, SimError> {
+        let secs: f64 = with_python(&format!("{} python loop", self.spec.name), |py| {
+            self.env
+                .bind(py)
+                .call_method1("bench", (steps, 0u64))?
+                .extract()
+        })?;
+        self.started = false;
+        Ok(steps as f64 / secs.max(1e-12))
+    }
+
+    /// The environment's own reward for goal pairs (rows), to check [`EnvSpec::compute_reward`].
+    pub fn env_compute_reward(
+        &self,
+        achieved: &[Vec<f64>],
+        desired: &[Vec<f64>],
+    ) -> Result<Vec<f64>, SimError> {
+        let (a, d) = (achieved.to_vec(), desired.to_vec());
+        Ok(with_python(
+            &format!("{} compute_reward", self.spec.name),
+            |py| {
+                self.env
+                    .bind(py)
+                    .call_method1("compute_reward", (a, d))?
+                    .extract()
+            },
+        )?)
+    }
+}
+
+struct GymFacts {
+    observation_dim: usize,
+    goal_dim: usize,
+    action_dim: usize,
+    max_action: f64,
+    horizon: usize,
+    dt_secs: f64,
+    kind: String,
+    distance_threshold: f64,
+    rotation_threshold: f64,
+    target_position: String,
+    target_rotation: String,
+}
+
+fn obs_from(v: &[Vec<f64>]) -> Obs {
+    Obs {
+        observation: v[0].clone(),
+        achieved_goal: v[1].clone(),
+        desired_goal: v[2].clone(),
+    }
+}
+
+impl GoalEnv for GymEnv {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: u64) -> Result<Obs, SimError> {
+        let v: Vec<Vec<f64>> = with_python(&format!("{} reset", self.spec.name), |py| {
+            self.env.bind(py).call_method1("reset", (seed,))?.extract()
+        })?;
+        self.t = 0;
+        self.started = true;
+        Ok(obs_from(&v))
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {
+        if !self.started {
+            return Err(SimError::NotReset {
+                task: self.spec.name.clone(),
+            });
+        }
+        if self.t >= self.spec.horizon {
+            return Err(SimError::EpisodeOver {
+                task: self.spec.name.clone(),
+                horizon: self.spec.horizon,
+            });
+        }
+        self.spec.check_action(action)?;
+        let a = crate::env::clip_action(action, self.spec.max_action);
+        let (o, r, success, terminated, truncated) =
+            with_python(&format!("{} step", self.spec.name), |py| {
+                let out = self.env.bind(py).call_method1("step", (a,))?;
+                let o: Vec<Vec<f64>> = vec![
+                    out.get_item(0)?.extract()?,
+                    out.get_item(1)?.extract()?,
+                    out.get_item(2)?.extract()?,
+                ];
+                Ok((
+                    o,
+                    out.get_item(3)?.extract::<f64>()?,
+                    out.get_item(4)?.extract::<bool>()?,
+                    out.get_item(5)?.extract::<bool>()?,
+                    out.get_item(6)?.extract::<bool>()?,
+                ))
+            })?;
+        self.t += 1;
+        Ok(Step {
+            obs: obs_from(&o),
+            reward: r,
+            info: StepInfo {
+                is_success: success,
+                terminated,
+                truncated: truncated || self.t >= self.spec.horizon,
+            },
+        })
+    }
+}
+
+impl Drop for GymEnv {
+    fn drop(&mut self) {
+        let _ = with_python("closing a gym env", |py| {
+            self.env.bind(py).call_method0("close")?;
+            Ok(())
+        });
+    }
+}

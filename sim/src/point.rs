@@ -1,0 +1,257 @@
+//! Tiny pure-Rust goal environments for fast, exact tests of the learning code.
+//!
+//! - `point-reach`: a point in the square `[-1, 1]^2` moves by `step_size * action` per step;
+//!   the goal is a point in the square. Observation: position and last action (4); achieved
+//!   goal: position (2).
+//! - `point-push`: the point pushes a puck: when the point moves into the puck, the puck is
+//!   moved to keep their centres `contact_distance` apart, so it slides away along the line of
+//!   contact. Goal: where the puck should be. Observation: point, puck, puck - point, last
+//!   action (8); achieved goal: puck position (2).
+//!
+//! Both: sparse reward `-1`/`0` with a Euclidean success threshold, fixed horizon, seeded
+//! resets (ChaCha8). The knobs in [`PointConfig`] set the difficulty.
+
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+use crate::env::{clip_action, EnvSpec, GoalDistance, GoalEnv, Obs, SimError, Step, StepInfo};
+
+/// Settings of the point tasks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PointConfig {
+    /// Steps per episode.
+    pub horizon: usize,
+    /// Distance moved per step at full action.
+    pub step_size: f64,
+    /// Success when the achieved goal is closer than this to the goal.
+    pub threshold: f64,
+    /// Goals are sampled in `[-goal_range, goal_range]^2`.
+    pub goal_range: f64,
+    /// point-push: the puck starts this far (at most) from the origin.
+    pub puck_range: f64,
+    /// point-push: centre distance at which the point touches the puck.
+    pub contact_distance: f64,
+}
+
+impl Default for PointConfig {
+    fn default() -> Self {
+        PointConfig {
+            horizon: 50,
+            step_size: 0.1,
+            threshold: 0.05,
+            goal_range: 0.8,
+            puck_range: 0.4,
+            contact_distance: 0.1,
+        }
+    }
+}
+
+/// Which point task.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PointTask {
+    Reach,
+    Push,
+}
+
+/// `point-reach` and `point-push`.
+#[derive(Debug, Clone)]
+pub struct PointEnv {
+    task: PointTask,
+    cfg: PointConfig,
+    spec: EnvSpec,
+    agent: [f64; 2],
+    puck: [f64; 2],
+    goal: [f64; 2],
+    last_action: [f64; 2],
+    t: usize,
+    started: bool,
+}
+
+impl PointEnv {
+    pub fn new(task: PointTask, cfg: PointConfig) -> Result<Self, SimError> {
+        let name = match task {
+            PointTask::Reach => "point-reach",
+            PointTask::Push => "point-push",
+        };
+        let bad = |field: &str, message: &str| SimError::Config {
+            task: name.into(),
+            field: field.into(),
+            message: message.into(),
+        };
+        if cfg.horizon == 0 {
+            return Err(bad("horizon", "must be at least 1"));
+        }
+        if !(cfg.step_size > 0.0
+            && cfg.threshold > 0.0
+            && cfg.goal_range > 0.0
+            && cfg.goal_range <= 1.0)
+        {
+            return Err(bad(
+                "step_size/threshold/goal_range",
+                "must be positive (goal_range at most 1)",
+            ));
+        }
+        let spec = EnvSpec {
+            name: name.into(),
+            observation_dim: if task == PointTask::Reach { 4 } else { 8 },
+            action_dim: 2,
+            goal_dim: 2,
+            horizon: cfg.horizon,
+            dt_secs: 0.04,
+            goal_distance: GoalDistance::Euclidean,
+            success_threshold: cfg.threshold,
+            max_action: 1.0,
+        };
+        Ok(PointEnv {
+            task,
+            cfg,
+            spec,
+            agent: [0.0; 2],
+            puck: [0.0; 2],
+            goal: [0.0; 2],
+            last_action: [0.0; 2],
+            t: 0,
+            started: false,
+        })
+    }
+
+    /// The puck (point-push) or the point (point-reach), the desired goal, and the point.
+    pub fn state(&self) -> ([f64; 2], [f64; 2], [f64; 2]) {
+        (self.achieved(), self.goal, self.agent)
+    }
+
+    /// The task configuration.
+    pub fn config(&self) -> &PointConfig {
+        &self.cfg
+    }
+
+    fn achieved(&self) -> [f64; 2] {
+        match self.task {
+            PointTask::Reach => self.agent,
+            PointTask::Push => self.puck,
+        }
+    }
+
+    fn obs(&self) -> Obs {
+        let mut o = vec![self.agent[0], self.agent[1]];
+        if self.task == PointTask::Push {
+            o.extend([
+                self.puck[0],
+                self.puck[1],
+                self.puck[0] - self.agent[0],
+                self.puck[1] - self.agent[1],
+            ]);
+        }
+        o.extend(self.last_action);
+        Obs {
+            observation: o,
+            achieved_goal: self.achieved().to_vec(),
+            desired_goal: self.goal.to_vec(),
+        }
+    }
+}
+
+impl GoalEnv for PointEnv {
+    fn spec(&self) -> &EnvSpec {
+        &self.spec
+    }
+
+    fn reset(&mut self, seed: u64) -> Result<Obs, SimError> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let r = self.cfg.goal_range;
+        self.agent = [0.0; 2];
+        self.last_action = [0.0; 2];
+        self.t = 0;
+        self.started = true;
+        match self.task {
+            PointTask::Reach => loop {
+                self.goal = [rng.random_range(-r..r), rng.random_range(-r..r)];
+                if dist(self.goal, self.agent) >= self.cfg.threshold {
+                    break;
+                }
+            },
+            PointTask::Push => {
+                let pr = self.cfg.puck_range;
+                loop {
+                    self.puck = [rng.random_range(-pr..pr), rng.random_range(-pr..pr)];
+                    self.goal = [rng.random_range(-r..r), rng.random_range(-r..r)];
+                    if dist(self.puck, self.agent) > 1.5 * self.cfg.contact_distance
+                        && dist(self.goal, self.puck) >= self.cfg.threshold
+                    {
+                        break;
+                    }
+                }
+            }
+        }
+        Ok(self.obs())
+    }
+
+    fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {
+        if !self.started {
+            return Err(SimError::NotReset {
+                task: self.spec.name.clone(),
+            });
+        }
+        if self.t >= self.spec.horizon {
+            return Err(SimError::EpisodeOver {
+                task: self.spec.name.clone(),
+                horizon: self.spec.horizon,
+            });
+        }
+        self.spec.check_action(action)?;
+        let a = clip_action(action, 1.0);
+        let s = self.cfg.step_size;
+        let new_agent = [
+            (self.agent[0] + s * a[0]).clamp(-1.0, 1.0),
+            (self.agent[1] + s * a[1]).clamp(-1.0, 1.0),
+        ];
+        if self.task == PointTask::Push {
+            // Sweep the move in small pieces so a fast point cannot jump over the puck.
+            let pieces = 4;
+            let mut p = self.agent;
+            for k in 1..=pieces {
+                let f = k as f64 / pieces as f64;
+                p = [
+                    self.agent[0] + f * (new_agent[0] - self.agent[0]),
+                    self.agent[1] + f * (new_agent[1] - self.agent[1]),
+                ];
+                let d = dist(self.puck, p);
+                if d < self.cfg.contact_distance {
+                    let dir = if d > 1e-12 {
+                        [(self.puck[0] - p[0]) / d, (self.puck[1] - p[1]) / d]
+                    } else {
+                        [a[0], a[1]]
+                    };
+                    let c = self.cfg.contact_distance;
+                    self.puck = [
+                        (p[0] + c * dir[0]).clamp(-1.0, 1.0),
+                        (p[1] + c * dir[1]).clamp(-1.0, 1.0),
+                    ];
+                }
+            }
+            self.agent = p;
+        } else {
+            self.agent = new_agent;
+        }
+        self.last_action = [a[0], a[1]];
+        self.t += 1;
+        let obs = self.obs();
+        let reward = self
+            .spec
+            .compute_reward(&obs.achieved_goal, &obs.desired_goal);
+        Ok(Step {
+            info: StepInfo {
+                is_success: reward == 0.0,
+                terminated: false,
+                truncated: self.t >= self.spec.horizon,
+            },
+            obs,
+            reward,
+        })
+    }
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
+}

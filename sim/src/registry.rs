@@ -1,0 +1,73 @@
+//! Environments by name.
+
+use crate::env::{GoalEnv, SimError};
+use crate::gym::GymEnv;
+use crate::point::{PointConfig, PointEnv, PointTask};
+use crate::shadow::{RotateVariant, ShadowConfig, ShadowEnv, ShadowTask};
+
+/// The task names `make` knows (plus `gym:<Gymnasium-Robotics id>`).
+pub const TASKS: &[&str] = &[
+    "point-reach",
+    "point-push",
+    "shadow-block-rotate-z",
+    "shadow-block-rotate-parallel",
+    "shadow-block-rotate-xyz",
+    "shadow-block-rotate",
+    "shadow-reach",
+    "gym:<id>",
+];
+
+/// The Shadow task a name stands for (`shadow-block-rotate` is the `xyz` variant).
+pub fn shadow_task(name: &str) -> Option<ShadowTask> {
+    Some(match name {
+        "shadow-block-rotate-z" => ShadowTask::BlockRotate(RotateVariant::Z),
+        "shadow-block-rotate-parallel" => ShadowTask::BlockRotate(RotateVariant::Parallel),
+        "shadow-block-rotate-xyz" | "shadow-block-rotate" => {
+            ShadowTask::BlockRotate(RotateVariant::Xyz)
+        }
+        "shadow-reach" => ShadowTask::Reach,
+        _ => return None,
+    })
+}
+
+fn parse<T: serde::de::DeserializeOwned + Default>(
+    task: &str,
+    config: &serde_json::Value,
+) -> Result<T, SimError> {
+    if config.is_null() {
+        return Ok(T::default());
+    }
+    serde_json::from_value(config.clone()).map_err(|e| SimError::Config {
+        task: task.into(),
+        field: "config".into(),
+        message: e.to_string(),
+    })
+}
+
+/// Creates an environment. `config` is the task's configuration as JSON (`null` for the
+/// defaults); unknown fields are an error.
+pub fn make(task: &str, config: &serde_json::Value) -> Result<Box<dyn GoalEnv>, SimError> {
+    if let Some(id) = task.strip_prefix("gym:") {
+        return Ok(Box::new(GymEnv::new(id)?));
+    }
+    if let Some(t) = shadow_task(task) {
+        return Ok(Box::new(ShadowEnv::new(
+            t,
+            parse::<ShadowConfig>(task, config)?,
+        )?));
+    }
+    let point = match task {
+        "point-reach" => PointTask::Reach,
+        "point-push" => PointTask::Push,
+        _ => {
+            return Err(SimError::UnknownTask {
+                name: task.into(),
+                known: TASKS.join(", "),
+            })
+        }
+    };
+    Ok(Box::new(PointEnv::new(
+        point,
+        parse::<PointConfig>(task, config)?,
+    )?))
+}

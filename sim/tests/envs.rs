@@ -1,0 +1,300 @@
+//! The environments: determinism, rewards against compute_reward, bad input, coupling,
+//! the block at rest, Gymnasium-Robotics round trips.
+
+use dexlfd_sim::shadow::{RotateVariant, ShadowConfig, ShadowEnv, ShadowTask};
+use dexlfd_sim::*;
+use rand::{Rng, SeedableRng};
+
+fn rollout(env: &mut dyn GoalEnv, seed: u64, steps: usize) -> Vec<Step> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xA5A5);
+    env.reset(seed).unwrap();
+    let dim = env.spec().action_dim;
+    (0..steps)
+        .map(|_| {
+            let a: Vec<f64> = (0..dim).map(|_| rng.random_range(-1.0..1.0)).collect();
+            env.step(&a).unwrap()
+        })
+        .collect()
+}
+
+/// Every step's reward is what the pure compute_reward gives for its goals, and success agrees.
+fn rewards_follow_compute_reward(steps: &[Step], env: &dyn GoalEnv) {
+    for s in steps {
+        assert_eq!(
+            s.reward,
+            env.compute_reward(&s.obs.achieved_goal, &s.obs.desired_goal)
+        );
+        assert_eq!(s.info.is_success, s.reward == 0.0);
+    }
+}
+
+#[test]
+fn point_tasks_are_deterministic_and_consistent() {
+    for task in ["point-reach", "point-push"] {
+        let mut a = make(task, &serde_json::Value::Null).unwrap();
+        let mut b = make(task, &serde_json::Value::Null).unwrap();
+        let (ra, rb) = (rollout(a.as_mut(), 3, 50), rollout(b.as_mut(), 3, 50));
+        assert_eq!(ra, rb, "{task}: same seed, same episode");
+        let rc = rollout(a.as_mut(), 4, 50);
+        assert_ne!(ra, rc, "{task}: another seed, another episode");
+        rewards_follow_compute_reward(&ra, a.as_ref());
+        assert!(ra.last().unwrap().info.truncated);
+        let e = a.step(&[0.0, 0.0]).unwrap_err().to_string();
+        assert!(e.contains("horizon"), "{e}");
+    }
+}
+
+#[test]
+fn point_push_moves_the_puck_only_by_contact() {
+    let mut env = make("point-push", &serde_json::Value::Null).unwrap();
+    let o = env.reset(11).unwrap();
+    let puck = o.achieved_goal.clone();
+    // Moving away from the puck leaves it where it is.
+    let away = [-(puck[0]).signum(), -(puck[1]).signum()];
+    let s = env.step(&away).unwrap();
+    assert_eq!(s.obs.achieved_goal, puck);
+    // Driving into it pushes it.
+    let mut moved = false;
+    for _ in 0..40 {
+        let obs = env.step(&[0.0, 0.0]).unwrap().obs;
+        let d = [obs.observation[4], obs.observation[5]];
+        let n = (d[0] * d[0] + d[1] * d[1]).sqrt().max(1e-9);
+        let s = env.step(&[d[0] / n, d[1] / n]);
+        let Ok(s) = s else { break };
+        if s.obs.achieved_goal != puck {
+            moved = true;
+            break;
+        }
+    }
+    assert!(moved, "the puck never moved");
+}
+
+#[test]
+fn bad_actions_and_configs_are_clear_errors() {
+    let mut env = make("point-reach", &serde_json::Value::Null).unwrap();
+    let e = env.step(&[0.0, 0.0]).unwrap_err().to_string();
+    assert!(e.contains("before reset"), "{e}");
+    env.reset(0).unwrap();
+    let e = env.step(&[0.0]).unwrap_err().to_string();
+    assert!(e.contains("expected an action of 2 numbers, got 1"), "{e}");
+    let e = env.step(&[0.0, f64::NAN]).unwrap_err().to_string();
+    assert!(e.contains("action[1] is not finite"), "{e}");
+    let e = make("point-reach", &serde_json::json!({"horizon": 0}))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("horizon"), "{e}");
+    let e = make("point-reach", &serde_json::json!({"horizn": 5}))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("horizn"), "unknown config fields are named: {e}");
+    let e = make("no-such-task", &serde_json::Value::Null)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("unknown task") && e.contains("point-push"),
+        "{e}"
+    );
+}
+
+#[test]
+fn compute_reward_batches_and_distances() {
+    let env = make("point-reach", &serde_json::Value::Null).unwrap();
+    let s = env.spec();
+    let r = s.compute_rewards(&[0.0, 0.0, 1.0, 1.0], &[0.0, 0.01, 0.0, 0.0]);
+    assert_eq!(r, vec![0.0, -1.0]);
+    let rot = EnvSpec {
+        goal_distance: GoalDistance::RotationAngle,
+        success_threshold: 0.1,
+        goal_dim: 7,
+        ..s.clone()
+    };
+    let q = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    let neg = [5.0, 5.0, 5.0, -1.0, 0.0, 0.0, 0.0];
+    assert_eq!(
+        rot.distance(&q, &neg),
+        0.0,
+        "q and -q are the same rotation; position ignored"
+    );
+    let half = [0.0, 0.0, 0.0, 0.5f64.sqrt(), 0.5f64.sqrt(), 0.0, 0.0];
+    assert!((rot.distance(&q, &half) - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+}
+
+fn shadow(task: ShadowTask) -> ShadowEnv {
+    ShadowEnv::new(task, ShadowConfig::default()).unwrap()
+}
+
+#[test]
+fn shadow_block_rotate_is_deterministic_and_consistent() {
+    let mut a = shadow(ShadowTask::BlockRotate(RotateVariant::Xyz));
+    let mut b = shadow(ShadowTask::BlockRotate(RotateVariant::Xyz));
+    assert_eq!(
+        (
+            a.spec().observation_dim,
+            a.spec().action_dim,
+            a.spec().goal_dim,
+            a.spec().horizon
+        ),
+        (53, 20, 7, 99)
+    );
+    assert!((a.spec().dt_secs - 0.04).abs() < 1e-12);
+    let (ra, rb) = (rollout(&mut a, 5, 30), rollout(&mut b, 5, 30));
+    assert_eq!(
+        ra, rb,
+        "same seed, same trajectory (two scenes in one process)"
+    );
+    rewards_follow_compute_reward(&ra, &a);
+    let rc = rollout(&mut a, 6, 5);
+    assert_ne!(ra[..5], rc[..], "another seed, another episode");
+}
+
+#[test]
+fn the_block_stays_in_the_hand_at_the_neutral_pose() {
+    let mut env = shadow(ShadowTask::BlockRotate(RotateVariant::Xyz));
+    for seed in 0..3 {
+        let o = env.reset(seed).unwrap();
+        let start = o.achieved_goal.clone();
+        let mut last = None;
+        for _ in 0..99 {
+            last = Some(env.step(&[0.0; 20]).unwrap());
+        }
+        let end = last.unwrap().obs.achieved_goal;
+        let cfg = env.config();
+        let (dx, dy) = (end[0] - cfg.block_x, end[1] - cfg.block_y);
+        assert!(
+            (dx * dx + dy * dy).sqrt() < 0.03,
+            "seed {seed}: the block slid {:.3} m off the palm centre",
+            (dx * dx + dy * dy).sqrt()
+        );
+        assert!(
+            end[2] > cfg.palm_surface_z,
+            "seed {seed}: the block fell ({} m)",
+            end[2]
+        );
+        assert!(
+            (end[2] - start[2]).abs() < 0.01,
+            "seed {seed}: start {start:?} end {end:?}"
+        );
+    }
+}
+
+#[test]
+fn coupled_joints_get_their_leaders_targets() {
+    let mut env = shadow(ShadowTask::Reach);
+    env.reset(0).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let a: Vec<f64> = (0..20).map(|_| rng.random_range(-1.0..1.0)).collect();
+    env.step(&a).unwrap();
+    let names = dexlfd_retarget::shadow::JOINT_NAMES;
+    let t = env.joint_targets();
+    for (j, leader) in dexlfd_retarget::shadow::COUPLED {
+        let (ij, il) = (
+            names.iter().position(|n| *n == j).unwrap(),
+            names.iter().position(|n| *n == leader).unwrap(),
+        );
+        assert_eq!(t[ij], t[il], "{j} follows {leader}");
+    }
+    // Joint-target control: 24 targets in, the equivalent action out, and back again.
+    let mut targets = env.action_to_targets(&a);
+    targets[5] = 0.3; // FFJ1 differs from FFJ2: overridden by the coupling
+    let (used, action) = env.targets_to_action(&targets).unwrap();
+    assert_eq!(used[5], used[4]);
+    for (x, y) in env.action_to_targets(&action).iter().zip(&used) {
+        assert!((x - y).abs() < 1e-12);
+    }
+    let (step, _) = env.step_joint_targets(&used).unwrap();
+    assert_eq!(step.obs.observation.len(), 55);
+    let e = env.step_joint_targets(&[0.0; 20]).unwrap_err().to_string();
+    assert!(e.contains("expected 24 joint targets"), "{e}");
+    let mut nan = used.clone();
+    nan[3] = f64::NAN;
+    assert!(env
+        .step_joint_targets(&nan)
+        .unwrap_err()
+        .to_string()
+        .contains("not finite"));
+}
+
+#[test]
+fn shadow_reach_goals_are_reachable_fingertip_positions() {
+    let mut env = shadow(ShadowTask::Reach);
+    let o = env.reset(2).unwrap();
+    assert_eq!(o.desired_goal.len(), 15);
+    let d = env.spec().distance(&o.achieved_goal, &o.desired_goal);
+    assert!(
+        d > env.spec().success_threshold,
+        "a fresh goal is not already reached"
+    );
+    let steps = rollout(&mut env, 2, 10);
+    rewards_follow_compute_reward(&steps, &env);
+}
+
+#[test]
+fn rendering_gives_a_non_blank_image() {
+    let mut env = shadow(ShadowTask::BlockRotate(RotateVariant::Z));
+    env.reset(0).unwrap();
+    let img = env.render(160, 120).unwrap();
+    assert_eq!(img.rgb.len(), 160 * 120 * 3);
+    let mean = img.rgb.iter().map(|&v| v as f64).sum::<f64>() / img.rgb.len() as f64;
+    let var = img
+        .rgb
+        .iter()
+        .map(|&v| (v as f64 - mean).powi(2))
+        .sum::<f64>()
+        / img.rgb.len() as f64;
+    assert!(var > 100.0, "the image is flat (variance {var})");
+}
+
+#[test]
+fn gym_fetch_reach_round_trip_and_relabelled_rewards() {
+    let mut env = gym::GymEnv::new("FetchReach-v4").unwrap();
+    assert_eq!(
+        (
+            env.spec().observation_dim,
+            env.spec().action_dim,
+            env.spec().goal_dim,
+            env.spec().horizon
+        ),
+        (10, 4, 3, 50)
+    );
+    let ra = rollout(&mut env, 9, 20);
+    let rb = rollout(&mut env, 9, 20);
+    assert_eq!(ra, rb, "seeded resets are deterministic");
+    rewards_follow_compute_reward(&ra, &env);
+    // HER: goals relabelled with achieved goals of later steps; ours == the env's own.
+    let ag: Vec<Vec<f64>> = ra.iter().map(|s| s.obs.achieved_goal.clone()).collect();
+    let relabelled: Vec<Vec<f64>> = (0..ag.len())
+        .map(|t| ag[(t + 3).min(ag.len() - 1)].clone())
+        .collect();
+    let theirs = env.env_compute_reward(&ag, &relabelled).unwrap();
+    let ours: Vec<f64> = ag
+        .iter()
+        .zip(&relabelled)
+        .map(|(a, g)| env.compute_reward(a, g))
+        .collect();
+    assert_eq!(ours, theirs);
+    assert!(
+        ours.contains(&0.0) && ours.contains(&-1.0),
+        "both outcomes exercised: {ours:?}"
+    );
+}
+
+#[test]
+fn gym_hand_block_rotate_rewards_match_the_env() {
+    let mut env = gym::GymEnv::new("HandManipulateBlockRotateXYZ-v1").unwrap();
+    assert_eq!(env.spec().goal_dim, 7);
+    let steps = rollout(&mut env, 1, 10);
+    rewards_follow_compute_reward(&steps, &env);
+    let ag: Vec<Vec<f64>> = steps.iter().map(|s| s.obs.achieved_goal.clone()).collect();
+    let mut desired: Vec<Vec<f64>> = ag.iter().rev().cloned().collect();
+    desired[0] = ag[0].clone();
+    let theirs = env.env_compute_reward(&ag, &desired).unwrap();
+    let ours: Vec<f64> = ag
+        .iter()
+        .zip(&desired)
+        .map(|(a, g)| env.compute_reward(a, g))
+        .collect();
+    assert_eq!(ours, theirs);
+}

@@ -1,0 +1,107 @@
+//! Env worker processes: same episodes as in-process envs, crash and hang handling.
+
+use std::time::Duration;
+
+use dexlfd_sim::worker::{WorkerCommand, WorkerPool};
+use dexlfd_sim::*;
+
+fn cmd() -> WorkerCommand {
+    WorkerCommand {
+        program: env!("CARGO_BIN_EXE_dexlfd-env-worker").into(),
+        args: vec![],
+    }
+}
+
+fn actions(k: usize, n: usize, dim: usize) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|w| {
+            (0..dim)
+                .map(|d| ((k * 7 + w * 3 + d) as f64 * 0.37).sin())
+                .collect()
+        })
+        .collect()
+}
+
+fn same_as_in_process(task: &str, steps: usize) {
+    let mut pool = WorkerPool::spawn(cmd(), task, &serde_json::Value::Null, 2).unwrap();
+    let mut local: Vec<Box<dyn GoalEnv>> = (0..2)
+        .map(|_| make(task, &serde_json::Value::Null).unwrap())
+        .collect();
+    let seeds = [21, 22];
+    let obs = pool.reset(&seeds).unwrap();
+    for (i, o) in obs.iter().enumerate() {
+        assert_eq!(
+            *o,
+            local[i].reset(seeds[i]).unwrap(),
+            "{task}: reset of worker {i}"
+        );
+    }
+    let dim = pool.spec().action_dim;
+    for k in 0..steps {
+        let a = actions(k, 2, dim);
+        let got = pool.step(&a).unwrap();
+        for i in 0..2 {
+            assert_eq!(
+                got[i],
+                local[i].step(&a[i]).unwrap(),
+                "{task}: step {k} of worker {i}"
+            );
+        }
+    }
+}
+
+#[test]
+fn workers_give_the_same_episodes_as_in_process_envs() {
+    same_as_in_process("point-push", 30);
+    same_as_in_process("shadow-block-rotate-z", 10);
+}
+
+#[test]
+fn a_killed_worker_is_reported_and_restarted() {
+    let mut pool = WorkerPool::spawn(cmd(), "point-reach", &serde_json::Value::Null, 2).unwrap();
+    pool.reset(&[1, 2]).unwrap();
+    let before = pool.pids();
+    unsafe { libc::kill(before[0] as i32, libc::SIGKILL) };
+    std::thread::sleep(Duration::from_millis(50));
+    let e = pool.step(&actions(0, 2, 2)).unwrap_err();
+    let msg = e.to_string();
+    assert!(matches!(e, SimError::Worker { worker: 0, .. }), "{msg}");
+    assert!(msg.contains("exited"), "{msg}");
+    assert_eq!(pool.restarts, 1);
+    assert_ne!(pool.pids()[0], before[0], "a new process");
+    assert_eq!(pool.pids()[1], before[1], "the other worker kept");
+    // The pool goes on after a reset.
+    pool.reset(&[3, 4]).unwrap();
+    pool.step(&actions(1, 2, 2)).unwrap();
+}
+
+#[test]
+fn a_hung_worker_times_out_instead_of_hanging() {
+    let mut pool = WorkerPool::spawn(cmd(), "point-reach", &serde_json::Value::Null, 2).unwrap();
+    pool.reset(&[1, 2]).unwrap();
+    pool.timeout = Duration::from_millis(500);
+    let pid = pool.pids()[1];
+    unsafe { libc::kill(pid as i32, libc::SIGSTOP) };
+    let t0 = std::time::Instant::now();
+    let e = pool.step(&actions(0, 2, 2)).unwrap_err().to_string();
+    assert!(t0.elapsed() < Duration::from_secs(30));
+    assert!(e.contains("no answer to step"), "{e}");
+    assert_eq!(pool.restarts, 1);
+    pool.reset(&[5, 6]).unwrap();
+}
+
+#[test]
+fn env_errors_come_back_without_a_restart() {
+    let mut pool = WorkerPool::spawn(cmd(), "point-reach", &serde_json::Value::Null, 1).unwrap();
+    pool.reset(&[1]).unwrap();
+    let e = pool.step(&[vec![0.0, f64::NAN]]).unwrap_err().to_string();
+    assert!(e.contains("action[1] is not finite"), "{e}");
+    let e = pool.step(&[vec![0.0]]).unwrap_err().to_string();
+    assert!(e.contains("expected an action of 2 numbers, got 1"), "{e}");
+    assert_eq!(pool.restarts, 0);
+    let bad = WorkerPool::spawn(cmd(), "no-such-task", &serde_json::Value::Null, 1)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(bad.contains("unknown task"), "{bad}");
+}

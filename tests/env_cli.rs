@@ -1,0 +1,120 @@
+//! End-to-end: `dexlfd env check|render|list` and `dexlfd bench env`.
+
+use std::process::{Command, Output};
+
+fn dexlfd(args: &[&str], data: &std::path::Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .args(args)
+        .env("DEXLFD_DATA_DIR", data)
+        .output()
+        .expect("the dexlfd binary runs")
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&o.stdout)))
+}
+
+#[test]
+fn env_check_reports_rate_determinism_and_spec() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (task, obs) in [("point-push", 8), ("shadow-block-rotate-z", 53)] {
+        let v = json(&dexlfd(
+            &["env", "check", "--task", task, "--episodes", "1", "--json"],
+            tmp.path(),
+        ));
+        for key in ["task", "steps_per_sec", "deterministic", "spec"] {
+            assert!(v.get(key).is_some(), "{task}: no {key} in {v}");
+        }
+        assert_eq!(v["task"], task);
+        assert_eq!(v["deterministic"], true);
+        assert!(v["steps_per_sec"].as_f64().unwrap() > 10.0);
+        assert_eq!(v["spec"]["observation_dim"], obs);
+        assert!(
+            v["checks"].as_array().unwrap().iter().all(|c| c[1] == true),
+            "{v}"
+        );
+    }
+}
+
+#[test]
+fn env_render_writes_a_png() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("frame.png");
+    let o = dexlfd(
+        &[
+            "env",
+            "render",
+            "--task",
+            "shadow-block-rotate-xyz",
+            "--out",
+            out.to_str().unwrap(),
+            "--width",
+            "200",
+            "--height",
+            "150",
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let bytes = std::fs::read(&out).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+}
+
+#[test]
+fn bad_tasks_and_configs_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = dexlfd(&["env", "check", "--task", "nope"], tmp.path());
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("unknown task 'nope'") && e.contains("shadow-block-rotate-xyz"),
+        "{e}"
+    );
+    let o = dexlfd(
+        &[
+            "env",
+            "check",
+            "--task",
+            "point-reach",
+            "--config",
+            "{\"threshold\": -1}",
+        ],
+        tmp.path(),
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("threshold"));
+    let o = dexlfd(
+        &[
+            "env",
+            "check",
+            "--task",
+            "point-reach",
+            "--config",
+            "not json",
+        ],
+        tmp.path(),
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--config is not JSON"));
+    let list = String::from_utf8_lossy(&dexlfd(&["env", "list"], tmp.path()).stdout).into_owned();
+    assert!(list.contains("point-push") && list.contains("gym:<id>"));
+}
+
+#[test]
+fn bench_env_runs_through_workers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let v = json(&dexlfd(
+        &[
+            "bench",
+            "env",
+            "--task",
+            "point-push",
+            "--steps",
+            "200",
+            "--json",
+        ],
+        tmp.path(),
+    ));
+    assert!(v["dexlfd_steps_per_sec"].as_f64().unwrap() > 0.0);
+    assert!(v["workers_2_steps_per_sec"].as_f64().unwrap() > 0.0);
+}
