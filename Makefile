@@ -58,6 +58,9 @@ demo: build
 
 bench: build
 	$(CARGO) bench --workspace
+	target/release/dexlfd bench retarget
+	target/release/dexlfd bench env --task shadow-block-rotate-xyz
+	target/release/dexlfd bench env --task gym:FetchPush-v4
 
 check-deps:
 	bash scripts/check-deps.sh

@@ -131,3 +131,22 @@ fn a_venv_without_the_packages_says_to_run_make_setup() {
         "{err}"
     );
 }
+
+#[test]
+fn the_binary_finds_the_venv_from_any_directory() {
+    // No venv variables, and a working directory outside the checkout: the binary finds the
+    // checkout's .venv through its own location (or the build-time fallback).
+    let elsewhere = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .args(["doctor", "--json"])
+        .current_dir(elsewhere.path())
+        .env_remove("DEXLFD_VENV")
+        .env_remove("VIRTUAL_ENV")
+        .env("DEXLFD_DATA_DIR", elsewhere.path())
+        .output()
+        .unwrap();
+    let v = json(&out);
+    let venv = std::path::Path::new(v["venv"].as_str().unwrap()).canonicalize().unwrap();
+    let ours = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv").canonicalize().unwrap();
+    assert_eq!(venv, ours);
+}
