@@ -146,7 +146,12 @@ fn the_binary_finds_the_venv_from_any_directory() {
         .output()
         .unwrap();
     let v = json(&out);
-    let venv = std::path::Path::new(v["venv"].as_str().unwrap()).canonicalize().unwrap();
-    let ours = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv").canonicalize().unwrap();
+    let venv = std::path::Path::new(v["venv"].as_str().unwrap())
+        .canonicalize()
+        .unwrap();
+    let ours = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join(".venv")
+        .canonicalize()
+        .unwrap();
     assert_eq!(venv, ours);
 }

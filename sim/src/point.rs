@@ -32,6 +32,9 @@ pub struct PointConfig {
     pub puck_range: f64,
     /// point-push: centre distance at which the point touches the puck.
     pub contact_distance: f64,
+    /// point-push: once touched, the puck sticks to the point and moves with it (a magnetic
+    /// gripper): an easier, two-stage task (reach the puck, carry it to the goal).
+    pub grip: bool,
 }
 
 impl Default for PointConfig {
@@ -43,6 +46,7 @@ impl Default for PointConfig {
             goal_range: 0.8,
             puck_range: 0.4,
             contact_distance: 0.1,
+            grip: false,
         }
     }
 }
@@ -64,6 +68,7 @@ pub struct PointEnv {
     puck: [f64; 2],
     goal: [f64; 2],
     last_action: [f64; 2],
+    gripped: bool,
     t: usize,
     started: bool,
 }
@@ -111,6 +116,7 @@ impl PointEnv {
             puck: [0.0; 2],
             goal: [0.0; 2],
             last_action: [0.0; 2],
+            gripped: false,
             t: 0,
             started: false,
         })
@@ -162,6 +168,7 @@ impl GoalEnv for PointEnv {
         let r = self.cfg.goal_range;
         self.agent = [0.0; 2];
         self.last_action = [0.0; 2];
+        self.gripped = false;
         self.t = 0;
         self.started = true;
         match self.task {
@@ -206,7 +213,19 @@ impl GoalEnv for PointEnv {
             (self.agent[0] + s * a[0]).clamp(-1.0, 1.0),
             (self.agent[1] + s * a[1]).clamp(-1.0, 1.0),
         ];
-        if self.task == PointTask::Push {
+        if self.task == PointTask::Push && self.cfg.grip {
+            if self.gripped || dist(self.puck, new_agent) < self.cfg.contact_distance {
+                if !self.gripped {
+                    self.gripped = true;
+                }
+                let (dx, dy) = (new_agent[0] - self.agent[0], new_agent[1] - self.agent[1]);
+                self.puck = [
+                    (self.puck[0] + dx).clamp(-1.0, 1.0),
+                    (self.puck[1] + dy).clamp(-1.0, 1.0),
+                ];
+            }
+            self.agent = new_agent;
+        } else if self.task == PointTask::Push {
             // Sweep the move in small pieces so a fast point cannot jump over the puck.
             let pieces = 4;
             let mut p = self.agent;

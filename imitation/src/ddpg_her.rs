@@ -1,0 +1,87 @@
+//! DDPG + HER, the baseline (OpenAI baselines' `her` defaults; thesis section 3.2.1).
+//!
+//! Per update: a batch of HER-relabelled transitions (`future`, k = 4) from the agent's replay;
+//! critic regression on `y = r + gamma Q'(o', g, pi'(o', g))`, clipped to
+//! `[-1/(1-gamma), 0]` (the return range of -1/0 rewards; no terminal states: goal tasks run to
+//! the horizon); actor loss `-mean Q(o, g, pi(o, g)) + action_l2 mean((pi/max_u)^2)`. Target
+//! networks are Polyak-averaged once per cycle (by the trainer).
+
+use burn::prelude::*;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Agent, DdpgParams};
+use crate::nets::values;
+use crate::replay::{Batch, HerSampler, ReplayBuffer};
+
+/// DDPG + HER settings: the shared DDPG parameters (every default from baselines).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub ddpg: DdpgParams,
+}
+
+/// Losses of one update, for the metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct UpdateStats {
+    pub critic_loss: f64,
+    pub actor_loss: f64,
+    pub mean_q: f64,
+    /// DDPGfD: the behaviour-cloning loss and the fraction of demo samples passing the Q-filter.
+    pub bc_loss: f64,
+    pub q_filter_pass: f64,
+    /// GAIL: the discriminator loss.
+    pub disc_loss: f64,
+}
+
+/// The Bellman target `y = r + gamma Q'(o', g, pi'(o', g))`, clipped to the return range;
+/// no gradient flows through it.
+pub fn bellman_target(agent: &Agent, batch: &Batch, rewards: Tensor<2>) -> Tensor<2> {
+    let next = agent.inputs(&batch.next_obs, &batch.goals);
+    let next_action = agent.policy(&agent.actor_target, next.clone());
+    let next_q = agent.q(&agent.critic_target, next, next_action).detach();
+    let (lo, hi) = agent.clip_range();
+    (rewards + next_q * agent.gamma).clamp(lo, hi).detach()
+}
+
+/// One DDPG + HER update on a sampled batch.
+pub fn update(agent: &mut Agent, batch: &Batch) -> UpdateStats {
+    let y = bellman_target(agent, batch, agent.column(&batch.rewards));
+    let inputs = agent.inputs(&batch.obs, &batch.goals);
+    let q = agent.q(
+        &agent.critic,
+        inputs.clone(),
+        agent.action_tensor(&batch.actions),
+    );
+    let critic_loss = (q.clone() - y).powf_scalar(2.0).mean();
+    let stats_critic = values(critic_loss.clone().detach().reshape([1, 1]))[0] as f64;
+    let mean_q = values(q.detach().mean().reshape([1, 1]))[0] as f64;
+    agent.step_critic(critic_loss);
+
+    let pi = agent.policy(&agent.actor, inputs.clone());
+    let q_pi = agent.q(&agent.critic, inputs, pi.clone());
+    let actor_loss =
+        q_pi.mean().neg() + (pi / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
+    let stats_actor = values(actor_loss.clone().detach().reshape([1, 1]))[0] as f64;
+    agent.step_actor(actor_loss);
+    UpdateStats {
+        critic_loss: stats_critic,
+        actor_loss: stats_actor,
+        mean_q,
+        ..Default::default()
+    }
+}
+
+/// Samples a batch from the agent's replay with HER.
+pub fn sample(
+    agent: &Agent,
+    replay: &ReplayBuffer,
+    n: usize,
+    compute_reward: &dyn Fn(&[f64], &[f64]) -> f64,
+    rng: &mut impl Rng,
+) -> Batch {
+    HerSampler {
+        replay_k: agent.params.replay_k,
+    }
+    .sample(replay.episodes(), n, compute_reward, rng)
+}

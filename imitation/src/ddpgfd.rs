@@ -1,0 +1,122 @@
+//! DDPGfD + HER (Nair et al. 2018, "Overcoming exploration in reinforcement learning with
+//! demonstrations"; the `bc_loss` path of OpenAI baselines' her; thesis 4.1.2).
+//!
+//! The diff from `ddpg_her.rs`: a second, fixed demo buffer, also sampled with HER; each batch
+//! is `batch - demo_batch` agent samples plus `demo_batch` demo samples (`demo_batch =
+//! round(alpha * batch)`); the actor loss becomes
+//! `lambda1 * (-mean Q + action_l2 term) + lambda2 * BC`, with BC the summed squared error
+//! between `pi(o, g)` and the demo action over the demo samples where the critic prefers the
+//! demo action (`Q(o, g, a_demo) > Q(o, g, pi(o, g))`, the Q-filter). The critic target is
+//! DDPG's, computed on the whole mixed batch.
+
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Agent, DdpgParams};
+use crate::ddpg_her::{bellman_target, UpdateStats};
+use crate::nets::{tensor2, values};
+use crate::replay::Batch;
+
+/// DDPGfD settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Config {
+    pub ddpg: DdpgParams,
+    /// Fraction of each batch drawn from the demonstrations (thesis: 0.3; 0.5 for teleop).
+    pub expert_ratio: f64,
+    /// Weight of the RL part of the actor loss (reference: 0.001).
+    pub lambda1: f64,
+    /// Weight of the BC part; `None` gives `1 / demo_batch` (reference).
+    pub lambda2: Option<f64>,
+    /// Apply BC only where the critic prefers the demo action.
+    pub q_filter: bool,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            ddpg: DdpgParams::default(),
+            expert_ratio: 0.3,
+            lambda1: 0.001,
+            lambda2: None,
+            q_filter: true,
+        }
+    }
+}
+
+/// Demo samples in a batch of `batch` for this ratio.
+pub fn demo_batch_size(batch: usize, ratio: f64) -> usize {
+    ((batch as f64 * ratio).round() as usize).min(batch)
+}
+
+/// The Q-filter mask (1 where `q_demo > q_pi`) for the demo rows.
+pub fn q_filter_mask(q_demo: &[f32], q_pi: &[f32]) -> Vec<f32> {
+    q_demo
+        .iter()
+        .zip(q_pi)
+        .map(|(d, p)| if d > p { 1.0 } else { 0.0 })
+        .collect()
+}
+
+/// One update on `agent_batch` rows followed by `demo` rows (the batches are concatenated).
+pub fn update(agent: &mut Agent, cfg: &Config, agent_batch: Batch, demo: Batch) -> UpdateStats {
+    let n_demo = demo.n;
+    let mut batch = agent_batch;
+    batch.extend(demo);
+    let n = batch.n;
+
+    // Critic: the DDPG target on the whole batch.
+    let y = bellman_target(agent, &batch, agent.column(&batch.rewards));
+    let inputs = agent.inputs(&batch.obs, &batch.goals);
+    let actions = agent.action_tensor(&batch.actions);
+    let q = agent.q(&agent.critic, inputs.clone(), actions.clone());
+    let critic_loss = (q.clone() - y).powf_scalar(2.0).mean();
+    let stats_critic = values(critic_loss.clone().detach().reshape([1, 1]))[0] as f64;
+    let mean_q = values(q.detach().mean().reshape([1, 1]))[0] as f64;
+    agent.step_critic(critic_loss);
+
+    // Actor: RL term on every row, behaviour cloning on the demo rows that pass the Q-filter.
+    let pi = agent.policy(&agent.actor, inputs.clone());
+    let q_pi = agent.q(&agent.critic, inputs.clone(), pi.clone());
+    let rl = q_pi.clone().mean().neg()
+        + (pi.clone() / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
+    let first = n - n_demo;
+    let pi_demo = pi.slice([first..n, 0..agent.action_dim]);
+    let a_demo = actions.slice([first..n, 0..agent.action_dim]);
+    let mask = if cfg.q_filter && n_demo > 0 {
+        let q_demo = values(q_target_free(
+            agent,
+            inputs.clone().slice([first..n, 0..inputs.dims()[1]]),
+            a_demo.clone(),
+        ));
+        let q_pi_demo = values(q_pi.slice([first..n, 0..1]).detach());
+        q_filter_mask(&q_demo, &q_pi_demo)
+    } else {
+        vec![1.0; n_demo]
+    };
+    let pass = if n_demo > 0 {
+        mask.iter().sum::<f32>() as f64 / n_demo as f64
+    } else {
+        0.0
+    };
+    let lambda2 = cfg.lambda2.unwrap_or(1.0 / n_demo.max(1) as f64);
+    let mask_t = tensor2(mask, n_demo, 1, &agent.device);
+    let bc = ((pi_demo - a_demo).powf_scalar(2.0) * mask_t).sum();
+    let bc_value = values(bc.clone().detach().reshape([1, 1]))[0] as f64;
+    let actor_loss = rl * cfg.lambda1 + bc * lambda2;
+    let stats_actor = values(actor_loss.clone().detach().reshape([1, 1]))[0] as f64;
+    agent.step_actor(actor_loss);
+    UpdateStats {
+        critic_loss: stats_critic,
+        actor_loss: stats_actor,
+        mean_q,
+        bc_loss: bc_value,
+        q_filter_pass: pass,
+        disc_loss: 0.0,
+    }
+}
+
+/// The online critic's value of given actions, without gradient.
+fn q_target_free(agent: &Agent, inputs: Tensor<2>, actions: Tensor<2>) -> Tensor<2> {
+    agent.q(&agent.critic, inputs, actions).detach()
+}

@@ -1,0 +1,124 @@
+//! Multilayer perceptrons on burn (Flex CPU backend, autodiff), and their parameters as plain
+//! vectors for checkpoints and reference checks.
+
+use burn::module::Param;
+use burn::nn::{Linear, LinearConfig};
+use burn::prelude::*;
+use burn::tensor::TensorData;
+use serde::{Deserialize, Serialize};
+
+/// The device every network of a trainer lives on: Flex (pure-Rust CPU, one thread) with
+/// autodiff.
+pub fn device() -> Device {
+    Device::flex().autodiff()
+}
+
+/// A row-major `[rows, cols]` f32 tensor on `device`.
+pub fn tensor2(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
+    Tensor::from_data(TensorData::new(values, [rows, cols]), device)
+}
+
+/// The values of a tensor, row-major.
+pub fn values(t: Tensor<2>) -> Vec<f32> {
+    t.into_data().try_to_vec::<f32>().unwrap_or_default()
+}
+
+/// ReLU hidden layers, linear output.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    pub layers: Vec<Linear>,
+}
+
+/// One layer's parameters: weight `[d_in, d_out]` row-major, bias `[d_out]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LayerParams {
+    pub d_in: usize,
+    pub d_out: usize,
+    pub weight: Vec<f32>,
+    pub bias: Vec<f32>,
+}
+
+impl Mlp {
+    /// Layers of the given sizes (`[input, hidden..., output]`), burn's default initialisation.
+    pub fn new(sizes: &[usize], device: &Device) -> Self {
+        Mlp {
+            layers: sizes
+                .windows(2)
+                .map(|w| LinearConfig::new(w[0], w[1]).init(device))
+                .collect(),
+        }
+    }
+
+    pub fn forward(&self, mut x: Tensor<2>) -> Tensor<2> {
+        let n = self.layers.len();
+        for (i, l) in self.layers.iter().enumerate() {
+            x = l.forward(x);
+            if i + 1 < n {
+                x = burn::tensor::activation::relu(x);
+            }
+        }
+        x
+    }
+
+    /// `polyak * self + (1 - polyak) * online`, layer by layer (target networks).
+    pub fn polyak(&self, online: &Mlp, polyak: f64) -> Mlp {
+        let mix = |t: Tensor<2>, o: Tensor<2>| (t * polyak + o * (1.0 - polyak)).detach();
+        let mix1 = |t: Tensor<1>, o: Tensor<1>| (t * polyak + o * (1.0 - polyak)).detach();
+        Mlp {
+            layers: self
+                .layers
+                .iter()
+                .zip(&online.layers)
+                .map(|(t, o)| Linear {
+                    weight: Param::from_tensor(mix(t.weight.val(), o.weight.val())),
+                    bias: t
+                        .bias
+                        .as_ref()
+                        .zip(o.bias.as_ref())
+                        .map(|(tb, ob)| Param::from_tensor(mix1(tb.val(), ob.val()))),
+                })
+                .collect(),
+        }
+    }
+
+    /// A detached copy (for target networks).
+    pub fn copy(&self) -> Mlp {
+        self.polyak(self, 1.0)
+    }
+
+    /// The parameters as plain vectors.
+    pub fn params(&self) -> Vec<LayerParams> {
+        self.layers
+            .iter()
+            .map(|l| {
+                let [d_in, d_out] = l.weight.val().dims();
+                LayerParams {
+                    d_in,
+                    d_out,
+                    weight: values(l.weight.val()),
+                    bias: l
+                        .bias
+                        .as_ref()
+                        .map(|b| b.val().into_data().try_to_vec::<f32>().unwrap_or_default())
+                        .unwrap_or_else(|| vec![0.0; d_out]),
+                }
+            })
+            .collect()
+    }
+
+    /// A network with exactly these parameters.
+    pub fn from_params(params: &[LayerParams], device: &Device) -> Mlp {
+        Mlp {
+            layers: params
+                .iter()
+                .map(|p| Linear {
+                    weight: Param::from_tensor(tensor2(p.weight.clone(), p.d_in, p.d_out, device)),
+                    bias: Some(Param::from_tensor(Tensor::from_data(
+                        TensorData::new(p.bias.clone(), [p.d_out]),
+                        device,
+                    ))),
+                })
+                .collect(),
+        }
+    }
+}

@@ -1,0 +1,234 @@
+//! Episodic replay storage and the HER sampler.
+//!
+//! HER is a sampler, not an algorithm: [`HerSampler::sample`] draws transitions from whole
+//! episodes and relabels goals with the `future` strategy, computing rewards with a pure
+//! `compute_reward(achieved, desired)` — never an environment handle.
+
+use std::collections::VecDeque;
+
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// One stored episode of `T` transitions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeData {
+    pub obs_dim: usize,
+    pub goal_dim: usize,
+    pub action_dim: usize,
+    /// (T + 1) x obs_dim.
+    pub obs: Vec<f64>,
+    /// (T + 1) x goal_dim.
+    pub achieved: Vec<f64>,
+    /// T x goal_dim: the goal when each action was taken.
+    pub goals: Vec<f64>,
+    /// T x action_dim.
+    pub actions: Vec<f64>,
+    /// Sum of the environment rewards.
+    pub return_: f64,
+    /// Success at the final step.
+    pub success: bool,
+}
+
+impl EpisodeData {
+    /// Transitions in the episode.
+    pub fn len(&self) -> usize {
+        self.actions.len() / self.action_dim.max(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    pub fn obs_at(&self, t: usize) -> &[f64] {
+        &self.obs[t * self.obs_dim..(t + 1) * self.obs_dim]
+    }
+
+    pub fn achieved_at(&self, t: usize) -> &[f64] {
+        &self.achieved[t * self.goal_dim..(t + 1) * self.goal_dim]
+    }
+
+    pub fn goal_at(&self, t: usize) -> &[f64] {
+        &self.goals[t * self.goal_dim..(t + 1) * self.goal_dim]
+    }
+
+    pub fn action_at(&self, t: usize) -> &[f64] {
+        &self.actions[t * self.action_dim..(t + 1) * self.action_dim]
+    }
+
+    /// The initial achieved goal and the desired goal: the episode's goal pair
+    /// `(g_init, g_o)` (Goal-SGAIL).
+    pub fn goal_pair(&self) -> (&[f64], &[f64]) {
+        (
+            self.achieved_at(0),
+            self.goal_at(self.len().saturating_sub(1)),
+        )
+    }
+
+    /// From a dataset episode's arrays.
+    pub fn from_arrays(a: &dexlfd_datasets::EpisodeArrays) -> Self {
+        EpisodeData {
+            obs_dim: a.obs_dim,
+            goal_dim: a.goal_dim,
+            action_dim: a.action_dim,
+            obs: a.observations.clone(),
+            achieved: a.achieved_goals.clone(),
+            goals: a.desired_goals.clone(),
+            actions: a.actions.clone(),
+            return_: a.rewards.iter().sum(),
+            success: a.success,
+        }
+    }
+}
+
+/// FIFO store of whole episodes, bounded by a number of transitions.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+pub struct ReplayBuffer {
+    pub capacity_transitions: usize,
+    episodes: VecDeque<EpisodeData>,
+    transitions: usize,
+}
+
+impl ReplayBuffer {
+    pub fn new(capacity_transitions: usize) -> Self {
+        ReplayBuffer {
+            capacity_transitions,
+            episodes: VecDeque::new(),
+            transitions: 0,
+        }
+    }
+
+    /// Adds an episode, dropping the oldest ones past the capacity.
+    pub fn push(&mut self, e: EpisodeData) {
+        self.transitions += e.len();
+        self.episodes.push_back(e);
+        while self.transitions > self.capacity_transitions && self.episodes.len() > 1 {
+            if let Some(old) = self.episodes.pop_front() {
+                self.transitions -= old.len();
+            }
+        }
+    }
+
+    pub fn episodes(&self) -> &VecDeque<EpisodeData> {
+        &self.episodes
+    }
+
+    pub fn len_episodes(&self) -> usize {
+        self.episodes.len()
+    }
+
+    pub fn len_transitions(&self) -> usize {
+        self.transitions
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.episodes.is_empty()
+    }
+
+    /// Drops the oldest episode.
+    pub fn pop_oldest(&mut self) -> Option<EpisodeData> {
+        let e = self.episodes.pop_front()?;
+        self.transitions -= e.len();
+        Some(e)
+    }
+
+    /// Replaces the episode at `i`.
+    pub fn replace(&mut self, i: usize, e: EpisodeData) {
+        if let Some(slot) = self.episodes.get_mut(i) {
+            self.transitions = self.transitions - slot.len() + e.len();
+            *slot = e;
+        }
+    }
+}
+
+/// A batch of transitions, row-major.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Batch {
+    pub n: usize,
+    pub obs_dim: usize,
+    pub goal_dim: usize,
+    pub action_dim: usize,
+    pub obs: Vec<f64>,
+    pub next_obs: Vec<f64>,
+    pub goals: Vec<f64>,
+    pub actions: Vec<f64>,
+    /// Achieved goal after the transition.
+    pub next_achieved: Vec<f64>,
+    /// `compute_reward(next_achieved, goal)`.
+    pub rewards: Vec<f64>,
+    /// For each row: (episode index, t, index of the achieved goal used as goal, if relabelled).
+    pub sources: Vec<(usize, usize, Option<usize>)>,
+}
+
+impl Batch {
+    /// Rows of `other` appended after these.
+    pub fn extend(&mut self, other: Batch) {
+        self.n += other.n;
+        self.obs.extend(other.obs);
+        self.next_obs.extend(other.next_obs);
+        self.goals.extend(other.goals);
+        self.actions.extend(other.actions);
+        self.next_achieved.extend(other.next_achieved);
+        self.rewards.extend(other.rewards);
+        self.sources.extend(other.sources);
+    }
+}
+
+/// Hindsight experience replay with the `future` strategy.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HerSampler {
+    /// Relabelled goals per original one: a goal is relabelled with probability
+    /// `1 - 1 / (1 + replay_k)` (0.8 for k = 4).
+    pub replay_k: usize,
+}
+
+impl HerSampler {
+    pub fn relabel_probability(&self) -> f64 {
+        1.0 - 1.0 / (1.0 + self.replay_k as f64)
+    }
+
+    /// `n` transitions: an episode uniformly, a step `t` uniformly; with the relabel probability
+    /// the goal becomes the achieved goal at `t + 1 + floor(U * (T - t))` capped at `T` (a step
+    /// at or after the transition's next state, in the same episode).
+    pub fn sample(
+        &self,
+        episodes: &VecDeque<EpisodeData>,
+        n: usize,
+        compute_reward: &dyn Fn(&[f64], &[f64]) -> f64,
+        rng: &mut impl Rng,
+    ) -> Batch {
+        let Some(first) = episodes.front() else {
+            return Batch::default();
+        };
+        let (od, gd, ad) = (first.obs_dim, first.goal_dim, first.action_dim);
+        let mut b = Batch {
+            n,
+            obs_dim: od,
+            goal_dim: gd,
+            action_dim: ad,
+            ..Default::default()
+        };
+        let p = self.relabel_probability();
+        for _ in 0..n {
+            let ei = rng.random_range(0..episodes.len());
+            let e = &episodes[ei];
+            let big_t = e.len();
+            let t = rng.random_range(0..big_t);
+            let relabel = rng.random::<f64>() < p;
+            let (goal, source) = if relabel {
+                let offset = (rng.random::<f64>() * (big_t - t) as f64) as usize;
+                let ft = (t + 1 + offset).min(big_t);
+                (e.achieved_at(ft), Some(ft))
+            } else {
+                (e.goal_at(t), None)
+            };
+            b.obs.extend_from_slice(e.obs_at(t));
+            b.next_obs.extend_from_slice(e.obs_at(t + 1));
+            b.goals.extend_from_slice(goal);
+            b.actions.extend_from_slice(e.action_at(t));
+            b.next_achieved.extend_from_slice(e.achieved_at(t + 1));
+            b.rewards.push(compute_reward(e.achieved_at(t + 1), goal));
+            b.sources.push((ei, t, source));
+        }
+        b
+    }
+}

@@ -1,0 +1,83 @@
+//! Learning, not just running.
+
+use dexlfd_imitation::*;
+use dexlfd_sim::make;
+
+fn point_config(method: Method, seed: u64) -> TrainConfig {
+    let mut c = TrainConfig {
+        method,
+        seed,
+        epochs: 20,
+        cycles: 10,
+        episodes_per_cycle: 4,
+        batches_per_cycle: 40,
+        test_episodes: 20,
+        ..Default::default()
+    };
+    for d in c.all_ddpg_mut() {
+        d.hidden = vec![64, 64];
+        d.batch_size = 128;
+    }
+    c
+}
+
+fn envs(task: &str, n: usize) -> Envs {
+    Envs::Local(
+        (0..n)
+            .map(|_| make(task, &serde_json::Value::Null).unwrap())
+            .collect(),
+    )
+}
+
+#[test]
+fn ddpg_her_learns_point_reach() {
+    let t0 = std::time::Instant::now();
+    let mut e = envs("point-reach", 2);
+    let mut s = TrainState::new(point_config(Method::Her, 1), e.spec(), vec![]).unwrap();
+    let mut best = 0.0f64;
+    for _ in 0..20 {
+        let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+        eprintln!(
+            "epoch {} test {:.2} train {:.2} critic {:.4} q {:.2} ({:.1}s)",
+            m.epoch,
+            m.test_success,
+            m.train_success,
+            m.critic_loss,
+            m.mean_q,
+            t0.elapsed().as_secs_f64()
+        );
+        best = best.max(m.test_success);
+        if m.test_success >= 0.9 {
+            break;
+        }
+    }
+    assert!(best >= 0.9, "test success only reached {best}");
+}
+
+#[test]
+fn the_scripted_expert_solves_point_push() {
+    let cfg = dexlfd_sim::point::PointConfig::default();
+    let demos = dexlfd_imitation::expert::point_push_demos(
+        20,
+        dexlfd_imitation::expert::Quality::Optimal,
+        &cfg,
+        0,
+    );
+    assert_eq!(demos.len(), 20);
+    let tried = demos.len();
+    eprintln!(
+        "mean return of optimal demos: {:.1}",
+        demos.iter().map(|d| d.return_).sum::<f64>() / tried as f64
+    );
+    let sub = dexlfd_imitation::expert::point_push_demos(
+        20,
+        dexlfd_imitation::expert::Quality::Suboptimal,
+        &cfg,
+        0,
+    );
+    eprintln!(
+        "sub-optimal demos: {} (mean return {:.1})",
+        sub.len(),
+        sub.iter().map(|d| d.return_).sum::<f64>() / sub.len().max(1) as f64
+    );
+}
