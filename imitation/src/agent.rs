@@ -101,6 +101,8 @@ pub fn init_params(sizes: &[usize], rng: &mut impl Rng) -> Vec<LayerParams> {
                     .map(|_| rng.random_range(-k..k) as f32)
                     .collect(),
                 bias: (0..w[1]).map(|_| rng.random_range(-k..k) as f32).collect(),
+                weight_id: 0,
+                bias_id: 0,
             }
         })
         .collect()
@@ -273,8 +275,19 @@ impl Agent {
         }
     }
 
-    /// Networks and normalisers (the optimiser moments are not kept: a resumed run restarts
-    /// Adam's moment estimates).
+    /// The Adam states of the actor and the critic.
+    pub fn optimizer_records(&self) -> (burn::optim::OptimizerRecord, burn::optim::OptimizerRecord) {
+        (self.actor_opt.to_record(), self.critic_opt.to_record())
+    }
+
+    /// Restores Adam states saved by [`Self::optimizer_records`] (the networks must have been
+    /// restored with their parameter ids).
+    pub fn load_optimizer_records(&mut self, actor: burn::optim::OptimizerRecord, critic: burn::optim::OptimizerRecord) {
+        self.actor_opt = AdamConfig::new().init().load_record(actor);
+        self.critic_opt = AdamConfig::new().init().load_record(critic);
+    }
+
+    /// Networks and normalisers (the Adam states come from [`Self::optimizer_records`]).
     pub fn state(&self) -> AgentState {
         AgentState {
             actor: self.actor.params(),

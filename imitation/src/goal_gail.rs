@@ -96,6 +96,25 @@ impl Discriminator {
         }
     }
 
+    /// Parameters and noise generator (checkpoints).
+    pub fn state(&self) -> (Vec<crate::nets::LayerParams>, rand_chacha::ChaCha8Rng) {
+        (self.net.params(), self.rng.clone())
+    }
+
+    pub fn load_state(&mut self, s: &(Vec<crate::nets::LayerParams>, rand_chacha::ChaCha8Rng)) {
+        let device = crate::nets::device();
+        self.net = Mlp::from_params(&s.0, &device);
+        self.rng = s.1.clone();
+    }
+
+    pub fn optimizer_record(&self) -> burn::optim::OptimizerRecord {
+        self.opt.to_record()
+    }
+
+    pub fn load_optimizer_record(&mut self, r: burn::optim::OptimizerRecord) {
+        self.opt = burn::optim::AdamConfig::new().init().load_record(r);
+    }
+
     /// `[o, g, a / max_u]`, normalised like the actor-critic's inputs.
     fn inputs(&self, agent: &Agent, b: &Batch) -> Tensor<2> {
         Tensor::cat(

@@ -14,6 +14,7 @@ pub mod goal_sgail;
 pub mod nets;
 pub mod normalizer;
 pub mod replay;
+pub mod run;
 pub mod trainer;
 
 pub use trainer::{Envs, EpochMetrics, Method, TrainConfig, TrainError, TrainState};

@@ -23,6 +23,15 @@ pub fn values(t: Tensor<2>) -> Vec<f32> {
     t.into_data().try_to_vec::<f32>().unwrap_or_default()
 }
 
+/// Gives `param` the stored id (0: keep its fresh one), so that optimiser state saved against
+/// that id applies to it again.
+fn with_id<const D: usize>(mut param: Param<Tensor<D>>, id: u64) -> Param<Tensor<D>> {
+    if id != 0 {
+        param.id = burn::module::ParamId::from(id);
+    }
+    param
+}
+
 /// ReLU hidden layers, linear output.
 #[derive(Module, Debug)]
 pub struct Mlp {
@@ -36,6 +45,11 @@ pub struct LayerParams {
     pub d_out: usize,
     pub weight: Vec<f32>,
     pub bias: Vec<f32>,
+    /// burn parameter ids (0 = none), kept so that optimiser state reattaches on resume.
+    #[serde(default)]
+    pub weight_id: u64,
+    #[serde(default)]
+    pub bias_id: u64,
 }
 
 impl Mlp {
@@ -95,6 +109,8 @@ impl Mlp {
                 LayerParams {
                     d_in,
                     d_out,
+                    weight_id: l.weight.id.val(),
+                    bias_id: l.bias.as_ref().map(|b| b.id.val()).unwrap_or(0),
                     weight: values(l.weight.val()),
                     bias: l
                         .bias
@@ -112,11 +128,11 @@ impl Mlp {
             layers: params
                 .iter()
                 .map(|p| Linear {
-                    weight: Param::from_tensor(tensor2(p.weight.clone(), p.d_in, p.d_out, device)),
-                    bias: Some(Param::from_tensor(Tensor::from_data(
-                        TensorData::new(p.bias.clone(), [p.d_out]),
-                        device,
-                    ))),
+                    weight: with_id(Param::from_tensor(tensor2(p.weight.clone(), p.d_in, p.d_out, device)), p.weight_id),
+                    bias: Some(with_id(
+                        Param::from_tensor(Tensor::from_data(TensorData::new(p.bias.clone(), [p.d_out]), device)),
+                        p.bias_id,
+                    )),
                 })
                 .collect(),
         }

@@ -232,3 +232,61 @@ impl HerSampler {
         b
     }
 }
+
+/// Writes episodes in a small binary format (little-endian): a count, then per episode its
+/// three dimensions, its length, success, return, and the f64 arrays.
+pub fn write_episodes<'a>(path: &std::path::Path, episodes: impl Iterator<Item = &'a EpisodeData>) -> std::io::Result<()> {
+    use std::io::Write as _;
+    let eps: Vec<&EpisodeData> = episodes.collect();
+    let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+    w.write_all(b"DXEP0001")?;
+    w.write_all(&(eps.len() as u64).to_le_bytes())?;
+    for e in eps {
+        for v in [e.obs_dim, e.goal_dim, e.action_dim, e.len()] {
+            w.write_all(&(v as u64).to_le_bytes())?;
+        }
+        w.write_all(&[e.success as u8])?;
+        w.write_all(&e.return_.to_le_bytes())?;
+        for arr in [&e.obs, &e.achieved, &e.goals, &e.actions] {
+            for x in arr.iter() {
+                w.write_all(&x.to_le_bytes())?;
+            }
+        }
+    }
+    w.flush()
+}
+
+/// Reads what [`write_episodes`] wrote.
+pub fn read_episodes(path: &std::path::Path) -> std::io::Result<Vec<EpisodeData>> {
+    let bytes = std::fs::read(path)?;
+    let bad = |m: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {m}", path.display()));
+    if bytes.len() < 16 || &bytes[..8] != b"DXEP0001" {
+        return Err(bad("not a dexlfd episode file"));
+    }
+    let mut pos = 8;
+    let u64_at = |pos: &mut usize| -> std::io::Result<u64> {
+        let b = bytes.get(*pos..*pos + 8).ok_or_else(|| bad("truncated"))?;
+        *pos += 8;
+        Ok(u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+    };
+    let n = u64_at(&mut pos)? as usize;
+    let mut out = Vec::with_capacity(n.min(1 << 20));
+    for _ in 0..n {
+        let (od, gd, ad, t) = (u64_at(&mut pos)? as usize, u64_at(&mut pos)? as usize, u64_at(&mut pos)? as usize, u64_at(&mut pos)? as usize);
+        let success = *bytes.get(pos).ok_or_else(|| bad("truncated"))? != 0;
+        pos += 1;
+        let ret = f64::from_bits(u64_at(&mut pos)?);
+        let mut arr = |len: usize| -> std::io::Result<Vec<f64>> {
+            let end = len.checked_mul(8).and_then(|b| pos.checked_add(b)).filter(|&e| e <= bytes.len()).ok_or_else(|| bad("truncated"))?;
+            let v = bytes[pos..end].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect();
+            pos = end;
+            Ok(v)
+        };
+        let obs = arr((t + 1) * od)?;
+        let achieved = arr((t + 1) * gd)?;
+        let goals = arr(t * gd)?;
+        let actions = arr(t * ad)?;
+        out.push(EpisodeData { obs_dim: od, goal_dim: gd, action_dim: ad, obs, achieved, goals, actions, return_: ret, success });
+    }
+    Ok(out)
+}

@@ -389,6 +389,26 @@ impl TrainState {
         Ok(state)
     }
 
+    /// The state of a run before any data (for loading a checkpoint into).
+    pub fn new_empty(config: TrainConfig, spec: EnvSpec) -> Self {
+        let agent = Agent::new(&spec, config.ddpg().clone(), config.seed);
+        let disc = matches!(config.method, Method::GoalGail | Method::GoalSgail).then(|| Discriminator::new(&agent, gail_config(&config), config.seed));
+        TrainState {
+            replay: ReplayBuffer::new(config.ddpg().buffer_size),
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(config.seed),
+            spec,
+            agent,
+            expert: None,
+            disc,
+            epoch: 0,
+            env_steps: 0,
+            updates: 0,
+            wall_secs: 0.0,
+            history: Vec::new(),
+            config,
+        }
+    }
+
     /// Seeds of the training episodes of a cycle (distinct across the run).
     fn train_seeds(&self, cycle: usize) -> Vec<u64> {
         let base =

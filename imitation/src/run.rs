@@ -1,0 +1,245 @@
+//! A run directory:
+//!
+//! ```text
+//! runs/<name>/
+//!   config.toml        the resolved configuration (task, demos, every method parameter)
+//!   metrics.csv        one row per epoch (header: EpochMetrics::HEADER)
+//!   checkpoint/        the latest complete state, enough to resume exactly:
+//!     state.json       progress, history, RNG states, R_E counters
+//!     agent.json       actor, critic, targets (with parameter ids), normalisers
+//!     actor_opt.bin, critic_opt.bin, disc_opt.bin   Adam states (burn records)
+//!     disc.json        the discriminator (GAIL methods)
+//!     replay.bin, expert.bin                        the buffers
+//!   policy.json        actor + normalisers + spec, for `dexlfd rollout`
+//! ```
+//!
+//! A checkpoint is written into `checkpoint.tmp/` and renamed over `checkpoint/`, so a killed
+//! run resumes from the last complete epoch.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::agent::{Agent, AgentState};
+use crate::nets::{device, LayerParams, Mlp};
+use crate::normalizer::Normalizer;
+use crate::replay::{read_episodes, write_episodes, ReplayBuffer};
+use crate::trainer::{EpochMetrics, TrainConfig, TrainError, TrainState};
+use dexlfd_sim::EnvSpec;
+
+/// `config.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    /// Task name for `dexlfd_sim::make`.
+    pub task: String,
+    /// The task's configuration (JSON text; empty for the defaults).
+    #[serde(default)]
+    pub task_config: String,
+    /// The demonstration dataset, if any.
+    #[serde(default)]
+    pub demos: Option<PathBuf>,
+    /// Environment worker processes (0: in process).
+    #[serde(default)]
+    pub workers: usize,
+    pub train: TrainConfig,
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct Progress {
+    epoch: usize,
+    env_steps: usize,
+    updates: usize,
+    wall_secs: f64,
+    history: Vec<EpochMetrics>,
+    rng: rand_chacha::ChaCha8Rng,
+    spec: EnvSpec,
+    config: TrainConfig,
+    expert_counters: Option<(usize, usize, usize, usize, f64)>,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> TrainError {
+    TrainError::Run(format!("{}: {e}", path.display()))
+}
+
+fn write_json(path: &Path, v: &impl Serialize) -> Result<(), TrainError> {
+    let text = serde_json::to_vec(v).map_err(|e| err(path, e))?;
+    std::fs::write(path, text).map_err(|e| err(path, e))
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, TrainError> {
+    let text = std::fs::read(path).map_err(|e| err(path, e))?;
+    serde_json::from_slice(&text).map_err(|e| err(path, e))
+}
+
+/// Creates `dir` with its `config.toml` (refusing an existing run unless `resume`).
+pub fn create(dir: &Path, config: &RunConfig) -> Result<(), TrainError> {
+    if dir.join("config.toml").exists() {
+        return Err(TrainError::Run(format!("{} already holds a run; pass --resume to continue it, or choose another --out", dir.display())));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
+    let text = toml::to_string_pretty(config).map_err(|e| err(dir, e))?;
+    std::fs::write(dir.join("config.toml"), text).map_err(|e| err(dir, e))?;
+    std::fs::write(dir.join("metrics.csv"), format!("{}\n", EpochMetrics::HEADER)).map_err(|e| err(dir, e))
+}
+
+/// Reads `dir/config.toml`.
+pub fn read_config(dir: &Path) -> Result<RunConfig, TrainError> {
+    let p = dir.join("config.toml");
+    let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e))?;
+    toml::from_str(&text).map_err(|e| err(&p, e))
+}
+
+/// Parses a configuration file given with `--config` (TOML, fields of [`TrainConfig`]).
+pub fn parse_train_config(path: &Path) -> Result<TrainConfig, TrainError> {
+    let text = std::fs::read_to_string(path).map_err(|e| err(path, e))?;
+    toml::from_str(&text).map_err(|e| err(path, e))
+}
+
+/// Appends an epoch's row to `metrics.csv`.
+pub fn append_metrics(dir: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
+    use std::io::Write as _;
+    let p = dir.join("metrics.csv");
+    let mut f = std::fs::OpenOptions::new().append(true).open(&p).map_err(|e| err(&p, e))?;
+    writeln!(f, "{}", m.csv_row()).map_err(|e| err(&p, e))
+}
+
+/// Reads `metrics.csv` back.
+pub fn read_metrics(dir: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
+    let p = dir.join("metrics.csv");
+    let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e))?;
+    let mut out = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|x| x.trim().parse().unwrap_or(f64::NAN)).collect();
+        if f.len() < 17 {
+            return Err(err(&p, format!("line {}: expected 17 fields, found {}", i + 1, f.len())));
+        }
+        out.push(EpochMetrics {
+            epoch: f[0] as usize,
+            cycle: f[1] as usize,
+            env_steps: f[2] as usize,
+            updates: f[3] as usize,
+            wall_secs: f[4],
+            test_success: f[5],
+            train_success: f[6],
+            critic_loss: f[7],
+            actor_loss: f[8],
+            disc_loss: f[9],
+            bc_loss: f[10],
+            mean_q: f[11],
+            expert_buffer_size: f[12] as usize,
+            expert_added_far: f[13] as usize,
+            expert_added_better: f[14] as usize,
+            expert_rejected: f[15] as usize,
+            expert_mean_return: f[16],
+        });
+    }
+    Ok(out)
+}
+
+/// Writes the checkpoint of `state` into `dir/checkpoint/` (atomically) and the policy.
+pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError> {
+    let tmp = dir.join("checkpoint.tmp");
+    if tmp.exists() {
+        std::fs::remove_dir_all(&tmp).map_err(|e| err(&tmp, e))?;
+    }
+    std::fs::create_dir_all(&tmp).map_err(|e| err(&tmp, e))?;
+    let x = state.expert.as_ref();
+    write_json(
+        &tmp.join("state.json"),
+        &Progress {
+            epoch: state.epoch,
+            env_steps: state.env_steps,
+            updates: state.updates,
+            wall_secs: state.wall_secs,
+            history: state.history.clone(),
+            rng: state.rng.clone(),
+            spec: state.spec.clone(),
+            config: state.config.clone(),
+            expert_counters: x.map(|e| (e.added_far, e.added_better, e.rejected, e.capacity_episodes, e.c_comb)),
+        },
+    )?;
+    write_json(&tmp.join("agent.json"), &state.agent.state())?;
+    let (a, c) = state.agent.optimizer_records();
+    a.save(tmp.join("actor_opt.bin")).map_err(|e| err(&tmp, format!("{e:?}")))?;
+    c.save(tmp.join("critic_opt.bin")).map_err(|e| err(&tmp, format!("{e:?}")))?;
+    if let Some(d) = &state.disc {
+        write_json(&tmp.join("disc.json"), &d.state())?;
+        d.optimizer_record().save(tmp.join("disc_opt.bin")).map_err(|e| err(&tmp, format!("{e:?}")))?;
+    }
+    write_episodes(&tmp.join("replay.bin"), state.replay.episodes().iter()).map_err(|e| err(&tmp, e))?;
+    if let Some(e) = x {
+        write_episodes(&tmp.join("expert.bin"), e.buffer.episodes().iter()).map_err(|er| err(&tmp, er))?;
+    }
+    let ck = dir.join("checkpoint");
+    if ck.exists() {
+        std::fs::remove_dir_all(&ck).map_err(|e| err(&ck, e))?;
+    }
+    std::fs::rename(&tmp, &ck).map_err(|e| err(&ck, e))?;
+    save_policy(&dir.join("policy.json"), &state.agent, &state.spec)
+}
+
+/// Rebuilds the training state from `dir/checkpoint/`.
+pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
+    let ck = dir.join("checkpoint");
+    let p: Progress = read_json(&ck.join("state.json"))?;
+    let mut state = TrainState::new_empty(p.config.clone(), p.spec.clone());
+    state.agent.load_state(&read_json::<AgentState>(&ck.join("agent.json"))?);
+    let load = |name: &str| burn::optim::OptimizerRecord::load(ck.join(name)).map_err(|e| err(&ck.join(name), format!("{e:?}")));
+    state.agent.load_optimizer_records(load("actor_opt.bin")?, load("critic_opt.bin")?);
+    let mut replay = ReplayBuffer::new(state.agent.params.buffer_size);
+    for e in read_episodes(&ck.join("replay.bin")).map_err(|e| err(&ck, e))? {
+        replay.push(e);
+    }
+    state.replay = replay;
+    if let Some((far, better, rejected, cap, c_comb)) = p.expert_counters {
+        let eps = read_episodes(&ck.join("expert.bin")).map_err(|e| err(&ck, e))?;
+        let mut x = crate::goal_sgail::ExpertBuffer::new(eps, 1, c_comb);
+        x.capacity_episodes = cap;
+        x.added_far = far;
+        x.added_better = better;
+        x.rejected = rejected;
+        state.expert = Some(x);
+    }
+    if let Some(d) = state.disc.as_mut() {
+        d.load_state(&read_json(&ck.join("disc.json"))?);
+        d.load_optimizer_record(load("disc_opt.bin")?);
+    }
+    state.rng = p.rng;
+    state.epoch = p.epoch;
+    state.env_steps = p.env_steps;
+    state.updates = p.updates;
+    state.wall_secs = p.wall_secs;
+    state.history = p.history;
+    Ok(state)
+}
+
+/// A trained policy on its own.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Policy {
+    pub spec: EnvSpec,
+    pub actor: Vec<LayerParams>,
+    pub o_norm: Normalizer,
+    pub g_norm: Normalizer,
+    pub clip_obs: f64,
+}
+
+pub fn save_policy(path: &Path, agent: &Agent, spec: &EnvSpec) -> Result<(), TrainError> {
+    write_json(
+        path,
+        &Policy { spec: spec.clone(), actor: agent.actor.params(), o_norm: agent.o_norm.clone(), g_norm: agent.g_norm.clone(), clip_obs: agent.params.clip_obs },
+    )
+}
+
+/// Loads `policy.json` of a run (or a path to the file) into an agent that can act.
+pub fn load_policy(path: &Path) -> Result<Agent, TrainError> {
+    let file = if path.is_dir() { path.join("policy.json") } else { path.to_path_buf() };
+    if !file.is_file() {
+        return Err(TrainError::Run(format!("{}: no policy.json (train a run first, or pass a run directory)", path.display())));
+    }
+    let p: Policy = read_json(&file)?;
+    let mut agent = Agent::new(&p.spec, crate::agent::DdpgParams { clip_obs: p.clip_obs, ..Default::default() }, 0);
+    agent.actor = Mlp::from_params(&p.actor, &device());
+    agent.o_norm = p.o_norm;
+    agent.g_norm = p.g_norm;
+    Ok(agent)
+}
