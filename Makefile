@@ -5,6 +5,7 @@
 #   make setup   the Python virtual environment (.venv) from the pinned requirements
 #   make build   release build of the workspace
 #   make bench   the benchmarks; results go in BENCHMARKS.md
+#   make bench-sb3   DDPG + HER training speed beside Stable-Baselines3 (own venv, several GB)
 #   make check-deps   the crate dependency rules of ARCHITECTURE.md
 
 SHELL := /bin/bash
@@ -17,7 +18,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup build build-dev test test-rust test-doc demo bench check-deps clean
+.PHONY: setup build build-dev test test-rust test-doc demo bench bench-sb3 check-deps clean
 
 setup: $(STAMP)
 
@@ -61,6 +62,21 @@ bench: build
 	target/release/dexlfd bench retarget
 	target/release/dexlfd bench env --task shadow-block-rotate-xyz
 	target/release/dexlfd bench env --task gym:FetchPush-v4
+	target/release/dexlfd bench train
+
+# The Stable-Baselines3 anchor of `dexlfd bench train`, in its own venv (torch is several GB and
+# stays out of .venv). Alternates the two, three times each, one thread each.
+BENCH_VENV := .venv-bench
+$(BENCH_VENV)/.dexlfd-bench: python/bench/requirements-sb3.txt
+	@[ -x $(BENCH_VENV)/bin/python ] || { echo "creating $(BENCH_VENV)"; $(PYTHON) -m venv $(BENCH_VENV); }
+	$(BENCH_VENV)/bin/python -m pip --disable-pip-version-check -q install -r python/bench/requirements-sb3.txt
+	@touch $@
+
+bench-sb3: build $(BENCH_VENV)/.dexlfd-bench
+	@for i in 1 2 3; do \
+	  target/release/dexlfd bench train --json; \
+	  $(BENCH_VENV)/bin/python python/bench/sb3_ddpg_her.py 2>/dev/null; \
+	done
 
 check-deps:
 	bash scripts/check-deps.sh

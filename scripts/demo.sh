@@ -28,4 +28,27 @@ rm -rf "$OUT/synthetic"
 "$BIN" dataset validate "$OUT/synthetic"
 "$BIN" dataset stats "$OUT/synthetic" --png "$OUT/synthetic_stats.png"
 echo
-echo "outputs in $OUT: scene.png, synthetic/ (open an episode with: .venv/bin/rerun $OUT/synthetic/episodes/episode_000000.mcap), synthetic_stats.png"
+echo "== 7. learning from demonstration: point-push, 50 scripted demos, DDPG+HER vs DDPGfD+HER (about a minute)"
+PUSH='{"grip": true, "horizon": 30, "threshold": 0.1, "goal_range": 0.6}'
+rm -rf "$OUT/push-demos" "$OUT/runs"
+"$BIN" expert --task-config "$PUSH" --episodes 50 --out "$OUT/push-demos"
+cat > "$OUT/push.toml" <<'TOML'
+# A small budget for the demo; the thesis's settings are the defaults.
+cycles = 10
+episodes_per_cycle = 4
+batches_per_cycle = 40
+test_episodes = 20
+[her.ddpg]
+hidden = [64, 64]
+batch_size = 128
+[ddpgfd.ddpg]
+hidden = [64, 64]
+batch_size = 128
+TOML
+EPOCHS=${DEMO_EPOCHS:-15}
+"$BIN" train --task point-push --task-config "$PUSH" --method her --epochs "$EPOCHS" \
+    --config "$OUT/push.toml" --out "$OUT/runs/push-her"
+"$BIN" train --task point-push --task-config "$PUSH" --method ddpgfd --demos "$OUT/push-demos" \
+    --epochs "$EPOCHS" --config "$OUT/push.toml" --out "$OUT/runs/push-ddpgfd"
+echo
+echo "outputs in $OUT: runs/push-{her,ddpgfd}/curve.png (learning curves), push-demos/, scene.png, synthetic/ (open an episode with: .venv/bin/rerun $OUT/synthetic/episodes/episode_000000.mcap), synthetic_stats.png"

@@ -2,7 +2,7 @@
 //! acting with exploration. The *updates* live in the algorithm files (`ddpg_her.rs`, ...),
 //! where each method's Bellman target and losses can be read.
 
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::GradientsParams;
 use burn::prelude::*;
 use dexlfd_sim::EnvSpec;
 use rand::{Rng, SeedableRng};
@@ -142,8 +142,8 @@ impl Agent {
             critic_target: critic.copy(),
             actor,
             critic,
-            actor_opt: AdamConfig::new().init(),
-            critic_opt: AdamConfig::new().init(),
+            actor_opt: crate::nets::adam(),
+            critic_opt: crate::nets::adam(),
             o_norm: Normalizer::new(od, params.norm_eps, params.norm_clip),
             g_norm: Normalizer::new(gd, params.norm_eps, params.norm_clip),
             obs_dim: od,
@@ -182,6 +182,12 @@ impl Agent {
         actor.forward(inputs).tanh() * self.max_u
     }
 
+    /// The critic with its parameters untracked: the actor's loss goes through it without
+    /// computing the critic's weight gradients (which the actor step would drop anyway).
+    pub fn frozen_critic(&self) -> Mlp {
+        self.critic.clone().no_grad()
+    }
+
     /// `critic([inputs, actions / max_u])`.
     pub fn q(&self, critic: &Mlp, inputs: Tensor<2>, actions: Tensor<2>) -> Tensor<2> {
         critic.forward(Tensor::cat(vec![inputs, actions / self.max_u], 1))
@@ -210,7 +216,10 @@ impl Agent {
 
     /// Deterministic actions for rows of observations and goals.
     pub fn act_batch(&self, obs: &[f64], goals: &[f64]) -> Vec<Vec<f64>> {
-        let pi = values(self.policy(&self.actor, self.inputs(obs, goals)).detach());
+        let pi = values(
+            self.policy(&self.actor.clone().no_grad(), self.inputs(obs, goals))
+                .detach(),
+        );
         pi.chunks_exact(self.action_dim)
             .map(|r| r.iter().map(|&x| x as f64).collect())
             .collect()
@@ -276,15 +285,21 @@ impl Agent {
     }
 
     /// The Adam states of the actor and the critic.
-    pub fn optimizer_records(&self) -> (burn::optim::OptimizerRecord, burn::optim::OptimizerRecord) {
+    pub fn optimizer_records(
+        &self,
+    ) -> (burn::optim::OptimizerRecord, burn::optim::OptimizerRecord) {
         (self.actor_opt.to_record(), self.critic_opt.to_record())
     }
 
     /// Restores Adam states saved by [`Self::optimizer_records`] (the networks must have been
     /// restored with their parameter ids).
-    pub fn load_optimizer_records(&mut self, actor: burn::optim::OptimizerRecord, critic: burn::optim::OptimizerRecord) {
-        self.actor_opt = AdamConfig::new().init().load_record(actor);
-        self.critic_opt = AdamConfig::new().init().load_record(critic);
+    pub fn load_optimizer_records(
+        &mut self,
+        actor: burn::optim::OptimizerRecord,
+        critic: burn::optim::OptimizerRecord,
+    ) {
+        self.actor_opt = crate::nets::adam().load_record(actor);
+        self.critic_opt = crate::nets::adam().load_record(critic);
     }
 
     /// Networks and normalisers (the Adam states come from [`Self::optimizer_records`]).

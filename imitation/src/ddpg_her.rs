@@ -5,6 +5,11 @@
 //! `[-1/(1-gamma), 0]` (the return range of -1/0 rewards; no terminal states: goal tasks run to
 //! the horizon); actor loss `-mean Q(o, g, pi(o, g)) + action_l2 mean((pi/max_u)^2)`. Target
 //! networks are Polyak-averaged once per cycle (by the trainer).
+//!
+//! Order within an update: the critic steps first and the actor's loss then goes through the
+//! just-updated critic (as Stable-Baselines3 does; baselines computes both losses before either
+//! step). The critic is frozen for the actor's backward pass, so only the actor's weights get
+//! gradients (`Agent::frozen_critic`); the target networks run untracked.
 
 use burn::prelude::*;
 use rand::Rng;
@@ -38,8 +43,10 @@ pub struct UpdateStats {
 /// no gradient flows through it.
 pub fn bellman_target(agent: &Agent, batch: &Batch, rewards: Tensor<2>) -> Tensor<2> {
     let next = agent.inputs(&batch.next_obs, &batch.goals);
-    let next_action = agent.policy(&agent.actor_target, next.clone());
-    let next_q = agent.q(&agent.critic_target, next, next_action).detach();
+    let next_action = agent.policy(&agent.actor_target.clone().no_grad(), next.clone());
+    let next_q = agent
+        .q(&agent.critic_target.clone().no_grad(), next, next_action)
+        .detach();
     let (lo, hi) = agent.clip_range();
     (rewards + next_q * agent.gamma).clamp(lo, hi).detach()
 }
@@ -59,7 +66,7 @@ pub fn update(agent: &mut Agent, batch: &Batch) -> UpdateStats {
     agent.step_critic(critic_loss);
 
     let pi = agent.policy(&agent.actor, inputs.clone());
-    let q_pi = agent.q(&agent.critic, inputs, pi.clone());
+    let q_pi = agent.q(&agent.frozen_critic(), inputs, pi.clone());
     let actor_loss =
         q_pi.mean().neg() + (pi / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
     let stats_actor = values(actor_loss.clone().detach().reshape([1, 1]))[0] as f64;

@@ -9,7 +9,6 @@
 //! demo action (`Q(o, g, a_demo) > Q(o, g, pi(o, g))`, the Q-filter). The critic target is
 //! DDPG's, computed on the whole mixed batch.
 
-use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, DdpgParams};
@@ -77,18 +76,23 @@ pub fn update(agent: &mut Agent, cfg: &Config, agent_batch: Batch, demo: Batch) 
 
     // Actor: RL term on every row, behaviour cloning on the demo rows that pass the Q-filter.
     let pi = agent.policy(&agent.actor, inputs.clone());
-    let q_pi = agent.q(&agent.critic, inputs.clone(), pi.clone());
+    let critic = agent.frozen_critic();
+    let q_pi = agent.q(&critic, inputs.clone(), pi.clone());
     let rl = q_pi.clone().mean().neg()
         + (pi.clone() / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
     let first = n - n_demo;
     let pi_demo = pi.slice([first..n, 0..agent.action_dim]);
     let a_demo = actions.slice([first..n, 0..agent.action_dim]);
     let mask = if cfg.q_filter && n_demo > 0 {
-        let q_demo = values(q_target_free(
-            agent,
-            inputs.clone().slice([first..n, 0..inputs.dims()[1]]),
-            a_demo.clone(),
-        ));
+        let q_demo = values(
+            agent
+                .q(
+                    &critic,
+                    inputs.clone().slice([first..n, 0..inputs.dims()[1]]),
+                    a_demo.clone(),
+                )
+                .detach(),
+        );
         let q_pi_demo = values(q_pi.slice([first..n, 0..1]).detach());
         q_filter_mask(&q_demo, &q_pi_demo)
     } else {
@@ -114,9 +118,4 @@ pub fn update(agent: &mut Agent, cfg: &Config, agent_batch: Batch, demo: Batch) 
         q_filter_pass: pass,
         disc_loss: 0.0,
     }
-}
-
-/// The online critic's value of given actions, without gradient.
-fn q_target_free(agent: &Agent, inputs: Tensor<2>, actions: Tensor<2>) -> Tensor<2> {
-    agent.q(&agent.critic, inputs, actions).detach()
 }

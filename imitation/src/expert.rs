@@ -97,6 +97,19 @@ pub fn point_push_demos(
     cfg: &PointConfig,
     seed: u64,
 ) -> Vec<EpisodeData> {
+    point_push_episodes(count, quality, cfg, seed)
+        .into_iter()
+        .map(|(_, e)| e)
+        .collect()
+}
+
+/// [`point_push_demos`] with each episode's environment seed.
+pub fn point_push_episodes(
+    count: usize,
+    quality: Quality,
+    cfg: &PointConfig,
+    seed: u64,
+) -> Vec<(u64, EpisodeData)> {
     let Ok(mut env) = PointEnv::new(PointTask::Push, cfg.clone()) else {
         return Vec::new();
     };
@@ -134,7 +147,7 @@ pub fn point_push_demos(
             obs = step.obs;
         }
         if e.success {
-            out.push(e);
+            out.push((s - 1, e));
         }
     }
     out

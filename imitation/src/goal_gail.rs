@@ -89,7 +89,7 @@ impl Discriminator {
         let net = Mlp::from_params(&init_params(&sizes, &mut rng), &agent.device);
         Discriminator {
             net,
-            opt: burn::optim::AdamConfig::new().init(),
+            opt: crate::nets::adam(),
             lr: cfg.disc_lr,
             noise: cfg.disc_input_noise,
             rng,
@@ -112,7 +112,7 @@ impl Discriminator {
     }
 
     pub fn load_optimizer_record(&mut self, r: burn::optim::OptimizerRecord) {
-        self.opt = burn::optim::AdamConfig::new().init().load_record(r);
+        self.opt = crate::nets::adam().load_record(r);
     }
 
     /// `[o, g, a / max_u]`, normalised like the actor-critic's inputs.
@@ -128,7 +128,13 @@ impl Discriminator {
 
     /// Logits for the rows of a batch (no gradient).
     pub fn logits(&self, agent: &Agent, b: &Batch) -> Vec<f32> {
-        values(self.net.forward(self.inputs(agent, b)).detach())
+        values(
+            self.net
+                .clone()
+                .no_grad()
+                .forward(self.inputs(agent, b))
+                .detach(),
+        )
     }
 
     /// One step of the thesis's eq. 4.3: `mean softplus(-D(expert)) + mean softplus(D(agent))`,
@@ -229,7 +235,10 @@ pub fn update(
     agent.step_critic(critic_loss);
 
     let pi = agent.policy(&agent.actor, inputs.clone());
-    let actor_loss = agent.q(&agent.critic, inputs, pi.clone()).mean().neg()
+    let actor_loss = agent
+        .q(&agent.frozen_critic(), inputs, pi.clone())
+        .mean()
+        .neg()
         + (pi / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
     let stats_actor = values(actor_loss.clone().detach().reshape([1, 1]))[0] as f64;
     agent.step_actor(actor_loss);

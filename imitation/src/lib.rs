@@ -8,6 +8,7 @@
 pub mod agent;
 pub mod ddpg_her;
 pub mod ddpgfd;
+pub mod demos;
 pub mod expert;
 pub mod goal_gail;
 pub mod goal_sgail;

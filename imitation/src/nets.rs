@@ -128,13 +128,45 @@ impl Mlp {
             layers: params
                 .iter()
                 .map(|p| Linear {
-                    weight: with_id(Param::from_tensor(tensor2(p.weight.clone(), p.d_in, p.d_out, device)), p.weight_id),
+                    weight: with_id(
+                        Param::from_tensor(tensor2(p.weight.clone(), p.d_in, p.d_out, device)),
+                        p.weight_id,
+                    ),
                     bias: Some(with_id(
-                        Param::from_tensor(Tensor::from_data(TensorData::new(p.bias.clone(), [p.d_out]), device)),
+                        Param::from_tensor(Tensor::from_data(
+                            TensorData::new(p.bias.clone(), [p.d_out]),
+                            device,
+                        )),
                         p.bias_id,
                     )),
                 })
                 .collect(),
         }
     }
+}
+
+/// Adam with baselines' and PyTorch's epsilon (1e-8; burn's default is 1e-5), betas 0.9/0.999.
+pub fn adam() -> burn::optim::ModuleOptimizer {
+    burn::optim::AdamConfig::new().with_epsilon(1e-8).init()
+}
+
+/// Throughput of the backend's matrix product on `n x n` by `n x n` f32 matrices, in
+/// GFLOP/s (median of 5 rounds): the ceiling that network updates run against.
+pub fn matmul_gflops(n: usize) -> f64 {
+    let device = Device::flex();
+    let dist = burn::tensor::Distribution::Uniform(-1.0, 1.0);
+    let a = Tensor::<2>::random([n, n], dist, &device);
+    let b = Tensor::<2>::random([n, n], dist, &device);
+    let reps = (2e9 / (2.0 * (n * n * n) as f64)).ceil().max(1.0) as usize;
+    let mut rates: Vec<f64> = (0..5)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            for _ in 0..reps {
+                let _ = a.clone().matmul(b.clone()).into_data();
+            }
+            2.0 * (n * n * n * reps) as f64 / t.elapsed().as_secs_f64() / 1e9
+        })
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    rates[2]
 }

@@ -235,7 +235,10 @@ impl HerSampler {
 
 /// Writes episodes in a small binary format (little-endian): a count, then per episode its
 /// three dimensions, its length, success, return, and the f64 arrays.
-pub fn write_episodes<'a>(path: &std::path::Path, episodes: impl Iterator<Item = &'a EpisodeData>) -> std::io::Result<()> {
+pub fn write_episodes<'a>(
+    path: &std::path::Path,
+    episodes: impl Iterator<Item = &'a EpisodeData>,
+) -> std::io::Result<()> {
     use std::io::Write as _;
     let eps: Vec<&EpisodeData> = episodes.collect();
     let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
@@ -259,7 +262,12 @@ pub fn write_episodes<'a>(path: &std::path::Path, episodes: impl Iterator<Item =
 /// Reads what [`write_episodes`] wrote.
 pub fn read_episodes(path: &std::path::Path) -> std::io::Result<Vec<EpisodeData>> {
     let bytes = std::fs::read(path)?;
-    let bad = |m: &str| std::io::Error::new(std::io::ErrorKind::InvalidData, format!("{}: {m}", path.display()));
+    let bad = |m: &str| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("{}: {m}", path.display()),
+        )
+    };
     if bytes.len() < 16 || &bytes[..8] != b"DXEP0001" {
         return Err(bad("not a dexlfd episode file"));
     }
@@ -272,13 +280,25 @@ pub fn read_episodes(path: &std::path::Path) -> std::io::Result<Vec<EpisodeData>
     let n = u64_at(&mut pos)? as usize;
     let mut out = Vec::with_capacity(n.min(1 << 20));
     for _ in 0..n {
-        let (od, gd, ad, t) = (u64_at(&mut pos)? as usize, u64_at(&mut pos)? as usize, u64_at(&mut pos)? as usize, u64_at(&mut pos)? as usize);
+        let (od, gd, ad, t) = (
+            u64_at(&mut pos)? as usize,
+            u64_at(&mut pos)? as usize,
+            u64_at(&mut pos)? as usize,
+            u64_at(&mut pos)? as usize,
+        );
         let success = *bytes.get(pos).ok_or_else(|| bad("truncated"))? != 0;
         pos += 1;
         let ret = f64::from_bits(u64_at(&mut pos)?);
         let mut arr = |len: usize| -> std::io::Result<Vec<f64>> {
-            let end = len.checked_mul(8).and_then(|b| pos.checked_add(b)).filter(|&e| e <= bytes.len()).ok_or_else(|| bad("truncated"))?;
-            let v = bytes[pos..end].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect();
+            let end = len
+                .checked_mul(8)
+                .and_then(|b| pos.checked_add(b))
+                .filter(|&e| e <= bytes.len())
+                .ok_or_else(|| bad("truncated"))?;
+            let v = bytes[pos..end]
+                .chunks_exact(8)
+                .map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8])))
+                .collect();
             pos = end;
             Ok(v)
         };
@@ -286,7 +306,17 @@ pub fn read_episodes(path: &std::path::Path) -> std::io::Result<Vec<EpisodeData>
         let achieved = arr((t + 1) * gd)?;
         let goals = arr(t * gd)?;
         let actions = arr(t * ad)?;
-        out.push(EpisodeData { obs_dim: od, goal_dim: gd, action_dim: ad, obs, achieved, goals, actions, return_: ret, success });
+        out.push(EpisodeData {
+            obs_dim: od,
+            goal_dim: gd,
+            action_dim: ad,
+            obs,
+            achieved,
+            goals,
+            actions,
+            return_: ret,
+            success,
+        });
     }
     Ok(out)
 }

@@ -74,12 +74,31 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, TrainErro
 /// Creates `dir` with its `config.toml` (refusing an existing run unless `resume`).
 pub fn create(dir: &Path, config: &RunConfig) -> Result<(), TrainError> {
     if dir.join("config.toml").exists() {
-        return Err(TrainError::Run(format!("{} already holds a run; pass --resume to continue it, or choose another --out", dir.display())));
+        return Err(TrainError::Run(format!(
+            "{} already holds a run; pass --resume to continue it, or choose another --out",
+            dir.display()
+        )));
     }
     std::fs::create_dir_all(dir).map_err(|e| err(dir, e))?;
+    write_config(dir, config)?;
+    rewrite_metrics(dir, &[])
+}
+
+/// (Re)writes `dir/config.toml`.
+pub fn write_config(dir: &Path, config: &RunConfig) -> Result<(), TrainError> {
     let text = toml::to_string_pretty(config).map_err(|e| err(dir, e))?;
-    std::fs::write(dir.join("config.toml"), text).map_err(|e| err(dir, e))?;
-    std::fs::write(dir.join("metrics.csv"), format!("{}\n", EpochMetrics::HEADER)).map_err(|e| err(dir, e))
+    std::fs::write(dir.join("config.toml"), text).map_err(|e| err(dir, e))
+}
+
+/// Writes `metrics.csv` anew with exactly these rows (on resume: the checkpoint's history).
+pub fn rewrite_metrics(dir: &Path, rows: &[EpochMetrics]) -> Result<(), TrainError> {
+    let mut text = format!("{}\n", EpochMetrics::HEADER);
+    for m in rows {
+        text += &m.csv_row();
+        text.push('\n');
+    }
+    let p = dir.join("metrics.csv");
+    std::fs::write(&p, text).map_err(|e| err(&p, e))
 }
 
 /// Reads `dir/config.toml`.
@@ -99,7 +118,10 @@ pub fn parse_train_config(path: &Path) -> Result<TrainConfig, TrainError> {
 pub fn append_metrics(dir: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
     use std::io::Write as _;
     let p = dir.join("metrics.csv");
-    let mut f = std::fs::OpenOptions::new().append(true).open(&p).map_err(|e| err(&p, e))?;
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&p)
+        .map_err(|e| err(&p, e))?;
     writeln!(f, "{}", m.csv_row()).map_err(|e| err(&p, e))
 }
 
@@ -109,9 +131,15 @@ pub fn read_metrics(dir: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
     let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e))?;
     let mut out = Vec::new();
     for (i, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<f64> = line.split(',').map(|x| x.trim().parse().unwrap_or(f64::NAN)).collect();
+        let f: Vec<f64> = line
+            .split(',')
+            .map(|x| x.trim().parse().unwrap_or(f64::NAN))
+            .collect();
         if f.len() < 17 {
-            return Err(err(&p, format!("line {}: expected 17 fields, found {}", i + 1, f.len())));
+            return Err(err(
+                &p,
+                format!("line {}: expected 17 fields, found {}", i + 1, f.len()),
+            ));
         }
         out.push(EpochMetrics {
             epoch: f[0] as usize,
@@ -155,20 +183,34 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
             rng: state.rng.clone(),
             spec: state.spec.clone(),
             config: state.config.clone(),
-            expert_counters: x.map(|e| (e.added_far, e.added_better, e.rejected, e.capacity_episodes, e.c_comb)),
+            expert_counters: x.map(|e| {
+                (
+                    e.added_far,
+                    e.added_better,
+                    e.rejected,
+                    e.capacity_episodes,
+                    e.c_comb,
+                )
+            }),
         },
     )?;
     write_json(&tmp.join("agent.json"), &state.agent.state())?;
     let (a, c) = state.agent.optimizer_records();
-    a.save(tmp.join("actor_opt.bin")).map_err(|e| err(&tmp, format!("{e:?}")))?;
-    c.save(tmp.join("critic_opt.bin")).map_err(|e| err(&tmp, format!("{e:?}")))?;
+    a.save(tmp.join("actor_opt.bin"))
+        .map_err(|e| err(&tmp, format!("{e:?}")))?;
+    c.save(tmp.join("critic_opt.bin"))
+        .map_err(|e| err(&tmp, format!("{e:?}")))?;
     if let Some(d) = &state.disc {
         write_json(&tmp.join("disc.json"), &d.state())?;
-        d.optimizer_record().save(tmp.join("disc_opt.bin")).map_err(|e| err(&tmp, format!("{e:?}")))?;
+        d.optimizer_record()
+            .save(tmp.join("disc_opt.bin"))
+            .map_err(|e| err(&tmp, format!("{e:?}")))?;
     }
-    write_episodes(&tmp.join("replay.bin"), state.replay.episodes().iter()).map_err(|e| err(&tmp, e))?;
+    write_episodes(&tmp.join("replay.bin"), state.replay.episodes().iter())
+        .map_err(|e| err(&tmp, e))?;
     if let Some(e) = x {
-        write_episodes(&tmp.join("expert.bin"), e.buffer.episodes().iter()).map_err(|er| err(&tmp, er))?;
+        write_episodes(&tmp.join("expert.bin"), e.buffer.episodes().iter())
+            .map_err(|er| err(&tmp, er))?;
     }
     let ck = dir.join("checkpoint");
     if ck.exists() {
@@ -183,9 +225,16 @@ pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
     let ck = dir.join("checkpoint");
     let p: Progress = read_json(&ck.join("state.json"))?;
     let mut state = TrainState::new_empty(p.config.clone(), p.spec.clone());
-    state.agent.load_state(&read_json::<AgentState>(&ck.join("agent.json"))?);
-    let load = |name: &str| burn::optim::OptimizerRecord::load(ck.join(name)).map_err(|e| err(&ck.join(name), format!("{e:?}")));
-    state.agent.load_optimizer_records(load("actor_opt.bin")?, load("critic_opt.bin")?);
+    state
+        .agent
+        .load_state(&read_json::<AgentState>(&ck.join("agent.json"))?);
+    let load = |name: &str| {
+        burn::optim::OptimizerRecord::load(ck.join(name))
+            .map_err(|e| err(&ck.join(name), format!("{e:?}")))
+    };
+    state
+        .agent
+        .load_optimizer_records(load("actor_opt.bin")?, load("critic_opt.bin")?);
     let mut replay = ReplayBuffer::new(state.agent.params.buffer_size);
     for e in read_episodes(&ck.join("replay.bin")).map_err(|e| err(&ck, e))? {
         replay.push(e);
@@ -226,18 +275,38 @@ pub struct Policy {
 pub fn save_policy(path: &Path, agent: &Agent, spec: &EnvSpec) -> Result<(), TrainError> {
     write_json(
         path,
-        &Policy { spec: spec.clone(), actor: agent.actor.params(), o_norm: agent.o_norm.clone(), g_norm: agent.g_norm.clone(), clip_obs: agent.params.clip_obs },
+        &Policy {
+            spec: spec.clone(),
+            actor: agent.actor.params(),
+            o_norm: agent.o_norm.clone(),
+            g_norm: agent.g_norm.clone(),
+            clip_obs: agent.params.clip_obs,
+        },
     )
 }
 
 /// Loads `policy.json` of a run (or a path to the file) into an agent that can act.
 pub fn load_policy(path: &Path) -> Result<Agent, TrainError> {
-    let file = if path.is_dir() { path.join("policy.json") } else { path.to_path_buf() };
+    let file = if path.is_dir() {
+        path.join("policy.json")
+    } else {
+        path.to_path_buf()
+    };
     if !file.is_file() {
-        return Err(TrainError::Run(format!("{}: no policy.json (train a run first, or pass a run directory)", path.display())));
+        return Err(TrainError::Run(format!(
+            "{}: no policy.json (train a run first, or pass a run directory)",
+            path.display()
+        )));
     }
     let p: Policy = read_json(&file)?;
-    let mut agent = Agent::new(&p.spec, crate::agent::DdpgParams { clip_obs: p.clip_obs, ..Default::default() }, 0);
+    let mut agent = Agent::new(
+        &p.spec,
+        crate::agent::DdpgParams {
+            clip_obs: p.clip_obs,
+            ..Default::default()
+        },
+        0,
+    );
     agent.actor = Mlp::from_params(&p.actor, &device());
     agent.o_norm = p.o_norm;
     agent.g_norm = p.g_norm;

@@ -110,6 +110,35 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
+    /// Refuses settings that cannot run (zero sizes, ratios outside [0, 1]).
+    pub fn validate(&self) -> Result<(), String> {
+        let d = self.ddpg();
+        let positive = [
+            ("epochs", self.epochs),
+            ("cycles", self.cycles),
+            ("episodes_per_cycle", self.episodes_per_cycle),
+            ("test_episodes", self.test_episodes),
+            ("batch_size", d.batch_size),
+            ("buffer_size", d.buffer_size),
+        ];
+        for (name, v) in positive {
+            if v == 0 {
+                return Err(format!("{name} must be at least 1"));
+            }
+        }
+        let g = gail_config(self);
+        for (name, v) in [
+            ("ddpgfd.expert_ratio", self.ddpgfd.expert_ratio),
+            ("expert_ratio", g.expert_ratio),
+            ("gail_weight", g.gail_weight),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(format!("{name} must be within [0, 1], not {v}"));
+            }
+        }
+        Ok(())
+    }
+
     /// The DDPG parameters of the chosen method.
     pub fn ddpg(&self) -> &DdpgParams {
         match self.method {
@@ -121,6 +150,14 @@ impl TrainConfig {
     }
 
     /// Mutable access to every method's DDPG parameters (to set one field for all).
+    /// Sets every method's actor/critic hidden layers and batch size (small budgets, tests).
+    pub fn set_networks(&mut self, hidden: &[usize], batch_size: usize) {
+        for d in self.all_ddpg_mut() {
+            d.hidden = hidden.to_vec();
+            d.batch_size = batch_size;
+        }
+    }
+
     pub fn all_ddpg_mut(&mut self) -> [&mut DdpgParams; 4] {
         [
             &mut self.her.ddpg,
@@ -392,7 +429,8 @@ impl TrainState {
     /// The state of a run before any data (for loading a checkpoint into).
     pub fn new_empty(config: TrainConfig, spec: EnvSpec) -> Self {
         let agent = Agent::new(&spec, config.ddpg().clone(), config.seed);
-        let disc = matches!(config.method, Method::GoalGail | Method::GoalSgail).then(|| Discriminator::new(&agent, gail_config(&config), config.seed));
+        let disc = matches!(config.method, Method::GoalGail | Method::GoalSgail)
+            .then(|| Discriminator::new(&agent, gail_config(&config), config.seed));
         TrainState {
             replay: ReplayBuffer::new(config.ddpg().buffer_size),
             rng: rand_chacha::ChaCha8Rng::seed_from_u64(config.seed),
@@ -439,7 +477,6 @@ impl TrainState {
         let mut disc_losses = Vec::new();
         let mut train_success = 0usize;
         let mut train_count = 0usize;
-        let batch_size = self.agent.params.batch_size;
         let sampler = HerSampler {
             replay_k: self.agent.params.replay_k,
         };
@@ -479,11 +516,7 @@ impl TrainState {
                 }
             }
             // Updates.
-            for _ in 0..self.config.batches_per_cycle {
-                let s = self.update_once(batch_size, &sampler, &reward);
-                stats.push(s);
-                self.updates += 1;
-            }
+            stats.extend(self.train_batches(self.config.batches_per_cycle));
             self.agent.update_targets();
             on_cycle(self.epoch, cycle);
         }
@@ -527,6 +560,23 @@ impl TrainState {
         };
         self.history.push(m.clone());
         Ok(m)
+    }
+
+    /// `n` gradient updates of the method (each samples its HER batch from the buffers), without
+    /// the target update; the trainer calls this once per cycle, benchmarks call it directly.
+    pub fn train_batches(&mut self, n: usize) -> Vec<UpdateStats> {
+        let spec = self.spec.clone();
+        let reward = |a: &[f64], d: &[f64]| spec.compute_reward(a, d);
+        let sampler = HerSampler {
+            replay_k: self.agent.params.replay_k,
+        };
+        let batch_size = self.agent.params.batch_size;
+        (0..n)
+            .map(|_| {
+                self.updates += 1;
+                self.update_once(batch_size, &sampler, &reward)
+            })
+            .collect()
     }
 
     fn update_once(

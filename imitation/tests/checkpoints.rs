@@ -5,11 +5,17 @@ use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
 fn config(method: Method) -> TrainConfig {
-    let mut c = TrainConfig { method, seed: 3, epochs: 2, cycles: 3, episodes_per_cycle: 2, batches_per_cycle: 5, test_episodes: 4, ..Default::default() };
-    for d in c.all_ddpg_mut() {
-        d.hidden = vec![32, 32];
-        d.batch_size = 32;
-    }
+    let mut c = TrainConfig {
+        method,
+        seed: 3,
+        epochs: 2,
+        cycles: 3,
+        episodes_per_cycle: 2,
+        batches_per_cycle: 5,
+        test_episodes: 4,
+        ..Default::default()
+    };
+    c.set_networks(&[32, 32], 32);
     c.goal_gail.disc_hidden = vec![16];
     c.goal_gail.disc_batches = 2;
     c.goal_gail.disc_batch_size = 32;
@@ -18,7 +24,11 @@ fn config(method: Method) -> TrainConfig {
 }
 
 fn envs() -> Envs {
-    Envs::Local((0..2).map(|_| make("point-push", &serde_json::Value::Null).unwrap()).collect())
+    Envs::Local(
+        (0..2)
+            .map(|_| make("point-push", &serde_json::Value::Null).unwrap())
+            .collect(),
+    )
 }
 
 fn demos() -> Vec<dexlfd_imitation::replay::EpisodeData> {
@@ -28,7 +38,11 @@ fn demos() -> Vec<dexlfd_imitation::replay::EpisodeData> {
 #[test]
 fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
     for method in [Method::Her, Method::Ddpgfd, Method::GoalSgail] {
-        let d = if method == Method::Her { vec![] } else { demos() };
+        let d = if method == Method::Her {
+            vec![]
+        } else {
+            demos()
+        };
         let mut e = envs();
         let mut straight = TrainState::new(config(method), e.spec(), d.clone()).unwrap();
         let a1 = straight.run_epoch(&mut e, &mut |_, _| {}).unwrap();
@@ -43,9 +57,31 @@ fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
         let mut resumed = load_checkpoint(dir.path()).unwrap();
         assert_eq!(resumed.epoch, 1);
         let b2 = resumed.run_epoch(&mut e, &mut |_, _| {}).unwrap();
-        let strip = |m: &EpochMetrics| EpochMetrics { wall_secs: 0.0, ..m.clone() };
+        let strip = |m: &EpochMetrics| EpochMetrics {
+            wall_secs: 0.0,
+            ..m.clone()
+        };
         assert_eq!(strip(&a1), strip(&b1), "{method:?}: first epoch");
-        assert_eq!(strip(&a2), strip(&b2), "{method:?}: the resumed epoch equals the uninterrupted one");
-        assert_eq!(straight.agent.actor.params().iter().map(|p| &p.weight).collect::<Vec<_>>(), resumed.agent.actor.params().iter().map(|p| &p.weight).collect::<Vec<_>>());
+        assert_eq!(
+            strip(&a2),
+            strip(&b2),
+            "{method:?}: the resumed epoch equals the uninterrupted one"
+        );
+        assert_eq!(
+            straight
+                .agent
+                .actor
+                .params()
+                .iter()
+                .map(|p| &p.weight)
+                .collect::<Vec<_>>(),
+            resumed
+                .agent
+                .actor
+                .params()
+                .iter()
+                .map(|p| &p.weight)
+                .collect::<Vec<_>>()
+        );
     }
 }

@@ -14,10 +14,7 @@ fn point_config(method: Method, seed: u64) -> TrainConfig {
         test_episodes: 20,
         ..Default::default()
     };
-    for d in c.all_ddpg_mut() {
-        d.hidden = vec![64, 64];
-        d.batch_size = 128;
-    }
+    c.set_networks(&[64, 64], 128);
     c
 }
 
@@ -88,12 +85,26 @@ fn ddpg_her_learns_gym_fetch_reach_in_five_epochs() {
     // per epoch, 3 x 256 networks.
     let t0 = std::time::Instant::now();
     let mut e = envs("gym:FetchReach-v4", 2);
-    let c = TrainConfig { method: Method::Her, seed: 0, epochs: 5, cycles: 10, episodes_per_cycle: 2, batches_per_cycle: 40, test_episodes: 10, ..Default::default() };
+    let c = TrainConfig {
+        method: Method::Her,
+        seed: 0,
+        epochs: 5,
+        cycles: 10,
+        episodes_per_cycle: 2,
+        batches_per_cycle: 40,
+        test_episodes: 10,
+        ..Default::default()
+    };
     let mut s = TrainState::new(c, e.spec(), vec![]).unwrap();
     let mut last = 0.0;
     for _ in 0..5 {
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
-        eprintln!("FetchReach epoch {} test {:.2} ({:.1}s)", m.epoch, m.test_success, t0.elapsed().as_secs_f64());
+        eprintln!(
+            "FetchReach epoch {} test {:.2} ({:.1}s)",
+            m.epoch,
+            m.test_success,
+            t0.elapsed().as_secs_f64()
+        );
         last = m.test_success;
     }
     assert!(last >= 0.9, "test success after 5 epochs: {last}");

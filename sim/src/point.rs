@@ -97,6 +97,22 @@ impl PointEnv {
                 "must be positive (goal_range at most 1)",
             ));
         }
+        // Resets sample goals at least `threshold` away from the start: keep that possible.
+        if cfg.threshold >= cfg.goal_range {
+            return Err(bad(
+                "threshold",
+                "must be below goal_range (a reset needs a goal farther than threshold)",
+            ));
+        }
+        if task == PointTask::Push
+            && !(cfg.contact_distance > 0.0
+                && cfg.puck_range * std::f64::consts::SQRT_2 > 1.5 * cfg.contact_distance)
+        {
+            return Err(bad(
+                "puck_range/contact_distance",
+                "the puck must be able to start 1.5 x contact_distance from the point",
+            ));
+        }
         let spec = EnvSpec {
             name: name.into(),
             observation_dim: if task == PointTask::Reach { 4 } else { 8 },

@@ -89,6 +89,17 @@ fn bad_actions_and_configs_are_clear_errors() {
         .unwrap()
         .to_string();
     assert!(e.contains("horizn"), "unknown config fields are named: {e}");
+    // A threshold no sampled goal can exceed would make reset loop forever: refused.
+    let e = make("point-reach", &serde_json::json!({"threshold": 5.0}))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("threshold") && e.contains("goal_range"), "{e}");
+    let e = make("point-push", &serde_json::json!({"puck_range": 0.01}))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("puck_range"), "{e}");
     let e = make("no-such-task", &serde_json::Value::Null)
         .err()
         .unwrap()

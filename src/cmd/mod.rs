@@ -7,6 +7,7 @@ mod env;
 mod plot;
 mod retarget;
 mod robot;
+mod train;
 
 use clap::{Parser, Subcommand};
 
@@ -32,6 +33,13 @@ enum Command {
     Dataset(dataset::DatasetArgs),
     /// Environments: check, render, list.
     Env(env::EnvArgs),
+    /// Trains DDPG+HER, DDPGfD+HER, Goal-GAIL or Goal-SGAIL on a task (a run directory with
+    /// config.toml, metrics.csv, curve.png, checkpoints, policy.json).
+    Train(train::TrainArgs),
+    /// Records a trained policy's successful episodes (optionally noisy) as a demo dataset.
+    Rollout(train::RolloutArgs),
+    /// Records scripted demonstrations (point-push; optimal or sub-optimal) as a demo dataset.
+    Expert(train::ExpertArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -42,6 +50,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(a) => bench::run(a),
         Command::Dataset(a) => dataset::run(a),
         Command::Env(a) => env::run(a),
+        Command::Train(a) => train::train(a),
+        Command::Rollout(a) => train::rollout(a),
+        Command::Expert(a) => train::expert(a),
     }
 }
 

@@ -222,3 +222,89 @@ pub fn histograms_png(path: &Path, panels: &[(&str, &Histogram)]) -> anyhow::Res
     }
     c.save_png(path)
 }
+
+/// Line chart of one or more series `(name, points)` into a PNG, `y` from `y_range` (or the
+/// data's range), with a legend; learning curves (`dexlfd train`).
+pub fn curves_png(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    series: &[(&str, Vec<(f64, f64)>)],
+    y_range: Option<(f64, f64)>,
+) -> anyhow::Result<()> {
+    let (w, h) = (640i64, 400i64);
+    let mut c = Canvas::new(w as usize, h as usize);
+    let (l, r, t, b) = (60i64, w - 20, 40i64, h - 50);
+    c.text(10, 10, title, BLACK, 2);
+    let pts = series.iter().flat_map(|(_, p)| p.iter());
+    let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
+    let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in pts {
+        x0 = x0.min(x);
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !x0.is_finite() {
+        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
+    }
+    if let Some((a, z)) = y_range {
+        (y0, y1) = (a, z);
+    }
+    if x1 <= x0 {
+        x1 = x0 + 1.0;
+    }
+    if y1 <= y0 {
+        y1 = y0 + 1.0;
+    }
+    let px = |x: f64| l as f64 + (x - x0) / (x1 - x0) * (r - l) as f64;
+    let py = |y: f64| b as f64 - (y - y0) / (y1 - y0) * (b - t) as f64;
+    c.line((l as f64, b as f64), (r as f64, b as f64), BLACK, 1);
+    c.line((l as f64, t as f64), (l as f64, b as f64), BLACK, 1);
+    for k in 0..=4 {
+        let y = y0 + (y1 - y0) * k as f64 / 4.0;
+        let s = label(y);
+        c.line((l as f64 - 4.0, py(y)), (l as f64, py(y)), BLACK, 1);
+        c.text(
+            l - 8 - Canvas::text_width(&s, 1),
+            py(y) as i64 - 3,
+            &s,
+            BLACK,
+            1,
+        );
+    }
+    let (lo, hi) = (label(x0), label(x1));
+    c.text(l, b + 8, &lo, BLACK, 1);
+    c.text(r - Canvas::text_width(&hi, 1), b + 8, &hi, BLACK, 1);
+    c.text(
+        l + (r - l) / 2 - Canvas::text_width(x_label, 1) / 2,
+        b + 24,
+        x_label,
+        GREY,
+        1,
+    );
+    for (i, (name, p)) in series.iter().enumerate() {
+        let col = PALETTE[i % PALETTE.len()];
+        for seg in p.windows(2) {
+            c.line(
+                (px(seg[0].0), py(seg[0].1)),
+                (px(seg[1].0), py(seg[1].1)),
+                col,
+                2,
+            );
+        }
+        if p.len() == 1 {
+            c.rect(
+                px(p[0].0) as i64 - 2,
+                py(p[0].1) as i64 - 2,
+                px(p[0].0) as i64 + 2,
+                py(p[0].1) as i64 + 2,
+                col,
+            );
+        }
+        let ly = t + 6 + 14 * i as i64;
+        c.rect(l + 10, ly, l + 22, ly + 6, col);
+        c.text(l + 28, ly, name, BLACK, 1);
+    }
+    c.save_png(path)
+}

@@ -1,0 +1,304 @@
+//! The rules of the plumbing, one at a time: HER relabelling, critic-target clipping, the
+//! Q-filter, the discriminator's labels and the reward mixing, and Goal-SGAIL's buffer rules.
+
+use std::collections::VecDeque;
+
+use dexlfd_imitation::agent::{Agent, DdpgParams};
+use dexlfd_imitation::ddpg_her::bellman_target;
+use dexlfd_imitation::ddpgfd::{demo_batch_size, q_filter_mask};
+use dexlfd_imitation::goal_gail::{self, clip_range, mixed_rewards, Discriminator, RewardMix};
+use dexlfd_imitation::goal_sgail::{Decision, ExpertBuffer};
+use dexlfd_imitation::nets::values;
+use dexlfd_imitation::replay::{EpisodeData, HerSampler};
+use dexlfd_sim::make;
+use proptest::prelude::*;
+use rand::{Rng, SeedableRng};
+
+/// An episode of `t` steps whose values encode (episode, step) so rows can be traced back.
+fn episode(id: usize, t: usize, od: usize, gd: usize, ad: usize) -> EpisodeData {
+    let v = |step: usize, k: usize| (id * 1000 + step) as f64 + k as f64 * 0.01;
+    EpisodeData {
+        obs_dim: od,
+        goal_dim: gd,
+        action_dim: ad,
+        obs: (0..=t)
+            .flat_map(|s| (0..od).map(move |k| v(s, k)))
+            .collect(),
+        achieved: (0..=t)
+            .flat_map(|s| (0..gd).map(move |k| v(s, k) + 0.5))
+            .collect(),
+        goals: (0..t)
+            .flat_map(|s| (0..gd).map(move |k| -v(s, k)))
+            .collect(),
+        actions: (0..t)
+            .flat_map(|s| (0..ad).map(move |k| v(s, k) + 0.25))
+            .collect(),
+        return_: -(t as f64),
+        success: false,
+    }
+}
+
+fn reward(a: &[f64], g: &[f64]) -> f64 {
+    let d: f64 = a.iter().zip(g).map(|(x, y)| (x - y).powi(2)).sum();
+    if d.sqrt() < 0.3 {
+        0.0
+    } else {
+        -1.0
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn her_rows_come_from_one_transition_with_a_future_or_original_goal(
+        lens in prop::collection::vec(1usize..12, 1..5),
+        od in 1usize..4, gd in 1usize..3, ad in 1usize..3,
+        k in 0usize..6, seed in any::<u64>(),
+    ) {
+        let eps: VecDeque<EpisodeData> =
+            lens.iter().enumerate().map(|(i, &t)| episode(i, t, od, gd, ad)).collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let b = HerSampler { replay_k: k }.sample(&eps, 64, &reward, &mut rng);
+        prop_assert_eq!(b.n, 64);
+        prop_assert_eq!(b.sources.len(), 64);
+        for (row, &(ei, t, src)) in b.sources.iter().enumerate() {
+            let e = &eps[ei];
+            prop_assert!(t < e.len());
+            prop_assert_eq!(&b.obs[row * od..(row + 1) * od], e.obs_at(t));
+            prop_assert_eq!(&b.next_obs[row * od..(row + 1) * od], e.obs_at(t + 1));
+            prop_assert_eq!(&b.actions[row * ad..(row + 1) * ad], e.action_at(t));
+            prop_assert_eq!(&b.next_achieved[row * gd..(row + 1) * gd], e.achieved_at(t + 1));
+            let goal = &b.goals[row * gd..(row + 1) * gd];
+            match src {
+                Some(ft) => {
+                    prop_assert!(k > 0, "k = 0 never relabels");
+                    prop_assert!(ft > t && ft <= e.len(), "future goal index {} for t = {}", ft, t);
+                    prop_assert_eq!(goal, e.achieved_at(ft));
+                }
+                None => prop_assert_eq!(goal, e.goal_at(t)),
+            }
+            // The reward is recomputed for the (possibly new) goal.
+            prop_assert_eq!(b.rewards[row], reward(e.achieved_at(t + 1), goal));
+        }
+    }
+}
+
+#[test]
+fn her_relabels_the_expected_fraction() {
+    let eps: VecDeque<EpisodeData> = (0..4).map(|i| episode(i, 20, 2, 2, 1)).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    for k in [1usize, 4, 8] {
+        let s = HerSampler { replay_k: k };
+        let b = s.sample(&eps, 20_000, &reward, &mut rng);
+        let frac = b.sources.iter().filter(|r| r.2.is_some()).count() as f64 / b.n as f64;
+        let want = 1.0 - 1.0 / (1.0 + k as f64);
+        assert!(
+            (frac - want).abs() < 0.015,
+            "k = {k}: relabelled {frac:.3}, want {want:.3}"
+        );
+    }
+    // A relabelled goal reached at the very next state earns the success reward.
+    let b = HerSampler { replay_k: 4 }.sample(
+        &eps,
+        5000,
+        &|a, g| if a == g { 0.0 } else { -1.0 },
+        &mut rng,
+    );
+    for (i, &(_, t, src)) in b.sources.iter().enumerate() {
+        assert_eq!(b.rewards[i] == 0.0, src == Some(t + 1), "row {i}");
+    }
+}
+
+fn agent(clip_return: bool) -> (Agent, dexlfd_sim::env::EnvSpec) {
+    let env = make("point-reach", &serde_json::Value::Null).unwrap();
+    let spec = env.spec().clone();
+    let params = DdpgParams {
+        hidden: vec![16, 16],
+        clip_return,
+        ..Default::default()
+    };
+    (Agent::new(&spec, params, 3), spec)
+}
+
+fn point_batch(n: usize) -> dexlfd_imitation::replay::Batch {
+    let eps: VecDeque<EpisodeData> = (0..3).map(|i| episode(i, 10, 4, 2, 2)).collect();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    HerSampler { replay_k: 4 }.sample(&eps, n, &reward, &mut rng)
+}
+
+#[test]
+fn critic_targets_are_clipped_to_the_return_range() {
+    let (a, _) = agent(true);
+    let (lo, hi) = a.clip_range();
+    assert_eq!(hi, 0.0);
+    assert!(
+        (lo as f64 + 1.0 / (1.0 - a.gamma)).abs() < 1e-4,
+        "lo {lo}, gamma {}",
+        a.gamma
+    );
+    let b = point_batch(32);
+    for (r, want) in [(100.0, hi), (-1e4, lo)] {
+        let y = values(bellman_target(&a, &b, a.column(&vec![r; 32])));
+        assert!(y.iter().all(|&v| v == want), "reward {r}: {y:?}");
+    }
+    // Inside the range nothing is clipped: y = r + gamma Q', and unclipped agents pass 100 on.
+    let y_mid = values(bellman_target(&a, &b, a.column(&vec![-5.0; 32])));
+    assert!(y_mid.iter().all(|&v| v > lo && v < hi), "{y_mid:?}");
+    let (u, _) = agent(false);
+    let y = values(bellman_target(&u, &b, u.column(&vec![100.0; 32])));
+    assert!(y.iter().all(|&v| v > 50.0), "{y:?}");
+}
+
+#[test]
+fn q_filter_keeps_demo_rows_whose_action_beats_the_policy() {
+    assert_eq!(
+        q_filter_mask(&[1.0, 2.0, 3.0, -1.0], &[2.0, 2.0, 1.0, -2.0]),
+        vec![0.0, 0.0, 1.0, 1.0]
+    );
+    assert_eq!(demo_batch_size(256, 0.3), 77);
+    assert_eq!(demo_batch_size(256, 0.0), 0);
+    assert_eq!(demo_batch_size(10, 1.5), 10);
+}
+
+#[test]
+fn reward_mixing_follows_eq_4_7_and_stays_in_the_clip_range() {
+    let (a, _) = agent(true);
+    let cfg = goal_gail::Config {
+        gail_weight: 0.1,
+        ..Default::default()
+    };
+    let r = mixed_rewards(&cfg, &[0.0, 50.0, -50.0, 0.0], &[-1.0, -1.0, 0.0, 0.0]);
+    let want = [-0.9 + 0.05, -0.9 + 0.1, 0.0, 0.05];
+    for (x, w) in r.iter().zip(want) {
+        assert!((x - w).abs() < 1e-9, "{r:?} vs {want:?}");
+    }
+    let (lo, hi) = clip_range(&a, &cfg);
+    let h = 1.0 / (1.0 - a.gamma);
+    for x in &r {
+        assert!(x * h >= lo as f64 - 1e-4 && x * h <= hi as f64 + 1e-4);
+    }
+    let add = goal_gail::Config {
+        gail_weight: 0.1,
+        reward_mix: RewardMix::Additive { clip: 2.0 },
+        ..Default::default()
+    };
+    let r = mixed_rewards(&add, &[1.0, 50.0, -50.0], &[-1.0, 0.0, 0.0]);
+    assert_eq!(r, vec![-1.0 + 0.1, 0.2, -0.2]);
+}
+
+#[test]
+fn the_discriminator_labels_expert_1_and_agent_0() {
+    let (a, _) = agent(true);
+    let cfg = goal_gail::Config {
+        disc_hidden: vec![32, 32],
+        disc_lr: 1e-3,
+        ..Default::default()
+    };
+    let mut d = Discriminator::new(&a, &cfg, 5);
+    // Expert and agent rows differ only in the action: +0.5 vs -0.5 on the first component.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+    let mut batch = |sign: f64| {
+        let mut b = point_batch(64);
+        for r in 0..b.n {
+            b.actions[r * 2] = sign * 0.5;
+            b.actions[r * 2 + 1] = rng.random_range(-1.0..1.0);
+        }
+        b
+    };
+    let (e, p) = (batch(1.0), batch(-1.0));
+    let first = d.train_step(&a, &e, &p);
+    let mut last = first;
+    for _ in 0..200 {
+        last = d.train_step(&a, &e, &p);
+    }
+    assert!(
+        (first - 2.0 * 2f64.ln()).abs() < 0.3,
+        "untrained loss {first} is near 2 ln 2"
+    );
+    assert!(last < 0.1 * first, "loss {first} -> {last}");
+    let (le, lp) = (d.logits(&a, &batch(1.0)), d.logits(&a, &batch(-1.0)));
+    assert!(le.iter().all(|&x| x > 0.0), "expert logits {le:?}");
+    assert!(lp.iter().all(|&x| x < 0.0), "agent logits {lp:?}");
+}
+
+fn reach(start: [f64; 2], goal: [f64; 2], ret: f64, success: bool) -> EpisodeData {
+    EpisodeData {
+        obs_dim: 1,
+        goal_dim: 2,
+        action_dim: 1,
+        obs: vec![0.0; 3],
+        achieved: vec![start[0], start[1], 0.0, 0.0, goal[0], goal[1]],
+        goals: vec![goal[0], goal[1], goal[0], goal[1]],
+        actions: vec![0.0; 2],
+        return_: ret,
+        success,
+    }
+}
+
+#[test]
+fn sgail_buffer_adds_far_or_better_episodes_and_keeps_its_cap() {
+    let euclid = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let demos = vec![
+        reach([0.0, 0.0], [1.0, 0.0], -5.0, true),
+        reach([0.0, 0.0], [0.0, 1.0], -5.0, true),
+    ];
+    let mut x = ExpertBuffer::new(demos, 2, 0.05);
+    assert_eq!(x.capacity_episodes, 4);
+    // Unsuccessful: never considered.
+    assert_eq!(
+        x.consider(&reach([0.0, 0.0], [5.0, 5.0], 0.0, false), &euclid),
+        Decision::NotSuccessful
+    );
+    // Near a demo's goal pair (d_comb = 0.03 <= C_comb): compared by return.
+    assert_eq!(
+        x.consider(&reach([0.0, 0.01], [1.0, 0.02], -6.0, true), &euclid),
+        Decision::Rejected
+    );
+    assert_eq!(
+        x.consider(&reach([0.0, 0.01], [1.0, 0.02], -5.0, true), &euclid),
+        Decision::Rejected
+    );
+    assert_eq!(
+        x.consider(&reach([0.0, 0.01], [1.0, 0.02], -4.0, true), &euclid),
+        Decision::AddedBetter
+    );
+    // Just beyond C_comb (0.06 > 0.05): new goals, added whatever the return.
+    assert_eq!(
+        x.consider(&reach([0.0, 0.03], [0.0, 1.03], -50.0, true), &euclid),
+        Decision::AddedFar
+    );
+    assert_eq!((x.added_better, x.added_far, x.rejected), (1, 1, 2));
+    assert_eq!(x.buffer.len_episodes(), 4);
+    // FIFO at the cap: the oldest (the first demo) goes first.
+    assert_eq!(
+        x.consider(&reach([3.0, 3.0], [-3.0, 0.0], -9.0, true), &euclid),
+        Decision::AddedFar
+    );
+    assert_eq!(x.buffer.len_episodes(), 4);
+    let goals: Vec<&[f64]> = x
+        .buffer
+        .episodes()
+        .iter()
+        .map(|e| e.goal_pair().1)
+        .collect();
+    assert_eq!(
+        goals,
+        vec![&[0.0, 1.0][..], &[1.0, 0.02], &[0.0, 1.03], &[-3.0, 0.0]]
+    );
+    // With the first demo gone, the added better episode is the near one to compare with.
+    assert_eq!(
+        x.consider(&reach([0.0, 0.0], [1.0, 0.0], -4.5, true), &euclid),
+        Decision::Rejected
+    );
+    assert_eq!(
+        x.consider(&reach([0.0, 0.0], [1.0, 0.0], -3.0, true), &euclid),
+        Decision::AddedBetter
+    );
+}

@@ -1,0 +1,136 @@
+//! End-to-end: `dexlfd expert`, `dexlfd train` (new run, resume, refusals) and `dexlfd rollout`.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn ok(o: Output) -> Output {
+    assert!(
+        o.status.success(),
+        "failed:\n{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn fails_with(o: Output, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "expected a failure mentioning {needle:?}"
+    );
+    assert!(
+        err.contains(needle),
+        "stderr does not mention {needle:?}:\n{err}"
+    );
+}
+
+fn episodes_in(dataset: &Path) -> usize {
+    let t = std::fs::read_to_string(dataset.join("dataset.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+    v["episodes"].as_array().unwrap().len()
+}
+
+/// Rows of metrics.csv, as (epoch, env_steps).
+fn metrics(run: &Path) -> Vec<(u64, u64)> {
+    let t = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let mut lines = t.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (e, s) = (col("epoch"), col("env_steps"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[e].parse().unwrap(), f[s].parse().unwrap())
+        })
+        .collect()
+}
+
+const PUSH: &str = r#"{"grip":true,"horizon":20,"threshold":0.1,"goal_range":0.6}"#;
+const SMALL: &str =
+    "cycles = 2\nepisodes_per_cycle = 2\nbatches_per_cycle = 4\ntest_episodes = 4\n\
+                     [ddpgfd.ddpg]\nhidden = [16, 16]\nbatch_size = 32\n\
+                     [her.ddpg]\nhidden = [16, 16]\nbatch_size = 32\n";
+
+#[test]
+fn expert_train_resume_rollout() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(dir.join("small.toml"), SMALL).unwrap();
+    // A command line (words without spaces), run with the temporary directory as the working
+    // directory, so the paths in it are relative to that.
+    let sh = |line: &str| {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        let o = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+            .args(&words)
+            .current_dir(dir)
+            .env("DEXLFD_DATA_DIR", dir)
+            .output()
+            .expect("the dexlfd binary runs");
+        o
+    };
+
+    // Scripted demonstrations; a valid dataset.
+    ok(sh(&format!(
+        "expert --episodes 6 --task-config {PUSH} --out demos"
+    )));
+    assert_eq!(episodes_in(&dir.join("demos")), 6);
+    ok(sh("dataset validate demos"));
+
+    // One epoch of DDPGfD.
+    let train = format!(
+        "train --task point-push --task-config {PUSH} --method ddpgfd --demos demos \
+         --config small.toml --seed 3 --out run"
+    );
+    ok(sh(&format!("{train} --epochs 1")));
+    let run = dir.join("run");
+    for f in ["config.toml", "metrics.csv", "curve.png", "policy.json"] {
+        assert!(run.join(f).is_file(), "the run has no {f}");
+    }
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(
+        config.contains("ddpgfd") && config.contains("seed = 3"),
+        "{config}"
+    );
+    assert_eq!(metrics(&run), vec![(1, 2 * 2 * 20)]);
+
+    // A second start on the same directory is refused; --resume extends it.
+    fails_with(sh(&format!("{train} --epochs 1")), "--resume");
+    ok(sh("train --resume --out run --epochs 2"));
+    assert_eq!(metrics(&run), vec![(1, 80), (2, 160)]);
+
+    // Demonstrations must be given, and must fit the task; unknown methods are named.
+    fails_with(
+        sh("train --task point-push --method goal-gail --out x"),
+        "needs --demos",
+    );
+    fails_with(
+        sh("train --task point-reach --method ddpgfd --demos demos --out y"),
+        "point-push",
+    );
+    assert!(
+        !dir.join("y/config.toml").exists(),
+        "a refused run left a run behind"
+    );
+    fails_with(sh("train --task point-push --method bc --out z"), "bc");
+
+    // Rollout: on a task where nearly every episode succeeds, exactly --episodes are recorded.
+    let reach = |threshold: &str, out: &str| {
+        format!(
+            "train --task point-reach --task-config {{\"threshold\":{threshold}}} \
+             --config small.toml --epochs 1 --out {out}"
+        )
+    };
+    ok(sh(&reach("0.79", "easy")));
+    ok(sh(
+        "rollout --policy easy --episodes 5 --noise 0.2 --out rl",
+    ));
+    assert_eq!(episodes_in(&dir.join("rl")), 5);
+    ok(sh("dataset validate rl"));
+    // ... and a shortfall is an error that says so.
+    ok(sh(&reach("1e-9", "hard")));
+    fails_with(
+        sh("rollout --policy hard --episodes 2 --max-attempts 8 --out none"),
+        "only 0 of 2",
+    );
+}
