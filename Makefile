@@ -52,7 +52,9 @@ test: setup check-deps
 	  $(CARGO) test --workspace --no-fail-fast; \
 	fi
 	$(CARGO) test --workspace --doc
-	$(CARGO) run -q -- doctor
+	@# The binary the tests just built (`cargo run` alone would resolve features differently
+	@# and rebuild burn).
+	$${CARGO_TARGET_DIR:-target}/debug/dexlfd doctor
 
 demo: build
 	bash scripts/demo.sh

@@ -28,12 +28,14 @@ rm -rf "$OUT/synthetic"
 "$BIN" dataset validate "$OUT/synthetic"
 "$BIN" dataset stats "$OUT/synthetic" --png "$OUT/synthetic_stats.png"
 echo
-echo "== 7. learning from demonstration: point-push, 50 scripted demos, DDPG+HER vs DDPGfD+HER (about a minute)"
+echo "== 7. learning from demonstration on point-push: 50 scripted demos; DDPG+HER, DDPGfD+HER,"
+echo "      Goal-GAIL and Goal-SGAIL, 2 seeds each, a small budget (a few minutes)"
 PUSH='{"grip": true, "horizon": 30, "threshold": 0.1, "goal_range": 0.6}'
-rm -rf "$OUT/push-demos" "$OUT/runs"
+rm -rf "$OUT/push-demos" "$OUT/runs" "$OUT/compare"
 "$BIN" expert --task-config "$PUSH" --episodes 50 --out "$OUT/push-demos"
 cat > "$OUT/push.toml" <<'TOML'
-# A small budget for the demo; the thesis's settings are the defaults.
+# A small budget for the demo (the defaults are the thesis's settings); the networks of every
+# method 64 x 64, batch 128; GAIL weight 0.5 (the thesis's 0.1 is slow at this budget).
 cycles = 10
 episodes_per_cycle = 4
 batches_per_cycle = 40
@@ -44,11 +46,40 @@ batch_size = 128
 [ddpgfd.ddpg]
 hidden = [64, 64]
 batch_size = 128
+[goal_gail]
+gail_weight = 0.5
+disc_hidden = [64, 64]
+disc_batches = 3
+disc_batch_size = 128
+[goal_gail.ddpg]
+hidden = [64, 64]
+batch_size = 128
+[goal_sgail.gail]
+gail_weight = 0.5
+disc_hidden = [64, 64]
+disc_batches = 3
+disc_batch_size = 128
+[goal_sgail.gail.ddpg]
+hidden = [64, 64]
+batch_size = 128
 TOML
-EPOCHS=${DEMO_EPOCHS:-15}
-"$BIN" train --task point-push --task-config "$PUSH" --method her --epochs "$EPOCHS" \
-    --config "$OUT/push.toml" --out "$OUT/runs/push-her"
-"$BIN" train --task point-push --task-config "$PUSH" --method ddpgfd --demos "$OUT/push-demos" \
-    --epochs "$EPOCHS" --config "$OUT/push.toml" --out "$OUT/runs/push-ddpgfd"
+EPOCHS=${DEMO_EPOCHS:-20}
+for seed in 0 1; do
+  for method in her ddpgfd goal-gail goal-sgail; do
+    demos=(--demos "$OUT/push-demos")
+    [ "$method" = her ] && demos=()
+    "$BIN" train --task point-push --task-config "$PUSH" --method "$method" "${demos[@]}" \
+        --seed "$seed" --epochs "$EPOCHS" --config "$OUT/push.toml" --out "$OUT/runs/push-$method-s$seed" \
+        2>&1 | tail -n 1
+  done
+done
 echo
-echo "outputs in $OUT: runs/push-{her,ddpgfd}/curve.png (learning curves), push-demos/, scene.png, synthetic/ (open an episode with: .venv/bin/rerun $OUT/synthetic/episodes/episode_000000.mcap), synthetic_stats.png"
+echo "== 8. the demonstrations side by side (thesis Fig. 4.6): optimal vs sub-optimal scripted demos"
+rm -rf "$OUT/push-demos-suboptimal"
+"$BIN" expert --task-config "$PUSH" --quality suboptimal --episodes 50 --out "$OUT/push-demos-suboptimal" >/dev/null
+"$BIN" demos compare "$OUT/push-demos" "$OUT/push-demos-suboptimal" --png "$OUT/demos_compare.png"
+echo
+echo "== 9. the comparison: curves over seeds and stage-improvement t-tests against HER"
+"$BIN" compare "$OUT/runs" --baseline her --stage-epochs 5 --out "$OUT/compare"
+echo
+echo "outputs in $OUT: compare/curves.png and stages.md (the comparison), demos_compare.png, runs/ (one directory per run), push-demos/, scene.png, synthetic/ (open an episode with: .venv/bin/rerun $OUT/synthetic/episodes/episode_000000.mcap), synthetic_stats.png"

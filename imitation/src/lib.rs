@@ -6,6 +6,7 @@
 //! ([`replay`]), the actor-critic ([`agent`]), the loop ([`trainer`]).
 
 pub mod agent;
+pub mod compare;
 pub mod ddpg_her;
 pub mod ddpgfd;
 pub mod demos;

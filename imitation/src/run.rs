@@ -41,6 +41,10 @@ pub struct RunConfig {
     /// Environment worker processes (0: in process).
     #[serde(default)]
     pub workers: usize,
+    /// The name `dexlfd compare` groups this run under (default: the method's name), e.g. to
+    /// tell one method trained on two demo sets apart.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub label: Option<String>,
     pub train: TrainConfig,
 }
 

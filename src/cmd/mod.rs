@@ -1,12 +1,15 @@
 //! One module per subcommand.
 
 mod bench;
+mod compare;
 mod dataset;
+mod demos;
 mod doctor;
 mod env;
 mod plot;
 mod retarget;
 mod robot;
+mod sweep;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +43,15 @@ enum Command {
     Rollout(train::RolloutArgs),
     /// Records scripted demonstrations (point-push; optimal or sub-optimal) as a demo dataset.
     Expert(train::ExpertArgs),
+    /// Compares runs by method: learning curves over seeds and stage-improvement t-tests
+    /// against a baseline (thesis protocol).
+    Compare(compare::CompareArgs),
+    /// Runs tasks x methods x seeds x demo sets from a sweep file as a local process pool
+    /// (resumable; finished runs are skipped), then compares them.
+    Sweep(sweep::SweepArgs),
+    /// Demonstration datasets side by side: goal-distance histograms and mean returns
+    /// (thesis Fig. 4.6).
+    Demos(demos::DemosArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -53,6 +65,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Train(a) => train::train(a),
         Command::Rollout(a) => train::rollout(a),
         Command::Expert(a) => train::expert(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Demos(a) => demos::run(a),
     }
 }
 

@@ -42,6 +42,9 @@ pub struct TrainArgs {
     /// Continue the run in --out from its last checkpoint.
     #[arg(long)]
     resume: bool,
+    /// The name `dexlfd compare` groups this run under (default: the method's name).
+    #[arg(long)]
+    label: Option<String>,
 }
 
 /// The environments of a run.
@@ -112,6 +115,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
             task_config: a.task_config.clone().unwrap_or_default(),
             demos: a.demos.clone(),
             workers: a.workers,
+            label: a.label.clone(),
             train,
         };
         if dir.join("config.toml").exists() {

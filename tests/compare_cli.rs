@@ -1,0 +1,201 @@
+//! End-to-end: `dexlfd compare` on run directories with known curves; the stage means and
+//! p-values are checked against scipy's one-sample t-test in `.venv`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use dexlfd_imitation::run::{self, RunConfig};
+use dexlfd_imitation::{EpochMetrics, Method, TrainConfig};
+
+/// Writes a run directory whose test-success curve is `curve`.
+fn fake_run(dir: &Path, method: Method, seed: u64, curve: &[f64]) {
+    let cfg = RunConfig {
+        task: "point-push".into(),
+        task_config: String::new(),
+        demos: None,
+        workers: 0,
+        label: None,
+        train: TrainConfig {
+            method,
+            seed,
+            epochs: curve.len(),
+            ..Default::default()
+        },
+    };
+    run::create(dir, &cfg).unwrap();
+    for (i, &s) in curve.iter().enumerate() {
+        let m = EpochMetrics {
+            epoch: i + 1,
+            cycle: (i + 1) * 50,
+            env_steps: (i + 1) * 1000,
+            wall_secs: (i + 1) as f64 * 2.0,
+            test_success: s,
+            ..Default::default()
+        };
+        run::append_metrics(dir, &m).unwrap();
+    }
+}
+
+fn dexlfd(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .args(args)
+        .current_dir(cwd)
+        .env("DEXLFD_DATA_DIR", cwd)
+        .output()
+        .expect("the dexlfd binary runs")
+}
+
+fn python() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python")
+}
+
+/// scipy's two-sided one-sample t-test p-value of H0: mean = 0.
+fn scipy_p(x: &[f64]) -> f64 {
+    let list = x
+        .iter()
+        .map(|v| format!("{v:.17}"))
+        .collect::<Vec<_>>()
+        .join(",");
+    let o = Command::new(python())
+        .args(["-c", &format!("from scipy import stats; print(repr(float(stats.ttest_1samp([{list}], 0.0).pvalue)))")])
+        .output()
+        .expect(".venv's python runs (make setup)");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).trim().parse().unwrap()
+}
+
+#[test]
+fn compare_gives_the_known_stage_statistics() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    let epochs = 20;
+    // Baseline: a slow ramp, different per seed. DDPGfD: the baseline plus a per-seed offset
+    // (stage 1) that grows in stage 2; Goal-GAIL: no better than the baseline, one seed short
+    // and one run cut short (reported, not averaged).
+    let base = |seed: u64, e: usize| 0.02 * e as f64 + 0.01 * seed as f64;
+    let lift = [[0.10, 0.30], [0.05, 0.35], [0.12, 0.25], [0.08, 0.40]];
+    for seed in 0..4u64 {
+        let b: Vec<f64> = (0..epochs).map(|e| base(seed, e)).collect();
+        fake_run(
+            &root.join(format!("runs/her-s{seed}")),
+            Method::Her,
+            seed,
+            &b,
+        );
+        let d: Vec<f64> = (0..epochs)
+            .map(|e| base(seed, e) + lift[seed as usize][e / 10])
+            .collect();
+        fake_run(
+            &root.join(format!("runs/ddpgfd-s{seed}")),
+            Method::Ddpgfd,
+            seed,
+            &d,
+        );
+        if seed < 3 {
+            let n = if seed == 2 { 15 } else { epochs };
+            let g: Vec<f64> = (0..n)
+                .map(|e| base(seed, e) + 0.01 * (seed as f64 - 1.0))
+                .collect();
+            fake_run(
+                &root.join(format!("runs/gail-s{seed}")),
+                Method::GoalGail,
+                seed,
+                &g,
+            );
+        }
+    }
+    let o = dexlfd(
+        &[
+            "compare",
+            "runs",
+            "--baseline",
+            "her",
+            "--stage-epochs",
+            "10",
+            "--out",
+            "cmp",
+            "--json",
+        ],
+        root,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["baseline"], "her");
+    let fd = &v["methods"]["ddpgfd"];
+    assert_eq!(fd["seeds"], serde_json::json!([0, 1, 2, 3]));
+    let stages = fd["stages"].as_array().unwrap();
+    assert_eq!(stages.len(), 2);
+    for (k, st) in stages.iter().enumerate() {
+        let x: Vec<f64> = lift.iter().map(|l| l[k]).collect();
+        let mean = x.iter().sum::<f64>() / 4.0;
+        let std = (x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 3.0).sqrt();
+        assert!((st["mean"].as_f64().unwrap() - mean).abs() < 1e-9, "{st}");
+        assert!((st["std"].as_f64().unwrap() - std).abs() < 1e-9, "{st}");
+        let p = st["p_value"].as_f64().unwrap();
+        let want = scipy_p(&x);
+        assert!(
+            (p - want).abs() < 1e-9 * want.max(1e-3),
+            "stage {}: p {p} vs scipy {want}",
+            k + 1
+        );
+        assert_eq!(st["significant"], true);
+    }
+    // The final mean is over seeds at the last epoch.
+    let final_want = (0..4u64)
+        .map(|s| base(s, epochs - 1) + lift[s as usize][1])
+        .sum::<f64>()
+        / 4.0;
+    assert!((fd["final_mean"].as_f64().unwrap() - final_want).abs() < 1e-9);
+    // Goal-GAIL: one stage (15 common epochs), not significant, mismatches reported.
+    let gail = &v["methods"]["goal-gail"];
+    assert_eq!(gail["seeds"], serde_json::json!([0, 1, 2]));
+    let gs = gail["stages"].as_array().unwrap();
+    assert_eq!(gs.len(), 1);
+    assert_eq!(gs[0]["significant"], false);
+    let p = gs[0]["p_value"].as_f64().unwrap();
+    assert!((p - scipy_p(&[-0.01, 0.0, 0.01])).abs() < 1e-9, "{p}");
+    let warnings: Vec<String> = v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap().to_string())
+        .collect();
+    assert!(
+        warnings.iter().any(|w| w.contains("baseline seed 3")),
+        "{warnings:?}"
+    );
+    assert!(
+        warnings.iter().any(|w| w.contains("first 15")),
+        "{warnings:?}"
+    );
+    for f in [
+        "curves.png",
+        "curves.svg",
+        "curves_env_steps.png",
+        "curves_wall.svg",
+        "stages.md",
+        "stages.csv",
+        "comparison.json",
+    ] {
+        assert!(root.join("cmp").join(f).is_file(), "no {f}");
+    }
+    let md = std::fs::read_to_string(root.join("cmp/stages.md")).unwrap();
+    assert!(md.contains("| ddpgfd |") && md.contains("**"), "{md}");
+    let csv = std::fs::read_to_string(root.join("cmp/stages.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 + 1, "{csv}");
+
+    // The IQR band, and the clear errors.
+    let o = dexlfd(&["compare", "runs", "--band", "iqr", "--out", "cmp2"], root);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = dexlfd(
+        &["compare", "runs/ddpgfd-s0", "runs/gail-s0", "--out", "cmp3"],
+        root,
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("baseline 'her'"),
+        "{err}"
+    );
+    let o = dexlfd(&["compare", "nowhere"], root);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nowhere"));
+}

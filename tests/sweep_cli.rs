@@ -1,0 +1,123 @@
+//! End-to-end: `dexlfd sweep` runs every run of a sweep file, skips finished ones when run
+//! again, resumes a run that was cut short, and writes the comparison.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn dexlfd(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .args(args)
+        .current_dir(cwd)
+        .env("DEXLFD_DATA_DIR", cwd)
+        .output()
+        .expect("the dexlfd binary runs")
+}
+
+fn ok(o: Output) -> String {
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(
+        o.status.success(),
+        "{}\n{err}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    err
+}
+
+const PUSH: &str = r#"{"grip":true,"horizon":20,"threshold":0.1,"goal_range":0.6}"#;
+
+#[test]
+fn sweep_runs_skips_resumes_and_compares() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    ok(dexlfd(
+        &[
+            "expert",
+            "--episodes",
+            "5",
+            "--task-config",
+            PUSH,
+            "--out",
+            "demos",
+        ],
+        dir,
+    ));
+    std::fs::write(
+        dir.join("small.toml"),
+        "cycles = 2\nepisodes_per_cycle = 2\nbatches_per_cycle = 3\ntest_episodes = 3\n\
+         [her.ddpg]\nhidden = [8]\nbatch_size = 16\n[ddpgfd.ddpg]\nhidden = [8]\nbatch_size = 16\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("sweep.toml"),
+        format!(
+            "out = \"sw\"\ntasks = [\"point-push\"]\nmethods = [\"her\", \"ddpgfd\"]\nseeds = [0, 1]\n\
+             epochs = 2\ntrain_config = \"small.toml\"\nstage_epochs = 1\n\
+             [task_config]\n\"point-push\" = '{PUSH}'\n[demos]\noptimal = \"demos\"\n"
+        ),
+    )
+    .unwrap();
+    let list = dexlfd(&["sweep", "--config", "sweep.toml", "--list"], dir);
+    let list = String::from_utf8_lossy(&list.stdout).to_string();
+    assert_eq!(list.lines().count(), 4, "{list}");
+    assert!(
+        list.lines()
+            .all(|l| l.contains(" train --task point-push ")),
+        "{list}"
+    );
+
+    // One run started by hand and stopped after 1 of its 2 epochs: the sweep resumes it.
+    let by_hand = "train --task point-push --method ddpgfd --demos demos --config small.toml \
+                   --seed 1 --label ddpgfd --epochs 1 --out sw/point-push/ddpgfd-s1";
+    let mut args: Vec<&str> = by_hand.split_whitespace().collect();
+    args.extend(["--task-config", PUSH]);
+    ok(dexlfd(&args, dir));
+    let partial = dir.join("sw/point-push/ddpgfd-s1/metrics.csv");
+    let first_epoch = std::fs::read_to_string(&partial).unwrap();
+
+    let err = ok(dexlfd(
+        &["sweep", "--config", "sweep.toml", "--parallel", "2"],
+        dir,
+    ));
+    assert!(
+        err.contains("4 runs, 0 finished (skipped), 4 to run"),
+        "{err}"
+    );
+    let runs = dir.join("sw/point-push");
+    for r in ["her-s0", "her-s1", "ddpgfd-s0", "ddpgfd-s1"] {
+        let m = std::fs::read_to_string(runs.join(r).join("metrics.csv")).unwrap();
+        assert_eq!(m.lines().count(), 3, "{r}: {m}");
+    }
+    let cmp: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(runs.join("compare/comparison.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(cmp["methods"]["ddpgfd"]["seeds"], serde_json::json!([0, 1]));
+    assert_eq!(
+        cmp["methods"]["ddpgfd"]["stages"].as_array().unwrap().len(),
+        2
+    );
+
+    // Again: nothing to run, nothing rewritten.
+    let before = std::fs::read_to_string(runs.join("her-s0/metrics.csv")).unwrap();
+    let err = ok(dexlfd(&["sweep", "--config", "sweep.toml"], dir));
+    assert!(err.contains("4 finished (skipped), 0 to run"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(runs.join("her-s0/metrics.csv")).unwrap(),
+        before
+    );
+    let resumed = std::fs::read_to_string(&partial).unwrap();
+    assert!(
+        resumed.starts_with(&first_epoch),
+        "the stopped run was restarted, not resumed"
+    );
+    assert_eq!(resumed.lines().count(), 3);
+
+    // A bad sweep file is named.
+    std::fs::write(
+        dir.join("bad.toml"),
+        "out = \"x\"\ntasks = []\nmethods = [\"her\"]\nseeds = [0]\nepochs = 1\n",
+    )
+    .unwrap();
+    let o = dexlfd(&["sweep", "--config", "bad.toml"], dir);
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("bad.toml"));
+}
