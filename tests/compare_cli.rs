@@ -1,6 +1,8 @@
 //! End-to-end: `dexlfd compare` on run directories with known curves; the stage means and
 //! p-values are checked against scipy's one-sample t-test in `.venv`.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -37,12 +39,7 @@ fn fake_run(dir: &Path, method: Method, seed: u64, curve: &[f64]) {
 }
 
 fn dexlfd(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dexlfd"))
-        .args(args)
-        .current_dir(cwd)
-        .env("DEXLFD_DATA_DIR", cwd)
-        .output()
-        .expect("the dexlfd binary runs")
+    common::dexlfd_in(cwd, args)
 }
 
 fn python() -> PathBuf {

@@ -1,15 +1,12 @@
 //! End-to-end: `dexlfd demos compare` on scripted optimal and sub-optimal point-push demos.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn dexlfd(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dexlfd"))
-        .args(args)
-        .current_dir(cwd)
-        .env("DEXLFD_DATA_DIR", cwd)
-        .output()
-        .expect("the dexlfd binary runs")
+    common::dexlfd_in(cwd, args)
 }
 
 fn ok(o: Output) -> Vec<u8> {

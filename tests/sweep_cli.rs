@@ -1,16 +1,13 @@
 //! End-to-end: `dexlfd sweep` runs every run of a sweep file, skips finished ones when run
 //! again, resumes a run that was cut short, and writes the comparison.
 
+mod common;
+
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn dexlfd(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_dexlfd"))
-        .args(args)
-        .current_dir(cwd)
-        .env("DEXLFD_DATA_DIR", cwd)
-        .output()
-        .expect("the dexlfd binary runs")
+    common::dexlfd_in(cwd, args)
 }
 
 fn ok(o: Output) -> String {

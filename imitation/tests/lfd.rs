@@ -4,8 +4,9 @@
 //! seeds 0, 1, 2 (the same seeds for every method).
 //!
 //! Measured at this budget (mean of the 3 seeds): HER 0.03, DDPGfD 0.68, Goal-GAIL 0.15,
-//! Goal-SGAIL 0.04. DDPGfD and Goal-GAIL must beat HER by 0.05; Goal-SGAIL only beats it by
-//! 0.015, so it is held to "better than HER". With optimal demos its self-adaptive buffer
+//! Goal-SGAIL 0.04; with seeds 3-5 instead: HER 0.08, DDPGfD 0.59, Goal-GAIL 0.19, Goal-SGAIL
+//! 0.16. DDPGfD and Goal-GAIL must beat HER by 0.05; Goal-SGAIL beats it by only 0.015 on
+//! seeds 0-2, so it is held to "better than HER". With optimal demos its self-adaptive buffer
 //! fills with the agent's own (exploring) successes — 200+ of them beside the 50 demos by
 //! epoch 40 — which dilutes the demonstrations; the thesis (chapter 4 summary) also reports no gain
 //! of Goal-SGAIL over Goal-GAIL with optimal RL demos. Scaling C_comb to this goal space (0.2

@@ -152,6 +152,37 @@ impl Canvas {
         s.chars().count() as i64 * 6 * scale
     }
 
+    /// Axes of a line chart in the frame `(left, right, top, bottom)`: five y ticks placed by
+    /// `py`, the x range's ends and the x label under it.
+    pub fn axes(
+        &mut self,
+        (l, r, t, b): (i64, i64, i64, i64),
+        (x0, x1): (f64, f64),
+        (y0, y1): (f64, f64),
+        x_label: &str,
+        py: &dyn Fn(f64) -> f64,
+    ) {
+        self.line((l as f64, b as f64), (r as f64, b as f64), BLACK, 1);
+        self.line((l as f64, t as f64), (l as f64, b as f64), BLACK, 1);
+        for k in 0..=4 {
+            let y = y0 + (y1 - y0) * k as f64 / 4.0;
+            let s = label(y);
+            self.line((l as f64 - 4.0, py(y)), (l as f64, py(y)), BLACK, 1);
+            self.text(
+                l - 8 - Canvas::text_width(&s, 1),
+                py(y) as i64 - 3,
+                &s,
+                BLACK,
+                1,
+            );
+        }
+        let (lo, hi) = (label(x0), label(x1));
+        self.text(l, b + 8, &lo, BLACK, 1);
+        self.text(r - Canvas::text_width(&hi, 1), b + 8, &hi, BLACK, 1);
+        let w = Canvas::text_width(x_label, 1);
+        self.text(l + (r - l) / 2 - w / 2, b + 24, x_label, GREY, 1);
+    }
+
     pub fn save_png(&self, path: &Path) -> anyhow::Result<()> {
         let file =
             std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
@@ -259,30 +290,7 @@ pub fn curves_png(
     }
     let px = |x: f64| l as f64 + (x - x0) / (x1 - x0) * (r - l) as f64;
     let py = |y: f64| b as f64 - (y - y0) / (y1 - y0) * (b - t) as f64;
-    c.line((l as f64, b as f64), (r as f64, b as f64), BLACK, 1);
-    c.line((l as f64, t as f64), (l as f64, b as f64), BLACK, 1);
-    for k in 0..=4 {
-        let y = y0 + (y1 - y0) * k as f64 / 4.0;
-        let s = label(y);
-        c.line((l as f64 - 4.0, py(y)), (l as f64, py(y)), BLACK, 1);
-        c.text(
-            l - 8 - Canvas::text_width(&s, 1),
-            py(y) as i64 - 3,
-            &s,
-            BLACK,
-            1,
-        );
-    }
-    let (lo, hi) = (label(x0), label(x1));
-    c.text(l, b + 8, &lo, BLACK, 1);
-    c.text(r - Canvas::text_width(&hi, 1), b + 8, &hi, BLACK, 1);
-    c.text(
-        l + (r - l) / 2 - Canvas::text_width(x_label, 1) / 2,
-        b + 24,
-        x_label,
-        GREY,
-        1,
-    );
+    c.axes((l, r, t, b), (x0, x1), (y0, y1), x_label, &py);
     for (i, (name, p)) in series.iter().enumerate() {
         let col = PALETTE[i % PALETTE.len()];
         for seg in p.windows(2) {
@@ -377,30 +385,7 @@ pub fn bands_png(
         }
     }
     c.text(10, 10, title, BLACK, 2);
-    c.line((l as f64, b as f64), (r as f64, b as f64), BLACK, 1);
-    c.line((l as f64, t as f64), (l as f64, b as f64), BLACK, 1);
-    for k in 0..=4 {
-        let y = y0 + (y1 - y0) * k as f64 / 4.0;
-        let s = label(y);
-        c.line((l as f64 - 4.0, py(y)), (l as f64, py(y)), BLACK, 1);
-        c.text(
-            l - 8 - Canvas::text_width(&s, 1),
-            py(y) as i64 - 3,
-            &s,
-            BLACK,
-            1,
-        );
-    }
-    let (lo, hi) = (label(x0), label(x1));
-    c.text(l, b + 8, &lo, BLACK, 1);
-    c.text(r - Canvas::text_width(&hi, 1), b + 8, &hi, BLACK, 1);
-    c.text(
-        l + (r - l) / 2 - Canvas::text_width(x_label, 1) / 2,
-        b + 24,
-        x_label,
-        GREY,
-        1,
-    );
+    c.axes((l, r, t, b), (x0, x1), (y0, y1), x_label, &py);
     for (i, s) in series.iter().enumerate() {
         let col = PALETTE[i % PALETTE.len()];
         for seg in s.points.windows(2) {
