@@ -55,6 +55,11 @@ test: setup check-deps
 	@# The binary the tests just built (`cargo run` alone would resolve features differently
 	@# and rebuild burn).
 	$${CARGO_TARGET_DIR:-target}/debug/dexlfd doctor
+	@echo "make demo, reduced (the test build's binary, 5 epochs per run): every stage runs"
+	@mkdir -p out
+	DEXLFD_BIN=$${CARGO_TARGET_DIR:-target}/debug/dexlfd DEMO_EPOCHS=5 DEMO_OUT=out/demo-ci \
+	  bash scripts/demo.sh > out/demo-ci.log 2>&1 || { tail -n 40 out/demo-ci.log; exit 1; }
+	@tail -n 3 out/demo-ci.log
 
 demo: build
 	bash scripts/demo.sh
