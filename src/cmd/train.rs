@@ -195,9 +195,9 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         curve_png(&dir, &cfg.task, state.config.method, &state.history)?;
         bar.set_message(format!("test {:.2}", m.test_success));
         if !bar.is_hidden() {
-            bar.println(summary_line(&m));
+            bar.println(summary_line(&m, state.config.method));
         } else {
-            eprintln!("{}", summary_line(&m));
+            eprintln!("{}", summary_line(&m, state.config.method));
         }
         last = Some(m);
     }
@@ -216,7 +216,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn summary_line(m: &EpochMetrics) -> String {
+fn summary_line(m: &EpochMetrics, method: Method) -> String {
     let mut s = format!(
         "epoch {:>3}  test {:.2}  train {:.2}  critic {:.4}  actor {:.3}  Q {:.2}  {:.1} s",
         m.epoch,
@@ -231,7 +231,13 @@ fn summary_line(m: &EpochMetrics) -> String {
         s += &format!("  disc {:.3}", m.disc_loss);
     }
     if m.expert_buffer_size > 0 {
-        s += &format!("  R_E {}", m.expert_buffer_size);
+        // Goal-SGAIL's expert buffer grows; the other methods' demo buffer is fixed.
+        let name = if method == Method::GoalSgail {
+            "R_E"
+        } else {
+            "demos"
+        };
+        s += &format!("  {name} {}", m.expert_buffer_size);
     }
     s
 }
