@@ -134,3 +134,52 @@ fn expert_train_resume_rollout() {
         "only 0 of 2",
     );
 }
+
+#[test]
+fn training_in_a_worker_process_equals_training_in_process() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(dir.join("small.toml"), SMALL).unwrap();
+    for (workers, out) in [("0", "local"), ("1", "pool")] {
+        let o = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+            .args([
+                "train",
+                "--task",
+                "point-push",
+                "--task-config",
+                PUSH,
+                "--config",
+                "small.toml",
+                "--epochs",
+                "2",
+                "--seed",
+                "5",
+                "--workers",
+                workers,
+                "--out",
+                out,
+            ])
+            .current_dir(dir)
+            .env("DEXLFD_DATA_DIR", dir)
+            .output()
+            .unwrap();
+        ok(o);
+    }
+    // One environment in this process or one in a worker process: every column but the
+    // wall-clock time is the same (same episodes, same updates). With N workers the
+    // environments step in lockstep and exploration noise is drawn in another order, so runs
+    // are reproducible for the same seed and the same --workers.
+    let rows = |run: &str| -> Vec<Vec<String>> {
+        let t = std::fs::read_to_string(dir.join(run).join("metrics.csv")).unwrap();
+        t.lines()
+            .map(|l| {
+                let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+                f.remove(4); // wall_secs
+                f
+            })
+            .collect()
+    };
+    let (local, pool) = (rows("local"), rows("pool"));
+    assert_eq!(local.len(), 3);
+    assert_eq!(local, pool);
+}
