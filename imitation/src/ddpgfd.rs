@@ -12,8 +12,8 @@
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, DdpgParams};
-use crate::ddpg_her::{bellman_target, UpdateStats};
-use crate::nets::{tensor2, values};
+use crate::ddpg_her::{actor_rl_loss, bellman_target, critic_step, UpdateStats};
+use crate::nets::{scalar, tensor2, values};
 use crate::replay::Batch;
 
 /// DDPGfD settings.
@@ -66,20 +66,12 @@ pub fn update(agent: &mut Agent, cfg: &Config, agent_batch: Batch, demo: Batch) 
 
     // Critic: the DDPG target on the whole batch.
     let y = bellman_target(agent, &batch, agent.column(&batch.rewards));
-    let inputs = agent.inputs(&batch.obs, &batch.goals);
-    let actions = agent.action_tensor(&batch.actions);
-    let q = agent.q(&agent.critic, inputs.clone(), actions.clone());
-    let critic_loss = (q.clone() - y).powf_scalar(2.0).mean();
-    let stats_critic = values(critic_loss.clone().detach().reshape([1, 1]))[0] as f64;
-    let mean_q = values(q.detach().mean().reshape([1, 1]))[0] as f64;
-    agent.step_critic(critic_loss);
+    let c = critic_step(agent, &batch, y);
+    let (inputs, actions) = (c.inputs, c.actions);
 
     // Actor: RL term on every row, behaviour cloning on the demo rows that pass the Q-filter.
-    let pi = agent.policy(&agent.actor, inputs.clone());
     let critic = agent.frozen_critic();
-    let q_pi = agent.q(&critic, inputs.clone(), pi.clone());
-    let rl = q_pi.clone().mean().neg()
-        + (pi.clone() / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
+    let (rl, pi, q_pi) = actor_rl_loss(agent, &critic, inputs.clone());
     let first = n - n_demo;
     let pi_demo = pi.slice([first..n, 0..agent.action_dim]);
     let a_demo = actions.slice([first..n, 0..agent.action_dim]);
@@ -106,14 +98,14 @@ pub fn update(agent: &mut Agent, cfg: &Config, agent_batch: Batch, demo: Batch) 
     let lambda2 = cfg.lambda2.unwrap_or(1.0 / n_demo.max(1) as f64);
     let mask_t = tensor2(mask, n_demo, 1, &agent.device);
     let bc = ((pi_demo - a_demo).powf_scalar(2.0) * mask_t).sum();
-    let bc_value = values(bc.clone().detach().reshape([1, 1]))[0] as f64;
+    let bc_value = scalar(&bc);
     let actor_loss = rl * cfg.lambda1 + bc * lambda2;
-    let stats_actor = values(actor_loss.clone().detach().reshape([1, 1]))[0] as f64;
+    let stats_actor = scalar(&actor_loss);
     agent.step_actor(actor_loss);
     UpdateStats {
-        critic_loss: stats_critic,
+        critic_loss: c.loss,
         actor_loss: stats_actor,
-        mean_q,
+        mean_q: c.mean_q,
         bc_loss: bc_value,
         q_filter_pass: pass,
         disc_loss: 0.0,

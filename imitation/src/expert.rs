@@ -120,17 +120,7 @@ pub fn point_push_episodes(
     while out.len() < count && s < seed + 20 * count as u64 + 100 {
         let Ok(o) = env.reset(s) else { break };
         s += 1;
-        let mut e = EpisodeData {
-            obs_dim: spec.observation_dim,
-            goal_dim: spec.goal_dim,
-            action_dim: spec.action_dim,
-            obs: o.observation.clone(),
-            achieved: o.achieved_goal.clone(),
-            goals: Vec::new(),
-            actions: Vec::new(),
-            return_: 0.0,
-            success: false,
-        };
+        let mut e = EpisodeData::start(&spec, &o);
         let mut obs = o;
         for _ in 0..spec.horizon {
             let mut a = point_push_action(&obs.observation, &obs.desired_goal, cfg);
@@ -138,12 +128,7 @@ pub fn point_push_episodes(
                 a = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
             }
             let Ok(step) = env.step(&a) else { break };
-            e.goals.extend_from_slice(&obs.desired_goal);
-            e.actions.extend_from_slice(&a);
-            e.obs.extend_from_slice(&step.obs.observation);
-            e.achieved.extend_from_slice(&step.obs.achieved_goal);
-            e.return_ += step.reward;
-            e.success = step.info.is_success;
+            e.push_step(&obs.desired_goal, &a, &step);
             obs = step.obs;
         }
         if e.success {

@@ -19,8 +19,8 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{init_params, Agent, DdpgParams};
-use crate::ddpg_her::UpdateStats;
-use crate::nets::{tensor2, values, Mlp};
+use crate::ddpg_her::{bellman_target_within, ddpg_step, UpdateStats};
+use crate::nets::{scalar, tensor2, values, Mlp};
 use crate::replay::Batch;
 
 /// How the discriminator reward enters the critic's reward.
@@ -150,7 +150,7 @@ impl Discriminator {
         let da = self.net.forward(xa);
         let loss = burn::tensor::activation::softplus(de.neg(), 1.0).mean()
             + burn::tensor::activation::softplus(da, 1.0).mean();
-        let value = values(loss.clone().detach().reshape([1, 1]))[0] as f64;
+        let value = scalar(&loss);
         let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &self.net);
         let net = std::mem::replace(&mut self.net, Mlp { layers: vec![] });
         self.net = self.opt.step(self.lr, net, grads);
@@ -210,42 +210,11 @@ pub fn update(
     let rewards = mixed_rewards(cfg, &disc.logits(agent, &batch), &batch.rewards);
 
     // Bellman target with the mixed reward, clipped to its return range.
-    let next = agent.inputs(&batch.next_obs, &batch.goals);
-    let next_q = agent
-        .q(
-            &agent.critic_target,
-            next.clone(),
-            agent.policy(&agent.actor_target, next),
-        )
-        .detach();
-    let (lo, hi) = clip_range(agent, cfg);
-    let y = (agent.column(&rewards) + next_q * agent.gamma)
-        .clamp(lo, hi)
-        .detach();
-
-    let inputs = agent.inputs(&batch.obs, &batch.goals);
-    let q = agent.q(
-        &agent.critic,
-        inputs.clone(),
-        agent.action_tensor(&batch.actions),
+    let y = bellman_target_within(
+        agent,
+        &batch,
+        agent.column(&rewards),
+        clip_range(agent, cfg),
     );
-    let critic_loss = (q.clone() - y).powf_scalar(2.0).mean();
-    let stats_critic = values(critic_loss.clone().detach().reshape([1, 1]))[0] as f64;
-    let mean_q = values(q.detach().mean().reshape([1, 1]))[0] as f64;
-    agent.step_critic(critic_loss);
-
-    let pi = agent.policy(&agent.actor, inputs.clone());
-    let actor_loss = agent
-        .q(&agent.frozen_critic(), inputs, pi.clone())
-        .mean()
-        .neg()
-        + (pi / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
-    let stats_actor = values(actor_loss.clone().detach().reshape([1, 1]))[0] as f64;
-    agent.step_actor(actor_loss);
-    UpdateStats {
-        critic_loss: stats_critic,
-        actor_loss: stats_actor,
-        mean_q,
-        ..Default::default()
-    }
+    ddpg_step(agent, &batch, y)
 }

@@ -23,6 +23,11 @@ pub fn values(t: Tensor<2>) -> Vec<f32> {
     t.into_data().try_to_vec::<f32>().unwrap_or_default()
 }
 
+/// The value of a one-element tensor (a loss), without gradient.
+pub fn scalar(t: &Tensor<1>) -> f64 {
+    values(t.clone().detach().reshape([1, 1]))[0] as f64
+}
+
 /// Gives `param` the stored id (0: keep its fresh one), so that optimiser state saved against
 /// that id applies to it again.
 fn with_id<const D: usize>(mut param: Param<Tensor<D>>, id: u64) -> Param<Tensor<D>> {

@@ -6,6 +6,7 @@
 
 use std::collections::VecDeque;
 
+use dexlfd_sim::{EnvSpec, Obs, Step};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
@@ -30,6 +31,31 @@ pub struct EpisodeData {
 }
 
 impl EpisodeData {
+    /// An episode of no steps yet, from the observation after a reset.
+    pub fn start(spec: &EnvSpec, first: &Obs) -> Self {
+        EpisodeData {
+            obs_dim: spec.observation_dim,
+            goal_dim: spec.goal_dim,
+            action_dim: spec.action_dim,
+            obs: first.observation.clone(),
+            achieved: first.achieved_goal.clone(),
+            goals: Vec::new(),
+            actions: Vec::new(),
+            return_: 0.0,
+            success: false,
+        }
+    }
+
+    /// Appends one step: the goal and action it was taken with, and what the env returned.
+    pub fn push_step(&mut self, goal: &[f64], action: &[f64], step: &Step) {
+        self.goals.extend_from_slice(goal);
+        self.actions.extend_from_slice(action);
+        self.obs.extend_from_slice(&step.obs.observation);
+        self.achieved.extend_from_slice(&step.obs.achieved_goal);
+        self.return_ += step.reward;
+        self.success = step.info.is_success;
+    }
+
     /// Transitions in the episode.
     pub fn len(&self) -> usize {
         self.actions.len() / self.action_dim.max(1)

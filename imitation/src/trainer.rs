@@ -227,20 +227,7 @@ pub fn collect(
             .map(|i| chunk.get(i).copied().unwrap_or(chunk[0] ^ 0xFFFF_0000))
             .collect();
         let obs0 = envs.reset(&round)?;
-        let mut eps: Vec<EpisodeData> = obs0
-            .iter()
-            .map(|o| EpisodeData {
-                obs_dim: spec.observation_dim,
-                goal_dim: spec.goal_dim,
-                action_dim: spec.action_dim,
-                obs: o.observation.clone(),
-                achieved: o.achieved_goal.clone(),
-                goals: Vec::new(),
-                actions: Vec::new(),
-                return_: 0.0,
-                success: false,
-            })
-            .collect();
+        let mut eps: Vec<EpisodeData> = obs0.iter().map(|o| EpisodeData::start(&spec, o)).collect();
         let mut current: Vec<Obs> = obs0;
         for _ in 0..spec.horizon {
             let obs: Vec<f64> = current
@@ -257,12 +244,7 @@ pub fn collect(
             }
             let steps = envs.step(&actions)?;
             for ((e, s), (a, o)) in eps.iter_mut().zip(&steps).zip(actions.iter().zip(&current)) {
-                e.goals.extend_from_slice(&o.desired_goal);
-                e.actions.extend_from_slice(a);
-                e.obs.extend_from_slice(&s.obs.observation);
-                e.achieved.extend_from_slice(&s.obs.achieved_goal);
-                e.return_ += s.reward;
-                e.success = s.info.is_success;
+                e.push_step(&o.desired_goal, a, s);
             }
             current = steps.into_iter().map(|s| s.obs).collect();
         }
@@ -379,7 +361,6 @@ impl TrainState {
                 )));
             }
         }
-        let agent = Agent::new(&spec, config.ddpg().clone(), config.seed);
         let c_comb = config
             .goal_sgail
             .c_comb
@@ -391,24 +372,10 @@ impl TrainState {
         };
         let expert = (!demos.is_empty() && config.method.needs_demos())
             .then(|| ExpertBuffer::new(demos, factor, c_comb));
-        let disc = matches!(config.method, Method::GoalGail | Method::GoalSgail)
-            .then(|| Discriminator::new(&agent, gail_config(&config), config.seed));
-        let mut state = TrainState {
-            replay: ReplayBuffer::new(config.ddpg().buffer_size),
-            rng: rand_chacha::ChaCha8Rng::seed_from_u64(
-                config.seed.wrapping_mul(0x9E37_79B9).wrapping_add(1),
-            ),
-            spec,
-            agent,
-            expert,
-            disc,
-            epoch: 0,
-            env_steps: 0,
-            updates: 0,
-            wall_secs: 0.0,
-            history: Vec::new(),
-            config,
-        };
+        let rng_seed = config.seed.wrapping_mul(0x9E37_79B9).wrapping_add(1);
+        let mut state = Self::new_empty(config, spec);
+        state.rng = rand_chacha::ChaCha8Rng::seed_from_u64(rng_seed);
+        state.expert = expert;
         // The normalisers start from the demonstrations, if any.
         if let Some(e) = &state.expert {
             let sampler = HerSampler {
@@ -426,7 +393,8 @@ impl TrainState {
         Ok(state)
     }
 
-    /// The state of a run before any data (for loading a checkpoint into).
+    /// The state of a run before any data (a checkpoint is loaded into it; `new` adds the
+    /// demonstrations and the run's sampling generator).
     pub fn new_empty(config: TrainConfig, spec: EnvSpec) -> Self {
         let agent = Agent::new(&spec, config.ddpg().clone(), config.seed);
         let disc = matches!(config.method, Method::GoalGail | Method::GoalSgail)

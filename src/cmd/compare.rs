@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _};
 use clap::Args;
-use dexlfd_imitation::compare::{band, compare, mean_std, Band, Comparison, SeedCurve};
+use dexlfd_imitation::compare::{band, compare, mean_std, Band, SeedCurve, Stage};
 use dexlfd_imitation::run;
 use dexlfd_imitation::EpochMetrics;
 use serde::Serialize;
@@ -101,18 +101,7 @@ struct MethodReport {
     seeds: Vec<u64>,
     /// Mean test success over seeds at the last epoch every run of the method has.
     final_mean: f64,
-    stages: Vec<StageReport>,
-}
-
-#[derive(Debug, Serialize)]
-struct StageReport {
-    stage: usize,
-    first_epoch: usize,
-    last_epoch: usize,
-    mean: f64,
-    std: f64,
-    p_value: Option<f64>,
-    significant: bool,
+    stages: Vec<Stage>,
 }
 
 #[derive(Debug, Serialize)]
@@ -176,7 +165,6 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
     let test = |r: &EpochMetrics| r.test_success;
     let base_curves = curves(base, test);
     let mut methods = BTreeMap::new();
-    let mut comparisons: Vec<(String, Comparison)> = Vec::new();
     for (m, rs) in &groups {
         let mc = curves(rs, test);
         let epochs = mc.iter().map(|c| c.values.len()).min().unwrap_or(0);
@@ -195,21 +183,7 @@ pub fn run(a: CompareArgs) -> anyhow::Result<()> {
                     .iter()
                     .map(|w| format!("{m} vs {}: {w}", a.baseline)),
             );
-            let s = c
-                .stages
-                .iter()
-                .map(|s| StageReport {
-                    stage: s.stage,
-                    first_epoch: s.first_epoch,
-                    last_epoch: s.last_epoch,
-                    mean: s.mean,
-                    std: s.std,
-                    p_value: s.p_value,
-                    significant: s.significant,
-                })
-                .collect();
-            comparisons.push((m.clone(), c));
-            s
+            c.stages
         };
         methods.insert(
             m.clone(),

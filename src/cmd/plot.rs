@@ -267,27 +267,10 @@ pub fn curves_png(
     let mut c = Canvas::new(w as usize, h as usize);
     let (l, r, t, b) = (60i64, w - 20, 40i64, h - 50);
     c.text(10, 10, title, BLACK, 2);
-    let pts = series.iter().flat_map(|(_, p)| p.iter());
-    let (mut x0, mut x1) = (f64::INFINITY, f64::NEG_INFINITY);
-    let (mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY);
-    for &(x, y) in pts {
-        x0 = x0.min(x);
-        x1 = x1.max(x);
-        y0 = y0.min(y);
-        y1 = y1.max(y);
-    }
-    if !x0.is_finite() {
-        (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
-    }
-    if let Some((a, z)) = y_range {
-        (y0, y1) = (a, z);
-    }
-    if x1 <= x0 {
-        x1 = x0 + 1.0;
-    }
-    if y1 <= y0 {
-        y1 = y0 + 1.0;
-    }
+    let pts = series
+        .iter()
+        .flat_map(|(_, p)| p.iter().map(|&(x, y)| (x, y, y)));
+    let (x0, x1, y0, y1) = bounds(pts, y_range);
     let px = |x: f64| l as f64 + (x - x0) / (x1 - x0) * (r - l) as f64;
     let py = |y: f64| b as f64 - (y - y0) / (y1 - y0) * (b - t) as f64;
     c.axes((l, r, t, b), (x0, x1), (y0, y1), x_label, &py);
@@ -323,15 +306,19 @@ pub struct BandSeries<'a> {
     pub points: Vec<(f64, f64, f64, f64)>,
 }
 
-/// The data ranges of band series (y from `y_range` when given).
-fn band_bounds(series: &[BandSeries], y_range: Option<(f64, f64)>) -> (f64, f64, f64, f64) {
+/// The x and y ranges of points `(x, y_low, y_high)` (y from `y_range` when given), widened
+/// to a unit range where empty or flat.
+fn bounds(
+    points: impl Iterator<Item = (f64, f64, f64)>,
+    y_range: Option<(f64, f64)>,
+) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
-    for &(x, _, lo, hi) in series.iter().flat_map(|s| s.points.iter()) {
+    for (x, lo, hi) in points {
         x0 = x0.min(x);
         x1 = x1.max(x);
         y0 = y0.min(lo);
@@ -349,6 +336,14 @@ fn band_bounds(series: &[BandSeries], y_range: Option<(f64, f64)>) -> (f64, f64,
         y0,
         if y1 > y0 { y1 } else { y0 + 1.0 },
     )
+}
+
+/// The ranges of band series.
+fn band_bounds(series: &[BandSeries], y_range: Option<(f64, f64)>) -> (f64, f64, f64, f64) {
+    let pts = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|&(x, _, lo, hi)| (x, lo, hi)));
+    bounds(pts, y_range)
 }
 
 /// Curves with shaded bands (mean ± std, or median and IQR) into a PNG.

@@ -67,7 +67,7 @@ fn task_config_value(text: &str) -> anyhow::Result<serde_json::Value> {
 
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let method: Method = a.method.parse().map_err(anyhow::Error::msg)?;
-    let (dir, mut state, cfg) = if a.resume {
+    let (dir, mut state, cfg, mut envs) = if a.resume {
         let dir = a
             .out
             .clone()
@@ -87,7 +87,12 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         }
         // Rows written after the checkpoint (a run killed between the two) are dropped.
         run::rewrite_metrics(&dir, &state.history)?;
-        (dir, state, cfg)
+        let envs = make_envs(
+            &cfg.task,
+            &task_config_value(&cfg.task_config)?,
+            a.workers.max(cfg.workers),
+        )?;
+        (dir, state, cfg, envs)
     } else {
         let task = a.task.clone().context("--task is required")?;
         let mut train = match &a.config {
@@ -124,7 +129,12 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
                 dir.display()
             );
         }
-        let spec = make_envs(&cfg.task, &task_config_value(&cfg.task_config)?, 0)?.spec();
+        let envs = make_envs(
+            &cfg.task,
+            &task_config_value(&cfg.task_config)?,
+            cfg.workers,
+        )?;
+        let spec = envs.spec();
         let demos = match (&a.demos, method.needs_demos()) {
             (Some(d), true) => {
                 let demos = load_demos(d, &spec)?;
@@ -149,17 +159,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         };
         let state = TrainState::new(cfg.train.clone(), spec, demos)?;
         run::create(&dir, &cfg)?;
-        (dir, state, cfg)
+        (dir, state, cfg, envs)
     };
-    let mut envs = make_envs(
-        &cfg.task,
-        &task_config_value(&cfg.task_config)?,
-        if a.resume {
-            a.workers.max(cfg.workers)
-        } else {
-            cfg.workers
-        },
-    )?;
     if envs.spec() != state.spec {
         bail!("the task's spec changed since the run started (dimensions, horizon or goal rule); start a new run");
     }
