@@ -7,6 +7,7 @@
 //!   `shadow-reach`) with joint-target control for teleop;
 //! - [`gym`]: `gym:<id>` Gymnasium-Robotics tasks (MuJoCo);
 //! - [`worker`]: environments in worker processes (`--workers N`);
+//! - [`tracking`]: MediaPipe Hands on video files and cameras, and the synthetic hand video;
 //! - [`python`]: the embedded Python runtime, the project's only Python boundary;
 //! - [`robot`], [`robot_check`]: the Shadow hand URDF generated from gymnasium-robotics'
 //!   MJCF and checks of our kinematics against PyBullet and MuJoCo.
@@ -30,6 +31,7 @@ pub mod registry;
 pub mod robot;
 pub mod robot_check;
 pub mod shadow;
+pub mod tracking;
 pub mod worker;
 
 pub use env::{EnvSpec, GoalDistance, GoalEnv, Image, Obs, SimError, Step, StepInfo};

@@ -243,6 +243,10 @@ const MODULES: &[(&str, &str)] = &[
         "dexlfd_gym",
         include_str!("../../python/dexlfd_py/gym_env.py"),
     ),
+    (
+        "dexlfd_hand_video",
+        include_str!("../../python/dexlfd_py/hand_video.py"),
+    ),
 ];
 
 /// Imports one of dexlfd's embedded modules (once per process).

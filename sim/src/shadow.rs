@@ -290,6 +290,17 @@ impl ShadowEnv {
         }
     }
 
+    /// Whether the block is still in the hand: its centre has not sunk more than one block
+    /// edge below the palm surface and is within 0.1 m (horizontally) of where it was
+    /// dropped. `None` for tasks without a block.
+    pub fn block_in_hand(&self) -> Option<bool> {
+        let (p, _) = self.block_pose()?;
+        let h = self.cfg.block_half_extent_m;
+        let dx = p[0] - self.cfg.block_x;
+        let dy = p[1] - self.cfg.block_y;
+        Some(p[2] >= self.cfg.palm_surface_z - 2.0 * h && (dx * dx + dy * dy).sqrt() <= 0.1)
+    }
+
     /// The target orientation (x, y, z, w) of the block task.
     pub fn target_orientation(&self) -> Option<[f64; 4]> {
         match self.task {

@@ -47,6 +47,22 @@ enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Teleop replay, video -> MediaPipe -> retarget -> PyBullet -> dataset: video seconds per
+    /// wall second and the loop's own share of the time beyond MediaPipe and physics, on the
+    /// synthetic hand video and (when present) ../shared/data/human_hand_video.mp4.
+    Record {
+        /// Seconds of synthetic video.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Another video to measure too.
+        #[arg(long)]
+        video: Option<PathBuf>,
+        /// JSON: a list of {video, frames, video_secs, wall_secs, real_time_factor,
+        /// frames_per_sec, detection_rate, episodes, written, tracker_ms_per_frame,
+        /// physics_secs, overhead_pct}.
+        #[arg(long)]
+        json: bool,
+    },
     /// Retargeting time per frame and tip-vector error on recorded keypoints.
     Retarget {
         /// Keypoints (.npz or .jsonl); default ../shared/data/human_hand_video.mediapipe.npz.
@@ -59,6 +75,70 @@ enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// The shared real-hand video, relative to the project root.
+pub const SHARED_VIDEO: &str = "../shared/data/human_hand_video.mp4";
+
+#[derive(Debug, Serialize)]
+struct RecordBench {
+    video: String,
+    frames: usize,
+    video_secs: f64,
+    wall_secs: f64,
+    real_time_factor: f64,
+    frames_per_sec: f64,
+    detection_rate: f64,
+    episodes: usize,
+    written: usize,
+    tracker_ms_per_frame: f64,
+    physics_secs: f64,
+    overhead_pct: f64,
+}
+
+fn bench_record(seconds: f64, extra: Option<PathBuf>) -> anyhow::Result<Vec<RecordBench>> {
+    let tmp = std::env::temp_dir().join(format!("dexlfd-bench-record-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp)?;
+    let synthetic = tmp.join("synthetic_hand.mp4");
+    super::record::hand_video(super::record::HandVideoArgs {
+        out: synthetic.clone(),
+        seconds,
+        fps: 30.0,
+    })?;
+    let mut videos = vec![synthetic];
+    let shared = PathBuf::from(SHARED_VIDEO);
+    if shared.is_file() {
+        videos.push(shared);
+    } else {
+        eprintln!("skipping the real video: {SHARED_VIDEO} not found (run from the project root with ../shared beside it)");
+    }
+    videos.extend(extra);
+    let mut out = Vec::new();
+    for (i, v) in videos.iter().enumerate() {
+        let ds = tmp.join(format!("ds{i}"));
+        let s = super::record::record_video_quietly(v, &ds)?;
+        let t = &s.timing;
+        out.push(RecordBench {
+            video: v
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned(),
+            frames: s.frames,
+            video_secs: s.source_secs,
+            wall_secs: t.total,
+            real_time_factor: s.source_secs / t.total.max(1e-9),
+            frames_per_sec: s.frames as f64 / t.total.max(1e-9),
+            detection_rate: s.detection_rate(),
+            episodes: s.episodes_complete,
+            written: s.written,
+            tracker_ms_per_frame: 1e3 * t.tracker / s.frames.max(1) as f64,
+            physics_secs: t.env,
+            overhead_pct: 100.0 * t.overhead_fraction(),
+        });
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    Ok(out)
 }
 
 /// The shared real-hand recording, relative to the project root.
@@ -232,6 +312,27 @@ fn bench_train(task: &str, cycles: usize, updates: usize) -> anyhow::Result<Trai
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     match args.command {
+        BenchCommand::Record {
+            seconds,
+            video,
+            json,
+        } => {
+            let rows = bench_record(seconds, video)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&rows)?);
+            } else {
+                for r in &rows {
+                    println!(
+                        "{}: {} frames ({:.1} s of video) in {:.1} s = {:.2}x real time, {:.1} frames/s; hand in {:.1}%, {} episodes ({} written); MediaPipe+decode {:.1} ms/frame, physics {:.1} s; loop overhead {:.1}%",
+                        r.video, r.frames, r.video_secs, r.wall_secs, r.real_time_factor, r.frames_per_sec,
+                        100.0 * r.detection_rate, r.episodes, r.written, r.tracker_ms_per_frame,
+                        r.physics_secs, r.overhead_pct
+                    );
+                }
+                println!("targets (DESIGN.md): >= 1.2x real time on one core; loop overhead <= 5%");
+            }
+            Ok(())
+        }
         BenchCommand::Train {
             task,
             cycles,

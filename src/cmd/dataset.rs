@@ -8,7 +8,7 @@ use dexlfd_datasets::stats::{self, EpisodeFilter};
 use dexlfd_datasets::validate::{repair, validate};
 use dexlfd_datasets::*;
 use dexlfd_retarget::Kinematics;
-use dexlfd_sim::robot::{shadow_model, ModelSource, ShadowModel};
+use dexlfd_sim::robot::{shadow_model, ModelSource};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};
 
@@ -283,15 +283,6 @@ pub fn link_transforms(
     out
 }
 
-/// The dataset robot files of the generated Shadow hand model.
-pub fn robot_files(hand: &ShadowModel) -> RobotFiles {
-    RobotFiles {
-        urdf: hand.urdf.clone(),
-        asset_dirs: vec!["meshes".into()],
-        hash: hand.hash.clone(),
-    }
-}
-
 fn synth(out: &Path, episodes: usize, steps: u32, delay_ms: u64, seed: u64) -> anyhow::Result<()> {
     let hand = shadow_model(&ModelSource::default())?;
     let kin = Kinematics::new(&hand.model);
@@ -307,7 +298,7 @@ fn synth(out: &Path, episodes: usize, steps: u32, delay_ms: u64, seed: u64) -> a
         0.04,
         serde_json::json!({"synthetic": true}),
     );
-    let mut ds = DatasetWriter::create_or_append(out, index, Some(&robot_files(&hand)))
+    let mut ds = DatasetWriter::create_or_append(out, index, Some(&dexlfd_teleop::session::robot_files(&hand)))
         .with_context(|| format!("dataset {}", out.display()))?;
     let urdf = ds.episode_urdf()?;
     let bar = progress(episodes as u64, "episodes");

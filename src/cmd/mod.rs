@@ -7,6 +7,7 @@ mod demos;
 mod doctor;
 mod env;
 mod plot;
+mod record;
 mod retarget;
 mod robot;
 mod sweep;
@@ -49,6 +50,16 @@ enum Command {
     /// Runs tasks x methods x seeds x demo sets from a sweep file as a local process pool
     /// (resumable; finished runs are skipped), then compares them.
     Sweep(sweep::SweepArgs),
+    /// Records a hand (video through MediaPipe, a Leap Motion frame log, or a keypoint log)
+    /// driving the Shadow hand in a task, and keeps the successful episodes as a dataset.
+    Record(record::RecordArgs),
+    /// Live teleoperation from the Leap Motion service or a webcam, recorded as a dataset.
+    Teleop(record::TeleopArgs),
+    /// Renders the synthetic hand video (the Shadow hand at known joint angles) with its
+    /// ground truth: a test input that needs no camera.
+    HandVideo(record::HandVideoArgs),
+    /// Leap Motion frame logs: serve one on 127.0.0.1 as the service would, or synthesise one.
+    Lmc(record::LmcArgs),
     /// Demonstration datasets side by side: goal-distance histograms and mean returns
     /// (thesis Fig. 4.6).
     Demos(demos::DemosArgs),
@@ -68,6 +79,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare(a) => compare::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Demos(a) => demos::run(a),
+        Command::Record(a) => record::record(a),
+        Command::Teleop(a) => record::teleop(a),
+        Command::HandVideo(a) => record::hand_video(a),
+        Command::Lmc(a) => record::lmc(a),
     }
 }
 

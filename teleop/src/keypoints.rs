@@ -9,11 +9,13 @@
 //! {"format":"dexlfd-keypoints","version":1,"source":"video:hand.mp4","fps":30.0}
 //! {"t":0.0,"detected":true,"handedness":"right","confidence":0.96,"keypoints":[x0,y0,z0, ... x20,y20,z20]}
 //! {"t":0.0333,"detected":false}
+//! {"t":4.0,"marker":"episode"}
 //! ```
 //!
 //! Keypoints are the 21 MediaPipe points in metres in the source's frame (for MediaPipe, its
 //! world landmarks), `handedness` is the true hand (already corrected for mirroring). Each
-//! line is flushed as it is written, so a killed recording keeps every finished frame.
+//! line is flushed as it is written, so a killed recording keeps every finished frame. A
+//! `marker` line marks an episode boundary at its time (`dexlfd record --boundaries markers`).
 //!
 //! ## `.npz` keypoint arrays
 //!
@@ -28,6 +30,8 @@ use std::path::{Path, PathBuf};
 
 use dexlfd_retarget::hand::{HandKeypoints, Handedness, KEYPOINT_COUNT};
 use serde::{Deserialize, Serialize};
+
+use crate::source::SourceItem;
 
 /// One frame of a hand source.
 #[derive(Debug, Clone, PartialEq)]
@@ -296,8 +300,25 @@ struct LogLine {
     keypoints: Option<Vec<f64>>,
 }
 
-/// Reads a keypoint log (header then frames).
+/// Reads a keypoint log (header then frames); marker lines are skipped.
 pub fn read_log(path: &Path) -> Result<Vec<HandFrame>, KeypointFileError> {
+    Ok(read_log_items(path)?
+        .into_iter()
+        .filter_map(|i| match i {
+            SourceItem::Frame(f) => Some(f),
+            _ => None,
+        })
+        .collect())
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+struct MarkerLine {
+    t: f64,
+    marker: String,
+}
+
+/// Reads a keypoint log as frames and episode markers, in file order.
+pub fn read_log_items(path: &Path) -> Result<Vec<SourceItem>, KeypointFileError> {
     let text = std::fs::read_to_string(path).map_err(|source| KeypointFileError::Io {
         path: path.to_path_buf(),
         source,
@@ -335,6 +356,18 @@ pub fn read_log(path: &Path) -> Result<Vec<HandFrame>, KeypointFileError> {
             }
             continue;
         }
+        if line.contains("\"marker\"") {
+            if let Ok(m) = serde_json::from_str::<MarkerLine>(line) {
+                if m.marker != "episode" {
+                    return Err(err(
+                        lineno,
+                        format!("unknown marker '{}' (expected 'episode')", m.marker),
+                    ));
+                }
+                frames.push(SourceItem::Marker { t_secs: m.t });
+                continue;
+            }
+        }
         let l: LogLine = match serde_json::from_str(line) {
             Ok(l) => l,
             // A killed recording may leave a torn last line: keep what came before it.
@@ -349,13 +382,13 @@ pub fn read_log(path: &Path) -> Result<Vec<HandFrame>, KeypointFileError> {
             (true, None) => return Err(err(lineno, "detected frame without 'keypoints'".into())),
             (false, _) => None,
         };
-        frames.push(HandFrame {
+        frames.push(SourceItem::Frame(HandFrame {
             t_secs: l.t,
             confidence: l
                 .confidence
                 .unwrap_or(if hand.is_some() { 1.0 } else { 0.0 }),
             hand,
-        });
+        }));
     }
     if text.trim().is_empty() {
         return Err(err(1, "empty file (no header)".into()));
@@ -417,6 +450,16 @@ impl LogWriter {
         self.line(&text)?;
         self.frames += 1;
         Ok(())
+    }
+
+    /// Appends an episode marker at `t_secs`.
+    pub fn write_marker(&mut self, t_secs: f64) -> Result<(), KeypointFileError> {
+        let text = serde_json::to_string(&MarkerLine {
+            t: t_secs,
+            marker: "episode".into(),
+        })
+        .unwrap_or_default();
+        self.line(&text)
     }
 
     /// Flushes and syncs; returns the number of frames written.

@@ -1,0 +1,279 @@
+//! Hand tracking and hand video through the embedded interpreter: MediaPipe Hands (0.10.21,
+//! the legacy `solutions.hands` API in video mode) on frames that OpenCV decodes from a file
+//! or a camera, and the project's synthetic hand video (the Shadow hand rendered by PyBullet
+//! at known joint angles, for end-to-end tests against ground truth).
+//!
+//! Python only decodes, detects and draws (`python/dexlfd_py/hand_video.py`); no Python type
+//! leaves this module.
+
+use std::path::{Path, PathBuf};
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::python::{embedded_module, with_python, PythonError};
+
+/// MediaPipe Hands settings (its own defaults except `max_num_hands`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackerConfig {
+    /// 0 (lite) or 1 (full).
+    pub model_complexity: u8,
+    pub min_detection_confidence: f64,
+    pub min_tracking_confidence: f64,
+    /// Hands detected per frame; the first one is used.
+    pub max_num_hands: usize,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        TrackerConfig {
+            model_complexity: 1,
+            min_detection_confidence: 0.5,
+            min_tracking_confidence: 0.5,
+            max_num_hands: 1,
+        }
+    }
+}
+
+/// Errors of video sources.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum TrackingError {
+    #[error(transparent)]
+    Python(#[from] PythonError),
+    #[error("video file {path} does not exist")]
+    Missing { path: PathBuf },
+    #[error("{source_name}: OpenCV cannot open it (not a video, an unsupported codec, or no such camera)")]
+    Unreadable { source_name: String },
+    #[error("tracker settings: {0}")]
+    Config(String),
+}
+
+/// What the source says about itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VideoInfo {
+    /// Frames per second (30 when the container does not say).
+    pub fps: f64,
+    /// Frame count (0 for cameras and containers that do not say).
+    pub frames: usize,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// One decoded and tracked frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackedFrame {
+    /// Seconds from the first frame (frame index / fps for files, the clock for cameras).
+    pub t_secs: f64,
+    /// MediaPipe world landmarks (21 x 3, metres, origin near the hand's centre), empty
+    /// when no hand was detected.
+    pub world: Vec<f64>,
+    /// Image landmarks (21 x 3: x, y normalised to the image, z relative depth), empty
+    /// without a hand.
+    pub image: Vec<f64>,
+    /// MediaPipe's handedness label ("Left"/"Right", for a mirrored image) and its score.
+    pub label: String,
+    pub score: f64,
+    /// Milliseconds spent decoding the frame and running MediaPipe on it.
+    pub decode_ms: f64,
+    pub track_ms: f64,
+}
+
+impl TrackedFrame {
+    pub fn detected(&self) -> bool {
+        !self.world.is_empty()
+    }
+}
+
+/// A video file or camera with MediaPipe Hands on every frame.
+pub struct VideoTracker {
+    obj: Py<PyAny>,
+    info: VideoInfo,
+    name: String,
+}
+
+impl VideoTracker {
+    /// Opens a video file (anything OpenCV decodes: mp4, avi, gif, ...).
+    pub fn open_file(path: &Path, cfg: &TrackerConfig) -> Result<Self, TrackingError> {
+        if !path.is_file() {
+            return Err(TrackingError::Missing {
+                path: path.to_path_buf(),
+            });
+        }
+        Self::open(&path.to_string_lossy(), false, cfg)
+    }
+
+    /// Opens camera number `index` (live).
+    pub fn open_camera(index: u32, cfg: &TrackerConfig) -> Result<Self, TrackingError> {
+        Self::open(&index.to_string(), true, cfg)
+    }
+
+    fn open(source: &str, camera: bool, cfg: &TrackerConfig) -> Result<Self, TrackingError> {
+        if cfg.model_complexity > 1 {
+            return Err(TrackingError::Config(format!(
+                "model_complexity must be 0 or 1, not {}",
+                cfg.model_complexity
+            )));
+        }
+        for (name, v) in [
+            ("min_detection_confidence", cfg.min_detection_confidence),
+            ("min_tracking_confidence", cfg.min_tracking_confidence),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(TrackingError::Config(format!(
+                    "{name} must be in [0, 1], not {v}"
+                )));
+            }
+        }
+        let name = if camera {
+            format!("camera {source}")
+        } else {
+            source.to_string()
+        };
+        let cfg = cfg.clone();
+        let src = source.to_string();
+        let (obj, info) = with_python("opening the video with MediaPipe Hands", move |py| {
+            let m = embedded_module(py, "dexlfd_hand_video")?;
+            let obj = m.getattr("VideoTracker")?.call1((
+                src,
+                camera,
+                cfg.model_complexity,
+                cfg.min_detection_confidence,
+                cfg.min_tracking_confidence,
+                cfg.max_num_hands.max(1),
+            ))?;
+            let info = obj.call_method0("info")?.cast_into::<PyDict>()?;
+            let opened: bool = info
+                .get_item("opened")?
+                .map_or(Ok(false), |v| v.extract())?;
+            let info = if opened {
+                let get = |k: &str| -> PyResult<f64> {
+                    info.get_item(k)?.map_or(Ok(0.0), |v| v.extract())
+                };
+                Some(VideoInfo {
+                    fps: get("fps")?,
+                    frames: get("frames")? as usize,
+                    width: get("width")? as usize,
+                    height: get("height")? as usize,
+                })
+            } else {
+                obj.call_method0("close")?;
+                None
+            };
+            Ok((obj.unbind(), info))
+        })?;
+        let Some(info) = info else {
+            return Err(TrackingError::Unreadable { source_name: name });
+        };
+        Ok(VideoTracker { obj, info, name })
+    }
+
+    pub fn info(&self) -> &VideoInfo {
+        &self.info
+    }
+
+    /// The file name or "camera N".
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The next frame, or `None` at the end of the video.
+    pub fn next_frame(&mut self) -> Result<Option<TrackedFrame>, TrackingError> {
+        type Raw = (f64, bool, Vec<f64>, Vec<f64>, String, f64, f64, f64);
+        let raw: Option<Raw> = with_python("tracking a video frame", |py| {
+            self.obj.bind(py).call_method0("next")?.extract()
+        })?;
+        Ok(raw.map(
+            |(t_secs, _, world, image, label, score, decode_ms, track_ms)| TrackedFrame {
+                t_secs,
+                world,
+                image,
+                label,
+                score,
+                decode_ms,
+                track_ms,
+            },
+        ))
+    }
+}
+
+impl Drop for VideoTracker {
+    fn drop(&mut self) {
+        let _ = with_python("closing the video", |py| {
+            self.obj.bind(py).call_method0("close")?;
+            Ok(())
+        });
+    }
+}
+
+/// How the synthetic hand video is filmed. The defaults are where MediaPipe was measured to
+/// detect the rendered Shadow hand reliably: small in frame (1.2 m away at a 45 degree field
+/// of view, 640 x 480), skin-coloured, on white, seen from above the little-finger side.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RenderConfig {
+    pub fps: f64,
+    pub width: usize,
+    pub height: usize,
+    pub distance_m: f64,
+    pub fov_deg: f64,
+    pub skin_rgba: [f64; 4],
+    /// The camera turned about the vertical axis from straight at the palm (positive: towards
+    /// the world's +x, the thumb side) and raised, degrees. Flexion straight towards the
+    /// camera is what MediaPipe's monocular depth gets worst: measured here on the fixture
+    /// motion, the fingertip error after retargeting is 52 mm straight on, 34 mm raised 40
+    /// degrees and 17 mm at the default (-40, 40).
+    pub yaw_deg: f64,
+    pub pitch_deg: f64,
+}
+
+impl Default for RenderConfig {
+    fn default() -> Self {
+        RenderConfig {
+            fps: 30.0,
+            width: 640,
+            height: 480,
+            distance_m: 1.2,
+            fov_deg: 45.0,
+            skin_rgba: [0.87, 0.67, 0.55, 1.0],
+            yaw_deg: -40.0,
+            pitch_deg: 40.0,
+        }
+    }
+}
+
+/// Renders the hand of `urdf` at each configuration of `frames` (joint values in
+/// `joint_names` order), palm towards the camera, and writes an mp4 to `out`. Returns the
+/// number of frames written.
+pub fn render_hand_video(
+    urdf: &Path,
+    joint_names: &[String],
+    frames: &[Vec<f64>],
+    out: &Path,
+    cfg: &RenderConfig,
+) -> Result<usize, TrackingError> {
+    let urdf = urdf.to_string_lossy().into_owned();
+    let out_s = out.to_string_lossy().into_owned();
+    let names = joint_names.to_vec();
+    let frames = frames.to_vec();
+    let cfg = cfg.clone();
+    let n: usize = with_python("rendering the synthetic hand video", move |py| {
+        let m = embedded_module(py, "dexlfd_hand_video")?;
+        m.getattr("render_hand_video")?
+            .call1((
+                urdf,
+                names,
+                frames,
+                out_s,
+                cfg.fps,
+                cfg.width,
+                cfg.height,
+                cfg.distance_m,
+                cfg.fov_deg,
+                cfg.skin_rgba.to_vec(),
+                cfg.yaw_deg,
+                cfg.pitch_deg,
+            ))?
+            .extract()
+    })?;
+    Ok(n)
+}

@@ -1,0 +1,651 @@
+//! The teleop loop: source -> filter -> retarget -> env (joint-target control) at the task's
+//! control rate -> episode recorder.
+//!
+//! ## Time
+//!
+//! Every source frame goes through the keypoint filter and the retargeter in order (the
+//! filter needs every frame). The env is stepped on its own clock: control step `k` of an
+//! episode that started at source time `t0` happens at `t0 + k dt`, with the joint targets of
+//! the latest frame at or before that time (sample and hold). A 30 fps video drives a
+//! 25 Hz task this way without drift, and so does a 110 Hz Leap Motion.
+//!
+//! ## Episodes
+//!
+//! - [`Boundaries::Horizon`]: an episode starts at the first frame with a hand, runs the
+//!   task's horizon, and the next one starts at the next frame with a hand.
+//! - [`Boundaries::Markers`]: an episode starts at the first frame with a hand after each
+//!   marker of the source (keypoint logs' `marker` lines) and runs the horizon; a marker that
+//!   comes earlier ends it as incomplete (not written).
+//!
+//! Episode `i` resets the env with seed `seed + i`, recorded in its metadata, so replaying the
+//! same source with the same seed reproduces it.
+//!
+//! ## Tracking loss
+//!
+//! When the hand is lost (no hand, or keypoints that are not finite), the last joint targets
+//! are held for up to `hold_steps` control steps; one more and the episode ends as failed
+//! (`end_reason = tracking-lost`). The source running out mid-episode ends it as incomplete.
+//!
+//! ## What is written
+//!
+//! Successful episodes (with `keep_failures`, the others too, with their `end_reason`), each
+//! as soon as it ends, so a killed recording loses at most the episode in progress.
+//! With `hindsight_goals` an episode's desired goal becomes the block pose it reached at its
+//! last step, provided the block stayed in the hand; rewards and success are recomputed with
+//! that goal and the episode is marked (`hindsight_goals = true`, `goal_source = hindsight`),
+//! so training can tell these from demos of sampled goals.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Instant;
+
+use dexlfd_datasets::{
+    DatasetError, DatasetIndex, DatasetWriter, Dims, EpisodeHeader, EpisodeMeta, Pose, RobotFiles,
+    StepRecord, Transform, VizFrame,
+};
+use dexlfd_retarget::{RetargetError, RetargetResult};
+use dexlfd_sim::robot::ShadowModel;
+use dexlfd_sim::shadow::ShadowEnv;
+use dexlfd_sim::{GoalDistance, GoalEnv, Obs, SimError};
+use sha2::Digest;
+
+use crate::keypoints::HandFrame;
+use crate::pipeline::RetargetPipeline;
+use crate::source::{HandSource, SourceError, SourceItem};
+
+/// Where episodes start and end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Boundaries {
+    #[default]
+    Horizon,
+    Markers,
+}
+
+impl std::str::FromStr for Boundaries {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "horizon" => Ok(Boundaries::Horizon),
+            "markers" => Ok(Boundaries::Markers),
+            _ => Err(format!(
+                "unknown episode boundaries '{s}' (horizon, markers)"
+            )),
+        }
+    }
+}
+
+/// Session settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SessionConfig {
+    /// Episode `i` uses env seed `seed + i`.
+    pub seed: u64,
+    /// Stop after this many complete episodes (`None`: when the source ends).
+    pub episodes: Option<usize>,
+    pub boundaries: Boundaries,
+    /// Write unsuccessful episodes too.
+    pub keep_failures: bool,
+    /// Turn each episode into a demo of the goal it reached (see the module docs).
+    pub hindsight_goals: bool,
+    /// Control steps the last pose is held through a tracking loss before the episode fails.
+    pub hold_steps: usize,
+    /// Calibrate the scale on this many frames with a hand before the first episode.
+    pub calibrate_frames: Option<usize>,
+    /// Who demonstrated (episode metadata).
+    pub operator: String,
+}
+
+impl Default for SessionConfig {
+    fn default() -> Self {
+        SessionConfig {
+            seed: 0,
+            episodes: None,
+            boundaries: Boundaries::Horizon,
+            keep_failures: false,
+            hindsight_goals: false,
+            hold_steps: 12,
+            calibrate_frames: None,
+            operator: String::new(),
+        }
+    }
+}
+
+/// Errors of a session. Episodes finished before the error are in the dataset.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    #[error(transparent)]
+    Source(#[from] SourceError),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error(transparent)]
+    Retarget(#[from] RetargetError),
+    #[error("{0}")]
+    Other(String),
+}
+
+/// Wall time by part of the loop, seconds.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct Timing {
+    /// Waiting for the source (for video: decoding plus MediaPipe).
+    pub source: f64,
+    /// Of `source`, what the tracker itself reported (decode + detection).
+    pub tracker: f64,
+    pub retarget: f64,
+    /// `env.reset` and `env.step` (physics through the embedded interpreter).
+    pub env: f64,
+    /// Building records and writing episode files.
+    pub record: f64,
+    pub total: f64,
+}
+
+impl Timing {
+    /// Everything but the tracker and the physics, as a fraction of the total.
+    pub fn overhead_fraction(&self) -> f64 {
+        ((self.total - self.tracker - self.env) / self.total.max(1e-12)).max(0.0)
+    }
+}
+
+/// What a session did.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct SessionStats {
+    pub frames: usize,
+    pub frames_with_hand: usize,
+    /// Frames whose keypoints the retargeter refused (e.g. not finite) and held over.
+    pub frames_invalid: usize,
+    /// Source seconds covered (last frame time - first).
+    pub source_secs: f64,
+    pub episodes_started: usize,
+    /// Episodes that ran to their horizon.
+    pub episodes_complete: usize,
+    pub successes: usize,
+    pub written: usize,
+    pub tracking_lost: usize,
+    pub block_dropped: usize,
+    pub incomplete: usize,
+    pub control_steps: usize,
+    pub notices: Vec<String>,
+    pub timing: Timing,
+    /// Scale from calibration, if calibrated.
+    pub calibrated_scale: Option<f64>,
+}
+
+impl SessionStats {
+    pub fn detection_rate(&self) -> f64 {
+        self.frames_with_hand as f64 / self.frames.max(1) as f64
+    }
+}
+
+/// The dataset robot files of the generated Shadow hand model.
+pub fn robot_files(hand: &ShadowModel) -> RobotFiles {
+    RobotFiles {
+        urdf: hand.urdf.clone(),
+        asset_dirs: vec!["meshes".into()],
+        hash: hand.hash.clone(),
+    }
+}
+
+/// Opens `dir` for appending, or creates a dataset for the env's task with the robot model.
+pub fn open_dataset(
+    dir: &Path,
+    env: &ShadowEnv,
+    env_config: &serde_json::Value,
+) -> Result<DatasetWriter, DatasetError> {
+    let spec = env.spec();
+    let distance = match spec.goal_distance {
+        GoalDistance::Euclidean => dexlfd_datasets::GoalDistance::Euclidean,
+        _ => dexlfd_datasets::GoalDistance::RotationAngle,
+    };
+    let index = DatasetIndex::new(
+        &spec.name,
+        Dims {
+            observation: spec.observation_dim,
+            action: spec.action_dim,
+            goal: spec.goal_dim,
+        },
+        distance,
+        spec.dt_secs,
+        env_config.clone(),
+    );
+    DatasetWriter::create_or_append(dir, index, Some(&robot_files(env.model_files())))
+}
+
+/// sha256 of a file, hex (empty when it cannot be read).
+pub fn file_sha256(path: &Path) -> String {
+    std::fs::read(path)
+        .map(|b| hex::encode(sha2::Sha256::digest(&b)))
+        .unwrap_or_default()
+}
+
+struct Latest {
+    result: RetargetResult,
+    keypoints: Option<Vec<f64>>,
+    palm_points: Option<Vec<[f64; 3]>>,
+}
+
+struct Running {
+    index: usize,
+    seed: u64,
+    t0: f64,
+    k: usize,
+    steps: Vec<(StepRecord, VizFrame)>,
+}
+
+/// Progress callback argument.
+pub enum Event<'a> {
+    /// After each source frame.
+    Frame(&'a SessionStats),
+    /// An episode ended: its index, whether it was written, its end reason.
+    Episode {
+        stats: &'a SessionStats,
+        index: usize,
+        written: bool,
+        success: bool,
+        reason: &'a str,
+    },
+    Notice(&'a str),
+}
+
+/// One teleop session over one source into one dataset.
+pub struct Session<'a> {
+    env: &'a mut ShadowEnv,
+    pipeline: RetargetPipeline,
+    ds: &'a mut DatasetWriter,
+    cfg: SessionConfig,
+    env_config_json: String,
+    urdf: Option<String>,
+}
+
+impl<'a> Session<'a> {
+    pub fn new(
+        env: &'a mut ShadowEnv,
+        pipeline: RetargetPipeline,
+        ds: &'a mut DatasetWriter,
+        cfg: SessionConfig,
+        env_config: &serde_json::Value,
+    ) -> Result<Self, SessionError> {
+        let urdf = ds.episode_urdf()?;
+        Ok(Session {
+            env,
+            pipeline,
+            ds,
+            cfg,
+            env_config_json: env_config.to_string(),
+            urdf,
+        })
+    }
+
+    /// Runs until the source ends or `episodes` episodes are complete.
+    pub fn run(
+        &mut self,
+        source: &mut dyn HandSource,
+        on_event: &mut dyn FnMut(Event<'_>),
+    ) -> Result<SessionStats, SessionError> {
+        let t_start = Instant::now();
+        let mut stats = SessionStats::default();
+        let dt = self.env.spec().dt_secs;
+        let horizon = self.env.spec().horizon;
+        let (source_kind, source_path) = (source.kind(), source.describe());
+        let source_hash = source.path().map(file_sha256).unwrap_or_default();
+        let mut latest: Option<Latest> = None;
+        let mut last_detected: Option<f64> = None;
+        let mut running: Option<Running> = None;
+        let mut armed = self.cfg.boundaries == Boundaries::Horizon;
+        let mut calibration: Vec<dexlfd_retarget::HandKeypoints> = Vec::new();
+        let mut calibrated = self.cfg.calibrate_frames.is_none();
+        let mut first_t: Option<f64> = None;
+        let mut next_index = 0usize;
+        let result = (|| -> Result<(), SessionError> {
+            loop {
+                let t_src = Instant::now();
+                let item = source.next_item()?;
+                stats.timing.source += t_src.elapsed().as_secs_f64();
+                let Some(item) = item else { break };
+                let frame = match item {
+                    SourceItem::Notice(n) => {
+                        on_event(Event::Notice(&n));
+                        stats.notices.push(n);
+                        continue;
+                    }
+                    SourceItem::Marker { .. } => {
+                        if let Some(r) = running.take() {
+                            stats.incomplete += 1;
+                            on_event(Event::Episode {
+                                stats: &stats,
+                                index: r.index,
+                                written: false,
+                                success: false,
+                                reason: "marker-before-horizon",
+                            });
+                        }
+                        armed = true;
+                        continue;
+                    }
+                    SourceItem::Frame(f) => f,
+                };
+                stats.frames += 1;
+                let t = frame.t_secs;
+                let t0 = *first_t.get_or_insert(t);
+                stats.source_secs = t - t0;
+                // Ticks strictly before this frame use the frames before it.
+                if let Some(r) = running.as_mut() {
+                    while r.t0 + r.k as f64 * dt < t - 1e-9 {
+                        let tau = r.t0 + r.k as f64 * dt;
+                        let lost = last_detected
+                            .is_none_or(|ld| tau - ld > (self.cfg.hold_steps as f64 + 0.5) * dt);
+                        if lost {
+                            let r = running.take().expect("running");
+                            stats.tracking_lost += 1;
+                            self.end_episode(
+                                r,
+                                "tracking-lost",
+                                &mut stats,
+                                on_event,
+                                (source_kind, &source_path, &source_hash),
+                            )?;
+                            break;
+                        }
+                        let l = latest.as_ref().expect("a frame before the first tick");
+                        self.tick(r, l, &mut stats)?;
+                        if r.k > horizon {
+                            let r = running.take().expect("running");
+                            stats.episodes_complete += 1;
+                            self.end_episode(
+                                r,
+                                "horizon",
+                                &mut stats,
+                                on_event,
+                                (source_kind, &source_path, &source_hash),
+                            )?;
+                            break;
+                        }
+                    }
+                }
+                if self
+                    .cfg
+                    .episodes
+                    .is_some_and(|n| stats.episodes_complete >= n)
+                {
+                    break;
+                }
+                // This frame through the filter and the retargeter.
+                if frame.hand.is_some() {
+                    stats.frames_with_hand += 1;
+                }
+                if !calibrated {
+                    if let Some(h) = frame.hand.as_ref().filter(|h| h.validate().is_ok()) {
+                        calibration.push(h.clone());
+                    }
+                    if calibration.len() >= self.cfg.calibrate_frames.unwrap_or(0) {
+                        let cal = self.pipeline.retargeter.calibrate(&calibration)?;
+                        stats.calibrated_scale = Some(cal.scale);
+                        calibrated = true;
+                    }
+                    on_event(Event::Frame(&stats));
+                    continue;
+                }
+                let t_rt = Instant::now();
+                let r = self.pipeline.process(&frame);
+                stats.timing.retarget += t_rt.elapsed().as_secs_f64();
+                match r {
+                    Ok(result) => {
+                        let fresh = !result.held;
+                        if frame.hand.is_some() && !fresh {
+                            stats.frames_invalid += 1;
+                        }
+                        if fresh {
+                            last_detected = Some(t);
+                            let hand = frame.hand.as_ref().expect("fresh result has a hand");
+                            let scale = self.pipeline.retargeter.config().scale;
+                            let palm_points = self
+                                .pipeline
+                                .retargeter
+                                .human_in_palm(hand)
+                                .ok()
+                                .map(|pts| pts.iter().map(|p| (p * scale).into()).collect());
+                            latest = Some(Latest {
+                                result,
+                                keypoints: Some(hand.to_flat()),
+                                palm_points,
+                            });
+                        } else if let Some(l) = latest.as_mut() {
+                            l.result = result;
+                        }
+                    }
+                    Err(_) => {
+                        if frame.hand.is_some() {
+                            stats.frames_invalid += 1;
+                        }
+                    }
+                }
+                if running.is_none() && armed && last_detected == Some(t) {
+                    let index = next_index;
+                    next_index += 1;
+                    armed = self.cfg.boundaries == Boundaries::Horizon;
+                    running = Some(self.begin_episode(index, t, latest.as_ref(), &mut stats)?);
+                }
+                on_event(Event::Frame(&stats));
+            }
+            Ok(())
+        })();
+        if let Some(r) = running.take() {
+            stats.incomplete += 1;
+            on_event(Event::Episode {
+                stats: &stats,
+                index: r.index,
+                written: false,
+                success: false,
+                reason: "source-ended",
+            });
+        }
+        stats.timing.tracker = source.tracker_ms() * 1e-3;
+        stats.timing.total = t_start.elapsed().as_secs_f64();
+        result.map(|_| stats)
+    }
+
+    fn viz(&self, latest: Option<&Latest>) -> VizFrame {
+        let transforms = self
+            .env
+            .link_transforms()
+            .into_iter()
+            .map(|(parent, child, t)| {
+                let v = t.translation.vector;
+                let q = t.rotation;
+                Transform {
+                    parent,
+                    child,
+                    translation: [v.x, v.y, v.z],
+                    rotation_xyzw: [q.i, q.j, q.k, q.w],
+                }
+            })
+            .collect();
+        let pose = |p: [f64; 3], q: [f64; 4]| Pose {
+            frame_id: "world".into(),
+            position: p,
+            orientation_xyzw: q,
+        };
+        let block = self.env.block_pose();
+        VizFrame {
+            transforms,
+            keypoints: latest
+                .and_then(|l| l.palm_points.clone())
+                .map(|p| ("palm".to_string(), p)),
+            achieved_goal: block.map(|(p, q)| pose(p, q)),
+            desired_goal: match (block, self.env.target_orientation()) {
+                (Some((p, _)), Some(q)) => Some(pose(p, q)),
+                _ => None,
+            },
+        }
+    }
+
+    fn begin_episode(
+        &mut self,
+        index: usize,
+        t0: f64,
+        latest: Option<&Latest>,
+        stats: &mut SessionStats,
+    ) -> Result<Running, SessionError> {
+        let seed = self.cfg.seed + index as u64;
+        let t_env = Instant::now();
+        let obs = self.env.reset(seed)?;
+        stats.timing.env += t_env.elapsed().as_secs_f64();
+        stats.episodes_started += 1;
+        let t_rec = Instant::now();
+        let step = self.record(0, &obs, Vec::new(), 0.0, latest);
+        let viz = self.viz(latest);
+        stats.timing.record += t_rec.elapsed().as_secs_f64();
+        Ok(Running {
+            index,
+            seed,
+            t0,
+            k: 1,
+            steps: vec![(step, viz)],
+        })
+    }
+
+    fn record(
+        &self,
+        k: usize,
+        obs: &Obs,
+        action: Vec<f64>,
+        reward: f64,
+        latest: Option<&Latest>,
+    ) -> StepRecord {
+        let spec = self.env.spec();
+        let f32s = |v: &[f64]| v.iter().map(|&x| x as f32).collect::<Vec<f32>>();
+        StepRecord {
+            step: k as u32,
+            sim_time: k as f64 * spec.dt_secs,
+            human_keypoints: latest.and_then(|l| l.keypoints.as_deref()).map(f32s),
+            joint_targets: f32s(self.env.joint_targets()),
+            joint_positions: f32s(&self.env.joint_positions()),
+            action,
+            observation: obs.observation.clone(),
+            achieved_goal: obs.achieved_goal.clone(),
+            desired_goal: obs.desired_goal.clone(),
+            reward,
+            success: spec.is_success(&obs.achieved_goal, &obs.desired_goal),
+            truncated: k == spec.horizon,
+            ..Default::default()
+        }
+    }
+
+    fn tick(
+        &mut self,
+        r: &mut Running,
+        latest: &Latest,
+        stats: &mut SessionStats,
+    ) -> Result<(), SessionError> {
+        let t_env = Instant::now();
+        let (step, action) = self.env.step_joint_targets(&latest.result.joints)?;
+        stats.timing.env += t_env.elapsed().as_secs_f64();
+        let t_rec = Instant::now();
+        let rec = self.record(r.k, &step.obs, action, step.reward, Some(latest));
+        let viz = self.viz(Some(latest));
+        r.steps.push((rec, viz));
+        stats.timing.record += t_rec.elapsed().as_secs_f64();
+        stats.control_steps += 1;
+        r.k += 1;
+        Ok(())
+    }
+
+    fn end_episode(
+        &mut self,
+        mut r: Running,
+        reason: &str,
+        stats: &mut SessionStats,
+        on_event: &mut dyn FnMut(Event<'_>),
+        source: (&str, &str, &str),
+    ) -> Result<(), SessionError> {
+        let t_rec = Instant::now();
+        let spec = self.env.spec().clone();
+        let in_hand = self.env.block_in_hand();
+        let mut reason = reason.to_string();
+        let mut goal_source = "sampled";
+        if reason == "horizon" && in_hand == Some(false) {
+            stats.block_dropped += 1;
+            reason = "block-dropped".into();
+        }
+        if self.cfg.hindsight_goals && reason == "horizon" {
+            let goal = r
+                .steps
+                .last()
+                .map(|(s, _)| s.achieved_goal.clone())
+                .unwrap_or_default();
+            let orientation = self.env.block_pose().map(|(_, q)| q);
+            for (k, (s, viz)) in r.steps.iter_mut().enumerate() {
+                s.desired_goal = goal.clone();
+                s.success = spec.is_success(&s.achieved_goal, &goal);
+                s.reward = if k == 0 {
+                    0.0
+                } else {
+                    spec.compute_reward(&s.achieved_goal, &goal)
+                };
+                if let (Some(d), Some(q)) = (viz.desired_goal.as_mut(), orientation) {
+                    d.orientation_xyzw = q;
+                }
+            }
+            goal_source = "hindsight";
+        }
+        let success = reason == "horizon" && r.steps.last().is_some_and(|(s, _)| s.success);
+        if success {
+            stats.successes += 1;
+        }
+        let write = success || self.cfg.keep_failures;
+        if write {
+            let mut extra = BTreeMap::new();
+            extra.insert("start_t_secs".into(), format!("{:.4}", r.t0));
+            extra.insert("end_reason".into(), reason.clone());
+            extra.insert("goal_source".into(), goal_source.into());
+            let meta = EpisodeMeta {
+                seed: r.seed,
+                source_kind: source.0.into(),
+                source_path: source.1.into(),
+                source_hash: source.2.into(),
+                operator: self.cfg.operator.clone(),
+                hindsight_goals: goal_source == "hindsight",
+                extra,
+            };
+            let header = EpisodeHeader {
+                task: spec.name.clone(),
+                dt_secs: spec.dt_secs,
+                t0_ns: 0,
+                meta: meta.clone(),
+                urdf: self.urdf.clone(),
+                env_config_json: Some(self.env_config_json.clone()),
+            };
+            let mut w = self.ds.begin_episode(header)?;
+            for (s, viz) in &r.steps {
+                w.write_step(s, Some(viz))?;
+            }
+            let summary = w.finish()?;
+            self.ds.commit(&summary, &meta)?;
+            stats.written += 1;
+        }
+        stats.timing.record += t_rec.elapsed().as_secs_f64();
+        on_event(Event::Episode {
+            stats,
+            index: r.index,
+            written: write,
+            success,
+            reason: &reason,
+        });
+        Ok(())
+    }
+}
+
+/// The frames of a source at the control times of an episode, for comparing a recording
+/// with ground truth: for each `t0 + k dt` (k = 0..=steps), the index of the latest frame
+/// at or before it.
+pub fn frame_at_ticks(frames: &[HandFrame], t0: f64, dt: f64, steps: usize) -> Vec<usize> {
+    let mut out = Vec::with_capacity(steps + 1);
+    let mut j = 0;
+    for k in 0..=steps {
+        let tau = t0 + k as f64 * dt;
+        while j + 1 < frames.len() && frames[j + 1].t_secs <= tau + 1e-9 {
+            j += 1;
+        }
+        out.push(j);
+    }
+    out
+}
