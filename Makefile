@@ -18,9 +18,23 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup build build-dev test test-rust test-doc demo bench bench-sb3 check-deps clean
+.PHONY: setup vulkan build build-dev test test-rust test-doc demo bench bench-sb3 check-deps clean
 
-setup: $(STAMP)
+setup: $(STAMP) vulkan
+
+# The headless rerun viewer (screenshots in `make test`, `dexlfd view --screenshot`) renders
+# with Mesa's software Vulkan driver (lavapipe) when there is no GPU.
+LVP_ICD := $(wildcard /usr/share/vulkan/icd.d/lvp_icd*.json)
+vulkan:
+ifeq ($(LVP_ICD),)
+	@echo "installing Mesa's software Vulkan driver (mesa-vulkan-drivers) for the headless rerun viewer"
+	@SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q mesa-vulkan-drivers >/dev/null || \
+	  { $$SUDO apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q mesa-vulkan-drivers >/dev/null; } || \
+	  { echo "error: could not install mesa-vulkan-drivers (needed for headless rerun screenshots)"; exit 1; }
+else
+	@true
+endif
 
 $(STAMP): python/requirements.txt python/constraints.txt python/requirements-viewer.txt
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; dexlfd needs CPython 3.11"; exit 1; }
@@ -61,8 +75,9 @@ test: setup check-deps
 	  bash scripts/demo.sh > out/demo-ci.log 2>&1 || { tail -n 40 out/demo-ci.log; exit 1; }
 	@tail -n 3 out/demo-ci.log
 
+# make demo VIDEO=path/to/hand.mp4 records demos from your video instead of the synthetic one.
 demo: build
-	bash scripts/demo.sh
+	VIDEO="$(VIDEO)" bash scripts/demo.sh
 
 bench: build
 	$(CARGO) bench --workspace

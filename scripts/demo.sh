@@ -13,22 +13,30 @@ echo
 echo "== 3. our forward kinematics against PyBullet (same URDF) and MuJoCo (original MJCF)"
 "$BIN" robot check --samples 50
 echo
-echo "== 4. the PyBullet block-rotation task: steps/s, determinism, spec"
-"$BIN" env check --task shadow-block-rotate-xyz --episodes 2
 OUT=${DEMO_OUT:-out/demo}
 mkdir -p "$OUT"
-"$BIN" env render --task shadow-block-rotate-xyz --out "$OUT/scene.png"
+echo "== 4. a hand video -> MediaPipe -> retargeting -> the PyBullet Shadow hand -> a demo dataset"
+rm -rf "$OUT/hand-demos"
+if [ -n "${VIDEO:-}" ]; then
+  echo "   your video: $VIDEO"
+  HAND=$VIDEO
+  CAL=()
+else
+  echo "   the project's synthetic hand video (the Shadow hand rendered at known joint angles)"
+  HAND=$OUT/hand.mp4
+  "$BIN" hand-video --out "$HAND" --seconds "${DEMO_VIDEO_SECS:-20}"
+  CAL=(--calibrate 10)
+fi
+# Each episode's goal becomes the block orientation it reached (when the block stayed in the
+# hand): any hand motion becomes demos, marked as hindsight demos in their metadata.
+"$BIN" record --video "$HAND" --task shadow-block-rotate-z --hindsight-goals "${CAL[@]}" \
+    --save-keypoints "$OUT/hand.keypoints.jsonl" --out "$OUT/hand-demos"
+"$BIN" dataset validate "$OUT/hand-demos"
 echo
-echo "== 5. retargeting: speed and tip-vector error on the shared hand video (skipped without ../shared)"
-"$BIN" bench retarget --repeat 1
+echo "== 5. the recorded demos in rerun: a recording (.rrd) and a headless screenshot of the viewer"
+"$BIN" view "$OUT/hand-demos" --save "$OUT/hand-demos.rrd" --screenshot "$OUT/hand-demos.png"
 echo
-echo "== 6. a demo dataset: synthetic Shadow-hand episodes, validated, summarised"
-rm -rf "$OUT/synthetic"
-"$BIN" dataset synth --out "$OUT/synthetic" --episodes 10 --steps 99
-"$BIN" dataset validate "$OUT/synthetic"
-"$BIN" dataset stats "$OUT/synthetic" --png "$OUT/synthetic_stats.png"
-echo
-echo "== 7. learning from demonstration on point-push: 50 scripted demos; DDPG+HER, DDPGfD+HER,"
+echo "== 6. learning from demonstration on point-push: 50 scripted demos; DDPG+HER, DDPGfD+HER,"
 echo "      Goal-GAIL and Goal-SGAIL, 2 seeds each, a small budget (a few minutes)"
 PUSH='{"grip": true, "horizon": 30, "threshold": 0.1, "goal_range": 0.6}'
 rm -rf "$OUT/push-demos" "$OUT/runs" "$OUT/compare"
@@ -74,12 +82,19 @@ for seed in 0 1; do
   done
 done
 echo
-echo "== 8. the demonstrations side by side (thesis Fig. 4.6): optimal vs sub-optimal scripted demos"
+echo "== 7. the demonstrations side by side (thesis Fig. 4.6): optimal vs sub-optimal scripted demos"
 rm -rf "$OUT/push-demos-suboptimal"
 "$BIN" expert --task-config "$PUSH" --quality suboptimal --episodes 50 --out "$OUT/push-demos-suboptimal" >/dev/null
 "$BIN" demos compare "$OUT/push-demos" "$OUT/push-demos-suboptimal" --png "$OUT/demos_compare.png"
 echo
-echo "== 9. the comparison: curves over seeds and stage-improvement t-tests against HER"
+echo "== 8. the comparison: curves over seeds and stage-improvement t-tests against HER"
 "$BIN" compare "$OUT/runs" --baseline her --stage-epochs 5 --out "$OUT/compare"
+"$BIN" view "$OUT/runs/push-ddpgfd-s0" --save "$OUT/run.rrd"
 echo
-echo "outputs in $OUT: compare/curves.png and stages.md (the comparison), demos_compare.png, runs/ (one directory per run), push-demos/, scene.png, synthetic/ (open an episode with: .venv/bin/rerun $OUT/synthetic/episodes/episode_000000.mcap), synthetic_stats.png"
+echo "outputs in $OUT:"
+echo "  compare/curves.png, compare/stages.md   the comparison (plot and stage t-test table)"
+echo "  demos_compare.png                       optimal vs sub-optimal demos (Fig. 4.6)"
+echo "  runs/                                   one directory per training run"
+echo "  hand-demos/, hand-demos.rrd, hand-demos.png   demos recorded from the hand video, in rerun"
+echo "  run.rrd                                 a run's learning curves in rerun"
+echo "open a recording with: .venv/bin/rerun $OUT/hand-demos.rrd (or: $BIN view $OUT/hand-demos)"

@@ -1405,3 +1405,100 @@ pub(crate) fn write_atomic(path: &Path, text: &[u8]) -> Result<(), DatasetError>
         .map_err(DatasetError::io(&tmp))?;
     std::fs::rename(&tmp, path).map_err(DatasetError::io(path))
 }
+
+/// The viewer channels of an episode, one [`VizFrame`] per step (index = step), decoded from
+/// `/viz/tf`, `/viz/keypoints`, `/viz/achieved_goal` and `/viz/desired_goal`. A step's
+/// `transforms` holds only what that step's message carried (the writer skips transforms
+/// identical to the last ones sent): accumulate them to get every link.
+pub fn read_episode_viz(path: &Path) -> Result<Vec<VizFrame>, DatasetError> {
+    let data = std::fs::read(path).map_err(DatasetError::io(path))?;
+    let episode = parse_episode(&data, path)?;
+    let Header { summary, .. } = read_header(&data, path)?;
+    let topic_id = |t: &str| {
+        summary
+            .channels
+            .values()
+            .find(|c| c.topic == t)
+            .map(|c| c.id)
+    };
+    let (tf, kp, ach, des) = (
+        topic_id("/viz/tf"),
+        topic_id("/viz/keypoints"),
+        topic_id("/viz/achieved_goal"),
+        topic_id("/viz/desired_goal"),
+    );
+    let channels: Vec<u16> = [tf, kp, ach, des].into_iter().flatten().collect();
+    let ns = |t: &Option<prost_types::Timestamp>| {
+        t.as_ref()
+            .map(|t| t.seconds as i128 * 1_000_000_000 + t.nanos as i128)
+            .unwrap_or(0)
+    };
+    let v3 = |v: &Option<foxglove::Vector3>| v.as_ref().map_or([0.0; 3], |v| [v.x, v.y, v.z]);
+    let q4 = |q: &Option<foxglove::Quaternion>| {
+        q.as_ref()
+            .map_or([0.0, 0.0, 0.0, 1.0], |q| [q.x, q.y, q.z, q.w])
+    };
+    // (stamp, channel, decoded) first; steps come from the stamps (t0 = the first stamp).
+    let mut items: Vec<(i128, u16, VizFrame)> = Vec::new();
+    for_each_message(&data, path, Some((&summary, &channels)), |ch, payload| {
+        let bad = |e: prost::DecodeError| corrupt(path, format!("viewer channel {ch}: {e}"));
+        let mut f = VizFrame::default();
+        let stamp;
+        if Some(ch) == tf {
+            let m = foxglove::FrameTransforms::decode(payload).map_err(bad)?;
+            stamp = m.transforms.first().map_or(0, |t| ns(&t.timestamp));
+            f.transforms = m
+                .transforms
+                .iter()
+                .map(|t| Transform {
+                    parent: t.parent_frame_id.clone(),
+                    child: t.child_frame_id.clone(),
+                    translation: v3(&t.translation),
+                    rotation_xyzw: q4(&t.rotation),
+                })
+                .collect();
+        } else if Some(ch) == kp {
+            let m = foxglove::PosesInFrame::decode(payload).map_err(bad)?;
+            stamp = ns(&m.timestamp);
+            f.keypoints = Some((
+                m.frame_id.clone(),
+                m.poses.iter().map(|p| v3(&p.position)).collect(),
+            ));
+        } else {
+            let m = foxglove::PoseInFrame::decode(payload).map_err(bad)?;
+            stamp = ns(&m.timestamp);
+            let pose = m.pose.as_ref().map(|p| Pose {
+                frame_id: m.frame_id.clone(),
+                position: v3(&p.position),
+                orientation_xyzw: q4(&p.orientation),
+            });
+            if Some(ch) == ach {
+                f.achieved_goal = pose;
+            } else {
+                f.desired_goal = pose;
+            }
+        }
+        items.push((stamp, ch, f));
+        Ok(())
+    })?;
+    let mut frames = vec![VizFrame::default(); episode.steps.len()];
+    let t0 = items.iter().map(|i| i.0).min().unwrap_or(0);
+    let dt_ns = (episode.dt_secs * 1e9).max(1.0);
+    for (stamp, _, f) in items {
+        let k = (((stamp - t0) as f64) / dt_ns).round() as usize;
+        let Some(slot) = frames.get_mut(k) else {
+            continue;
+        };
+        slot.transforms.extend(f.transforms);
+        if f.keypoints.is_some() {
+            slot.keypoints = f.keypoints;
+        }
+        if f.achieved_goal.is_some() {
+            slot.achieved_goal = f.achieved_goal;
+        }
+        if f.desired_goal.is_some() {
+            slot.desired_goal = f.desired_goal;
+        }
+    }
+    Ok(frames)
+}

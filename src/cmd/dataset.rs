@@ -298,8 +298,12 @@ fn synth(out: &Path, episodes: usize, steps: u32, delay_ms: u64, seed: u64) -> a
         0.04,
         serde_json::json!({"synthetic": true}),
     );
-    let mut ds = DatasetWriter::create_or_append(out, index, Some(&dexlfd_teleop::session::robot_files(&hand)))
-        .with_context(|| format!("dataset {}", out.display()))?;
+    let mut ds = DatasetWriter::create_or_append(
+        out,
+        index,
+        Some(&dexlfd_teleop::session::robot_files(&hand)),
+    )
+    .with_context(|| format!("dataset {}", out.display()))?;
     let urdf = ds.episode_urdf()?;
     let bar = progress(episodes as u64, "episodes");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);

@@ -12,6 +12,7 @@ mod retarget;
 mod robot;
 mod sweep;
 mod train;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -60,6 +61,9 @@ enum Command {
     HandVideo(record::HandVideoArgs),
     /// Leap Motion frame logs: serve one on 127.0.0.1 as the service would, or synthesise one.
     Lmc(record::LmcArgs),
+    /// An episode, dataset or run as a rerun recording: --save FILE.rrd, --spawn, --web,
+    /// --screenshot PNG (headless).
+    View(view::ViewArgs),
     /// Demonstration datasets side by side: goal-distance histograms and mean returns
     /// (thesis Fig. 4.6).
     Demos(demos::DemosArgs),
@@ -80,6 +84,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Sweep(a) => sweep::run(a),
         Command::Demos(a) => demos::run(a),
         Command::Record(a) => record::record(a),
+        Command::View(a) => view::run(a),
         Command::Teleop(a) => record::teleop(a),
         Command::HandVideo(a) => record::hand_video(a),
         Command::Lmc(a) => record::lmc(a),

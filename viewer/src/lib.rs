@@ -1,1 +1,804 @@
-//! placeholder
+//! # dexlfd-viewer
+//!
+//! What dexlfd records, as rerun recordings (rerun 0.36) with a default blueprint:
+//!
+//! - an **episode** (`episode_NNNNNN.mcap`): the Shadow hand from the URDF (meshes resolved)
+//!   posed by the recorded link transforms (`/viz/tf`), the human keypoints as a skeleton in
+//!   the palm frame, the block and the goal as boxes, time series of actions, joint targets vs
+//!   joint positions, reward and success, and the episode's metadata as text; timelines
+//!   `step` and `sim_time`;
+//! - a **dataset**: one chosen episode as above plus an overview (success rate, histograms of
+//!   returns and of the goal distance d(g_init, g));
+//! - a **run** (`metrics.csv`): learning curves (test and train success, losses, expert
+//!   buffer) against the `epoch`, `cycle` and `wall_time` timelines.
+//!
+//! Entities: `world/robot/<link>` (transform per step; visuals below it), `world/human/...`,
+//! `world/block`, `world/goal`, `plots/...`, `info`, `dataset/...`, `curves/...`.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use dexlfd_datasets::episode::read_episode_viz;
+use dexlfd_datasets::{read_episode, DatasetError, DatasetIndex, Episode, VizFrame};
+use dexlfd_retarget::model::Shape;
+use dexlfd_retarget::urdf::parse_urdf;
+use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+use rerun::blueprint::{BarChartView, ContainerLike};
+use rerun::blueprint::{
+    Blueprint, BlueprintActivation, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView,
+    Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
+};
+use rerun::RecordingStream;
+
+/// Errors of the viewer; each names the file.
+#[derive(Debug, thiserror::Error)]
+pub enum ViewerError {
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error("{path}: {message}")]
+    Input { path: PathBuf, message: String },
+    #[error("{path}: the URDF references {mesh}, which does not exist")]
+    MissingMesh { path: PathBuf, mesh: PathBuf },
+    #[error("{path}: the episode is of a Shadow hand task but carries no robot description (no /robot_description, no robot/ beside it)")]
+    MissingUrdf { path: PathBuf },
+    #[error("rerun: {0}")]
+    Rerun(String),
+}
+
+fn rr<E: std::fmt::Display>(e: E) -> ViewerError {
+    ViewerError::Rerun(e.to_string())
+}
+
+/// What a path is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    Episode,
+    Dataset,
+    Run,
+}
+
+/// Decides what `path` is, or says what was expected.
+pub fn kind_of(path: &Path) -> Result<Kind, ViewerError> {
+    let input = |message: &str| ViewerError::Input {
+        path: path.to_path_buf(),
+        message: message.into(),
+    };
+    if path.is_dir() {
+        if path.join("dataset.json").is_file() {
+            return Ok(Kind::Dataset);
+        }
+        if path.join("metrics.csv").is_file() {
+            return Ok(Kind::Run);
+        }
+        return Err(input(
+            "a directory that is neither a dataset (dataset.json) nor a run (metrics.csv)",
+        ));
+    }
+    if !path.exists() {
+        return Err(input("does not exist"));
+    }
+    let mut magic = [0u8; 8];
+    use std::io::Read;
+    let n = std::fs::File::open(path)
+        .and_then(|mut f| f.read(&mut magic))
+        .map_err(|e| input(&e.to_string()))?;
+    if n < 8 || &magic != b"\x89MCAP0\r\n" {
+        return Err(input(
+            "not an MCAP file (expected an episode .mcap, a dataset directory or a run directory)",
+        ));
+    }
+    Ok(Kind::Episode)
+}
+
+/// What was logged.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Summary {
+    pub episodes: usize,
+    pub steps: usize,
+    pub links: usize,
+    pub curves: usize,
+}
+
+/// The application id of every dexlfd recording (blueprints apply per application).
+pub const APP_ID: &str = "dexlfd";
+
+/// Logs `path` (episode, dataset or run) into `rec` and sends the default blueprint.
+/// `episode` picks a dataset's episode (default: the first).
+pub fn log_path(
+    rec: &RecordingStream,
+    path: &Path,
+    episode: Option<usize>,
+) -> Result<Summary, ViewerError> {
+    match kind_of(path)? {
+        Kind::Episode => {
+            let s = log_episode(rec, path, None)?;
+            episode_blueprint(false)
+                .send(rec, activation())
+                .map_err(rr)?;
+            Ok(s)
+        }
+        Kind::Dataset => {
+            let index = DatasetIndex::read(path)?;
+            let n = index.episodes.len();
+            let i = episode.unwrap_or(0);
+            if n == 0 {
+                return Err(ViewerError::Input {
+                    path: path.to_path_buf(),
+                    message: "the dataset has no episodes".into(),
+                });
+            }
+            if i >= n {
+                return Err(ViewerError::Input {
+                    path: path.to_path_buf(),
+                    message: format!("--episode {i}: the dataset has {n} episodes (0..{})", n - 1),
+                });
+            }
+            log_dataset_overview(rec, path, &index)?;
+            let file = path.join(&index.episodes[i].file);
+            let mut s = log_episode(rec, &file, Some(path))?;
+            s.episodes = n;
+            episode_blueprint(true)
+                .send(rec, activation())
+                .map_err(rr)?;
+            Ok(s)
+        }
+        Kind::Run => {
+            let s = log_run(rec, path)?;
+            run_blueprint().send(rec, activation()).map_err(rr)?;
+            Ok(s)
+        }
+    }
+}
+
+fn activation() -> BlueprintActivation {
+    BlueprintActivation {
+        make_active: true,
+        make_default: true,
+    }
+}
+
+/// 3D scene beside the time series, info below; with `overview`, a dataset tab too.
+pub fn episode_blueprint(overview: bool) -> Blueprint {
+    let plots = Vertical::new([
+        TimeSeriesView::new("Joint targets vs positions")
+            .with_origin("/plots/joints")
+            .into(),
+        TimeSeriesView::new("Action")
+            .with_origin("/plots/action")
+            .into(),
+        Horizontal::new([
+            TimeSeriesView::new("Reward and success")
+                .with_origin("/plots/task")
+                .into(),
+            TextDocumentView::new("Episode").with_origin("/info").into(),
+        ])
+        .into(),
+    ]);
+    let episode: ContainerLike = Horizontal::new([
+        Spatial3DView::new("Scene").with_origin("/world").into(),
+        plots.into(),
+    ])
+    .with_column_shares([0.55, 0.45])
+    .with_name("Episode")
+    .into();
+    let root: ContainerLike = if overview {
+        Tabs::new([
+            episode,
+            Horizontal::new([
+                BarChartView::new("Returns")
+                    .with_origin("/dataset/returns")
+                    .into(),
+                BarChartView::new("Goal distance d(g_init, g)")
+                    .with_origin("/dataset/goal_distance")
+                    .into(),
+                TextDocumentView::new("Dataset")
+                    .with_origin("/dataset/info")
+                    .into(),
+            ])
+            .with_name("Dataset")
+            .into(),
+        ])
+        .into()
+    } else {
+        episode
+    };
+    with_quiet_panels(Blueprint::new(root))
+}
+
+/// Learning curves.
+pub fn run_blueprint() -> Blueprint {
+    with_quiet_panels(Blueprint::new(Vertical::new([
+        Horizontal::new([
+            TimeSeriesView::new("Success")
+                .with_origin("/curves/success")
+                .into(),
+            TimeSeriesView::new("Losses")
+                .with_origin("/curves/loss")
+                .into(),
+        ])
+        .into(),
+        Horizontal::new([
+            TimeSeriesView::new("Expert buffer")
+                .with_origin("/curves/expert")
+                .into(),
+            TextDocumentView::new("Run").with_origin("/info").into(),
+        ])
+        .into(),
+    ])))
+}
+
+fn with_quiet_panels(b: Blueprint) -> Blueprint {
+    use rerun::blueprint::components::PanelState;
+    b.with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
+}
+
+fn iso(translation: [f64; 3], xyzw: [f64; 4]) -> Isometry3<f64> {
+    Isometry3::from_parts(
+        Translation3::new(translation[0], translation[1], translation[2]),
+        UnitQuaternion::from_quaternion(Quaternion::new(xyzw[3], xyzw[0], xyzw[1], xyzw[2])),
+    )
+}
+
+fn transform(t: &Isometry3<f64>) -> rerun::Transform3D {
+    let v = t.translation.vector;
+    let q = t.rotation;
+    rerun::Transform3D::from_translation_rotation(
+        [v.x as f32, v.y as f32, v.z as f32],
+        rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
+    )
+}
+
+/// Accumulated `/viz/tf`: child -> (parent, parent_from_child).
+#[derive(Default)]
+struct Tf(HashMap<String, (String, Isometry3<f64>)>);
+
+impl Tf {
+    fn update(&mut self, frame: &VizFrame) {
+        for t in &frame.transforms {
+            self.0.insert(
+                t.child.clone(),
+                (t.parent.clone(), iso(t.translation, t.rotation_xyzw)),
+            );
+        }
+    }
+
+    /// world_from_frame by chaining parents up to `world` (None if the chain breaks).
+    fn world_from(&self, frame: &str) -> Option<Isometry3<f64>> {
+        let mut out = Isometry3::identity();
+        let mut cur = frame.to_string();
+        for _ in 0..256 {
+            if cur == "world" {
+                return Some(out);
+            }
+            let (parent, t) = self.0.get(&cur)?;
+            out = t * out;
+            cur = parent.clone();
+        }
+        None
+    }
+}
+
+/// Where an episode's URDF comes from: the dataset's robot/ copy when the episode sits in a
+/// dataset, else the episode's `/robot_description`.
+fn urdf_for(
+    episode: &Episode,
+    path: &Path,
+    dataset: Option<&Path>,
+) -> Result<Option<(String, PathBuf)>, ViewerError> {
+    let dataset = dataset.map(Path::to_path_buf).or_else(|| {
+        path.parent()
+            .and_then(Path::parent)
+            .filter(|d| d.join("dataset.json").is_file())
+            .map(Path::to_path_buf)
+    });
+    if let Some(d) = dataset {
+        if let Some(r) = DatasetIndex::read(&d)?.robot {
+            let file = d.join(&r.urdf);
+            let text = std::fs::read_to_string(&file).map_err(|e| ViewerError::Input {
+                path: file.clone(),
+                message: format!("cannot read the dataset's URDF: {e}"),
+            })?;
+            return Ok(Some((text, file)));
+        }
+    }
+    Ok(episode.urdf.clone().map(|u| (u, path.to_path_buf())))
+}
+
+const BONES: [(usize, usize); 21] = [
+    (0, 1),
+    (1, 2),
+    (2, 3),
+    (3, 4),
+    (0, 5),
+    (5, 6),
+    (6, 7),
+    (7, 8),
+    (5, 9),
+    (9, 10),
+    (10, 11),
+    (11, 12),
+    (9, 13),
+    (13, 14),
+    (14, 15),
+    (15, 16),
+    (13, 17),
+    (0, 17),
+    (17, 18),
+    (18, 19),
+    (19, 20),
+];
+
+/// Logs the robot's visuals once (static): meshes as Asset3D, primitives as shapes, under
+/// `world/robot/<link>/visual_<i>`. Returns the link names.
+fn log_robot(
+    rec: &RecordingStream,
+    urdf: &str,
+    urdf_path: &Path,
+) -> Result<Vec<String>, ViewerError> {
+    let model = parse_urdf(urdf, urdf_path).map_err(|e| ViewerError::Input {
+        path: urdf_path.to_path_buf(),
+        message: format!("the robot description is not a URDF dexlfd reads: {e}"),
+    })?;
+    let base = urdf_path.parent().unwrap_or(Path::new("."));
+    for link in &model.links {
+        for (i, g) in link.visuals.iter().enumerate() {
+            let ent = format!("world/robot/{}/visual_{i}", link.name);
+            let t = g.link_from_shape;
+            let color = g.rgba.map(|c| {
+                rerun::Color::from_unmultiplied_rgba(
+                    (c[0] * 255.0) as u8,
+                    (c[1] * 255.0) as u8,
+                    (c[2] * 255.0) as u8,
+                    (c[3] * 255.0) as u8,
+                )
+            });
+            let v = t.translation.vector;
+            let q = t.rotation;
+            let (tr, rot) = (
+                [v.x as f32, v.y as f32, v.z as f32],
+                rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
+            );
+            match &g.shape {
+                Shape::Mesh { filename, scale } => {
+                    let file = {
+                        let f = PathBuf::from(filename.trim_start_matches("file://"));
+                        if f.is_absolute() {
+                            f
+                        } else {
+                            base.join(f)
+                        }
+                    };
+                    if !file.is_file() {
+                        return Err(ViewerError::MissingMesh {
+                            path: urdf_path.to_path_buf(),
+                            mesh: file,
+                        });
+                    }
+                    rec.log_static(
+                        ent.as_str(),
+                        &rerun::Transform3D::from_translation_rotation_scale(
+                            tr,
+                            rot,
+                            [scale.x as f32, scale.y as f32, scale.z as f32],
+                        ),
+                    )
+                    .map_err(rr)?;
+                    let mut asset =
+                        rerun::Asset3D::from_file_path(&file).map_err(|e| ViewerError::Input {
+                            path: file.clone(),
+                            message: e.to_string(),
+                        })?;
+                    if let Some(c) = color {
+                        asset = asset.with_albedo_factor(*c);
+                    }
+                    rec.log_static(ent.as_str(), &asset).map_err(rr)?;
+                }
+                shape => {
+                    rec.log_static(
+                        ent.as_str(),
+                        &rerun::Transform3D::from_translation_rotation(tr, rot),
+                    )
+                    .map_err(rr)?;
+                    let c = color.unwrap_or(rerun::Color::from_rgb(180, 180, 190));
+                    match shape {
+                        Shape::Box { size_m } => rec.log_static(
+                            ent.as_str(),
+                            &rerun::Boxes3D::from_half_sizes([[
+                                size_m.x as f32 / 2.0,
+                                size_m.y as f32 / 2.0,
+                                size_m.z as f32 / 2.0,
+                            ]])
+                            .with_colors([c])
+                            .with_fill_mode(rerun::FillMode::Solid),
+                        ),
+                        Shape::Sphere { radius_m } => rec.log_static(
+                            ent.as_str(),
+                            &rerun::Ellipsoids3D::from_radii([*radius_m as f32])
+                                .with_colors([c])
+                                .with_fill_mode(rerun::FillMode::Solid),
+                        ),
+                        Shape::Cylinder { radius_m, length_m } => rec.log_static(
+                            ent.as_str(),
+                            &rerun::Cylinders3D::from_lengths_and_radii(
+                                [*length_m as f32],
+                                [*radius_m as f32],
+                            )
+                            .with_colors([c])
+                            .with_fill_mode(rerun::FillMode::Solid),
+                        ),
+                        Shape::Capsule { radius_m, length_m } => rec.log_static(
+                            ent.as_str(),
+                            &rerun::Capsules3D::from_lengths_and_radii(
+                                [*length_m as f32],
+                                [*radius_m as f32],
+                            )
+                            .with_translations([[0.0, 0.0, -(*length_m as f32) / 2.0]])
+                            .with_colors([c]),
+                        ),
+                        Shape::Mesh { .. } => unreachable!("handled above"),
+                    }
+                    .map_err(rr)?;
+                }
+            }
+        }
+    }
+    Ok(model.links.iter().map(|l| l.name.clone()).collect())
+}
+
+fn block_half_extent(env_config: Option<&str>) -> f64 {
+    env_config
+        .and_then(|c| serde_json::from_str::<serde_json::Value>(c).ok())
+        .and_then(|v| v.get("block_half_extent_m").and_then(|x| x.as_f64()))
+        .unwrap_or(0.025)
+}
+
+/// Logs one episode file (see the crate docs).
+pub fn log_episode(
+    rec: &RecordingStream,
+    path: &Path,
+    dataset: Option<&Path>,
+) -> Result<Summary, ViewerError> {
+    let episode = read_episode(path)?;
+    let viz = read_episode_viz(path)?;
+    let shadow = episode.task.starts_with("shadow");
+    let robot = urdf_for(&episode, path, dataset)?;
+    if shadow && robot.is_none() {
+        return Err(ViewerError::MissingUrdf {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut links = Vec::new();
+    let mut joint_names: Vec<String> = Vec::new();
+    if let Some((urdf, urdf_path)) = &robot {
+        links = log_robot(rec, urdf, urdf_path)?;
+        if let Ok(model) = parse_urdf(urdf, urdf_path) {
+            joint_names = dexlfd_retarget::Kinematics::new(&model)
+                .dof_names()
+                .to_vec();
+        }
+    }
+    // World: z up (the Shadow scene and PyBullet).
+    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+        .map_err(rr)?;
+    let h = block_half_extent(episode.env_config_json.as_deref()) as f32;
+    let mut md = format!(
+        "# Episode {}\n\n| | |\n|---|---|\n| task | {} |\n| seed | {} |\n| source | {} {} |\n| success | {} |\n| return | {:.2} |\n| steps | {} |\n| hindsight goals | {} |\n",
+        path.file_name().unwrap_or_default().to_string_lossy(),
+        episode.task,
+        episode.meta.seed,
+        episode.meta.source_kind,
+        episode.meta.source_path,
+        episode.success,
+        episode.return_,
+        episode.steps.len().saturating_sub(1),
+        episode.meta.hindsight_goals,
+    );
+    for (k, v) in &episode.meta.extra {
+        md.push_str(&format!("| {k} | {v} |\n"));
+    }
+    rec.log_static("info", &rerun::TextDocument::from_markdown(md))
+        .map_err(rr)?;
+    // Series names once.
+    for n in &joint_names {
+        for (what, color) in [("target", [230, 120, 40]), ("position", [60, 130, 220])] {
+            rec.log_static(
+                format!("plots/joints/{n}/{what}"),
+                &rerun::SeriesLines::new()
+                    .with_names([format!("{n} {what}")])
+                    .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])]),
+            )
+            .map_err(rr)?;
+        }
+    }
+    let mut tf = Tf::default();
+    for (k, s) in episode.steps.iter().enumerate() {
+        rec.set_time_sequence("step", k as i64);
+        rec.set_duration_secs("sim_time", s.sim_time);
+        if let Some(f) = viz.get(k) {
+            tf.update(f);
+            for l in &links {
+                if let Some(t) = tf.world_from(l) {
+                    rec.log(format!("world/robot/{l}"), &transform(&t))
+                        .map_err(rr)?;
+                }
+            }
+            if let Some((frame, pts)) = &f.keypoints {
+                if let Some(t) = tf.world_from(frame) {
+                    let world: Vec<[f32; 3]> = pts
+                        .iter()
+                        .map(|p| {
+                            let w = t.transform_point(&Point3::new(p[0], p[1], p[2]));
+                            [w.x as f32, w.y as f32, w.z as f32]
+                        })
+                        .collect();
+                    rec.log(
+                        "world/human/keypoints",
+                        &rerun::Points3D::new(world.clone())
+                            .with_radii([0.003])
+                            .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
+                    )
+                    .map_err(rr)?;
+                    if world.len() == 21 {
+                        let strips: Vec<Vec<[f32; 3]>> = BONES
+                            .iter()
+                            .map(|&(a, b)| vec![world[a], world[b]])
+                            .collect();
+                        rec.log(
+                            "world/human/bones",
+                            &rerun::LineStrips3D::new(strips)
+                                .with_radii([0.0012])
+                                .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
+                        )
+                        .map_err(rr)?;
+                    }
+                }
+            }
+            for (ent, pose, solid) in [
+                ("world/block", &f.achieved_goal, true),
+                ("world/goal", &f.desired_goal, false),
+            ] {
+                if let Some(p) = pose {
+                    let q = p.orientation_xyzw;
+                    let c = if solid {
+                        rerun::Color::from_rgb(230, 140, 50)
+                    } else {
+                        rerun::Color::from_rgb(60, 200, 255)
+                    };
+                    rec.log(
+                        ent,
+                        &rerun::Boxes3D::from_centers_and_half_sizes(
+                            [[
+                                p.position[0] as f32,
+                                p.position[1] as f32,
+                                p.position[2] as f32,
+                            ]],
+                            [[h, h, h]],
+                        )
+                        .with_quaternions([rerun::Quaternion::from_xyzw([
+                            q[0] as f32,
+                            q[1] as f32,
+                            q[2] as f32,
+                            q[3] as f32,
+                        ])])
+                        .with_colors([c])
+                        .with_fill_mode(if solid {
+                            rerun::FillMode::Solid
+                        } else {
+                            rerun::FillMode::MajorWireframe
+                        }),
+                    )
+                    .map_err(rr)?;
+                }
+            }
+        }
+        if !shadow && s.achieved_goal.len() >= 2 {
+            // Goal spaces without poses (point tasks): achieved and desired as points.
+            let p = |g: &[f64]| {
+                [
+                    g[0] as f32,
+                    g[1] as f32,
+                    g.get(2).copied().unwrap_or(0.0) as f32,
+                ]
+            };
+            rec.log(
+                "world/achieved",
+                &rerun::Points3D::new([p(&s.achieved_goal)]).with_radii([0.01]),
+            )
+            .map_err(rr)?;
+            rec.log(
+                "world/desired",
+                &rerun::Points3D::new([p(&s.desired_goal)])
+                    .with_radii([0.01])
+                    .with_colors([rerun::Color::from_rgb(60, 200, 255)]),
+            )
+            .map_err(rr)?;
+        }
+        for (i, a) in s.action.iter().enumerate() {
+            rec.log(format!("plots/action/{i}"), &rerun::Scalars::single(*a))
+                .map_err(rr)?;
+        }
+        for (i, n) in joint_names.iter().enumerate() {
+            if let (Some(t), Some(q)) = (s.joint_targets.get(i), s.joint_positions.get(i)) {
+                rec.log(
+                    format!("plots/joints/{n}/target"),
+                    &rerun::Scalars::single(*t as f64),
+                )
+                .map_err(rr)?;
+                rec.log(
+                    format!("plots/joints/{n}/position"),
+                    &rerun::Scalars::single(*q as f64),
+                )
+                .map_err(rr)?;
+            }
+        }
+        rec.log("plots/task/reward", &rerun::Scalars::single(s.reward))
+            .map_err(rr)?;
+        rec.log(
+            "plots/task/success",
+            &rerun::Scalars::single(if s.success { 1.0 } else { 0.0 }),
+        )
+        .map_err(rr)?;
+    }
+    Ok(Summary {
+        episodes: 1,
+        steps: episode.steps.len().saturating_sub(1),
+        links: links.len(),
+        curves: 0,
+    })
+}
+
+fn histogram(values: &[f64], bins: usize) -> (Vec<f64>, f64, f64) {
+    let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = if lo.is_finite() && hi > lo {
+        (lo, hi)
+    } else {
+        (lo.min(0.0), lo.max(0.0) + 1.0)
+    };
+    let mut counts = vec![0.0; bins];
+    for v in values {
+        let b = (((v - lo) / (hi - lo)) * bins as f64).floor() as usize;
+        counts[b.min(bins - 1)] += 1.0;
+    }
+    (counts, lo, hi)
+}
+
+/// The dataset overview: success rate, return histogram, goal-distance histogram.
+fn log_dataset_overview(
+    rec: &RecordingStream,
+    dir: &Path,
+    index: &DatasetIndex,
+) -> Result<(), ViewerError> {
+    let n = index.episodes.len();
+    let returns: Vec<f64> = index.episodes.iter().map(|e| e.return_).collect();
+    let successes = index.episodes.iter().filter(|e| e.success).count();
+    let mut dist = Vec::new();
+    for e in &index.episodes {
+        let ep = read_episode(&dir.join(&e.file))?;
+        if let (Some(first), Some(last)) = (ep.steps.first(), ep.steps.last()) {
+            dist.push(
+                index
+                    .goal_distance
+                    .distance(&first.achieved_goal, &last.desired_goal),
+            );
+        }
+    }
+    let (rh, rlo, rhi) = histogram(&returns, 10);
+    let (dh, dlo, dhi) = histogram(&dist, 10);
+    rec.log_static("dataset/returns", &rerun::BarChart::new(rh))
+        .map_err(rr)?;
+    rec.log_static("dataset/goal_distance", &rerun::BarChart::new(dh))
+        .map_err(rr)?;
+    let md = format!(
+        "# Dataset {}\n\n| | |\n|---|---|\n| task | {} |\n| episodes | {n} |\n| success rate | {:.1}% |\n| mean return | {:.2} |\n| returns (10 bins) | {rlo:.2} .. {rhi:.2} |\n| d(g_init, g) (10 bins) | {dlo:.3} .. {dhi:.3} |\n",
+        dir.display(),
+        index.task,
+        100.0 * successes as f64 / n.max(1) as f64,
+        returns.iter().sum::<f64>() / n.max(1) as f64,
+    );
+    rec.log_static("dataset/info", &rerun::TextDocument::from_markdown(md))
+        .map_err(rr)?;
+    Ok(())
+}
+
+/// Learning curves from a run's metrics.csv, one point per row, on the timelines `epoch`,
+/// `cycle` (cycles counted over the whole run) and `wall_time`.
+fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
+    let file = dir.join("metrics.csv");
+    let text = std::fs::read_to_string(&file).map_err(|e| ViewerError::Input {
+        path: file.clone(),
+        message: e.to_string(),
+    })?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .ok_or_else(|| ViewerError::Input {
+            path: file.clone(),
+            message: "empty metrics.csv".into(),
+        })?
+        .split(',')
+        .collect();
+    let col = |name: &str| header.iter().position(|h| *h == name);
+    let (Some(epoch), Some(cycle)) = (col("epoch"), col("cycle")) else {
+        return Err(ViewerError::Input {
+            path: file,
+            message: "metrics.csv has no epoch/cycle columns".into(),
+        });
+    };
+    let rows: Vec<Vec<f64>> = lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let cycles = rows
+        .iter()
+        .map(|r| r[cycle])
+        .fold(0.0f64, f64::max)
+        .max(0.0)
+        + 1.0;
+    let group = |name: &str| {
+        if name.contains("success") {
+            Some("success")
+        } else if name.contains("loss") || name == "mean_q" {
+            Some("loss")
+        } else if name.starts_with("expert") {
+            Some("expert")
+        } else {
+            None
+        }
+    };
+    let mut curves = 0;
+    for (i, name) in header.iter().enumerate() {
+        let Some(g) = group(name) else { continue };
+        curves += 1;
+        rec.log_static(
+            format!("curves/{g}/{name}"),
+            &rerun::SeriesLines::new().with_names([name.to_string()]),
+        )
+        .map_err(rr)?;
+        for r in &rows {
+            if r.len() != header.len() || !r[i].is_finite() {
+                continue;
+            }
+            rec.set_duration_secs("wall_time", r[col("wall_secs").unwrap_or(0)]);
+            rec.set_time_sequence("epoch", r[epoch] as i64);
+            rec.set_time_sequence("cycle", (r[epoch] * cycles + r[cycle]) as i64);
+            rec.log(format!("curves/{g}/{name}"), &rerun::Scalars::single(r[i]))
+                .map_err(rr)?;
+        }
+    }
+    let config = std::fs::read_to_string(dir.join("config.toml")).unwrap_or_default();
+    rec.log_static(
+        "info",
+        &rerun::TextDocument::from_markdown(format!(
+            "# Run {}\n\n{} rows of metrics.csv\n\n```toml\n{config}\n```\n",
+            dir.display(),
+            rows.len()
+        )),
+    )
+    .map_err(rr)?;
+    Ok(Summary {
+        curves,
+        ..Default::default()
+    })
+}
+
+/// A recording stream writing to `path` (.rrd).
+pub fn save_to(path: &Path) -> Result<RecordingStream, ViewerError> {
+    rerun::RecordingStreamBuilder::new(APP_ID)
+        .save(path)
+        .map_err(rr)
+}
+
+/// Convenience: logs `input` into a new `.rrd` at `out` and flushes it.
+pub fn save_rrd(input: &Path, out: &Path, episode: Option<usize>) -> Result<Summary, ViewerError> {
+    let rec = save_to(out)?;
+    let s = log_path(&rec, input, episode)?;
+    rec.flush_blocking().map_err(rr)?;
+    Ok(s)
+}

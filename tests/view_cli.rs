@@ -1,0 +1,266 @@
+//! `dexlfd view`: a recorded dataset as a rerun recording (read back with the rerun SDK in
+//! .venv), a headless screenshot of the native viewer that must not be blank, runs, and bad
+//! input.
+
+mod common;
+
+use std::path::Path;
+use std::process::Output;
+
+use common::dexlfd_in;
+
+fn ok(o: Output) -> Output {
+    assert!(
+        o.status.success(),
+        "dexlfd failed:\nstdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+fn fails_with(o: Output, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "expected a failure, got success");
+    assert!(err.contains(needle), "expected '{needle}' in:\n{err}");
+}
+
+/// A small teleop dataset: Leap Motion frames of the synthetic motion (no MediaPipe) as
+/// hindsight demos (3 of the 4 complete episodes keep the block, measured here).
+fn dataset(d: &Path) {
+    ok(dexlfd_in(
+        d,
+        &["lmc", "synth", "--out", "frames.jsonl", "--seconds", "6"],
+    ));
+    ok(dexlfd_in(
+        d,
+        &[
+            "record",
+            "--lmc-log",
+            "frames.jsonl",
+            "--task",
+            "shadow-block-rotate-z",
+            "--task-config",
+            r#"{"horizon": 30}"#,
+            "--hindsight-goals",
+            "--out",
+            "ds",
+        ],
+    ));
+}
+
+/// Entity paths, timelines and whether a blueprint store is there, read back with
+/// `rerun rrd print` (the rerun-sdk 0.36.3 in .venv).
+fn contents(rrd: &Path) -> (Vec<String>, Vec<String>, bool) {
+    let bin = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/rerun");
+    let o = std::process::Command::new(bin)
+        .args(["rrd", "print", "-vv"])
+        .arg(rrd)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut entities: Vec<String> = out
+        .lines()
+        .filter(|l| l.starts_with("Chunk("))
+        .filter_map(|l| l.split(" - ").nth(1))
+        .map(|e| e.trim().to_string())
+        .collect();
+    entities.sort();
+    entities.dedup();
+    let mut timelines: Vec<String> = out
+        .split("index_name: ")
+        .skip(1)
+        .filter_map(|r| r.split_whitespace().next())
+        .map(String::from)
+        .collect();
+    timelines.sort();
+    timelines.dedup();
+    let blueprint = out.contains("Blueprint,");
+    (entities, timelines, blueprint)
+}
+
+/// Fraction of bright pixels (some channel above 170) in the 3D view (the left half below
+/// the tab bar): the viewer's background and grid are dark, the hand is light grey and the
+/// block orange.
+fn bright_fraction(png_path: &Path) -> f64 {
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(png_path).unwrap(),
+    ));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let ch = info.color_type.samples();
+    let (w, h) = (info.width as usize, info.height as usize);
+    let (mut bright, mut n) = (0usize, 0usize);
+    for y in h / 10..h * 9 / 10 {
+        for x in w / 20..w / 2 {
+            let i = (y * w + x) * ch;
+            n += 1;
+            if buf[i..i + 3].iter().any(|&c| c > 170) {
+                bright += 1;
+            }
+        }
+    }
+    bright as f64 / n as f64
+}
+
+#[test]
+fn a_dataset_becomes_a_recording_with_the_scene_and_the_series_and_renders() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    dataset(d);
+    let o = ok(dexlfd_in(
+        d,
+        &[
+            "view",
+            "ds",
+            "--episode",
+            "1",
+            "--save",
+            "ds.rrd",
+            "--screenshot",
+            "shot.png",
+        ],
+    ));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("30 steps") && out.contains("episode 1 of 3"),
+        "{out}"
+    );
+    let (entities, timelines, blueprint) = contents(&d.join("ds.rrd"));
+    assert!(
+        blueprint,
+        "the default blueprint is saved with the recording"
+    );
+    for e in [
+        "/world/robot/palm",
+        "/world/robot/ffdistal",
+        "/world/robot/palm/visual_0",
+        "/world/human/keypoints",
+        "/world/human/bones",
+        "/world/block",
+        "/world/goal",
+        "/plots/task/reward",
+        "/plots/task/success",
+        "/plots/action/0",
+        "/plots/joints/FFJ3/target",
+        "/plots/joints/FFJ3/position",
+        "/info",
+        "/dataset/returns",
+        "/dataset/goal_distance",
+    ] {
+        assert!(
+            entities.iter().any(|x| x == e),
+            "{e} missing from {entities:?}"
+        );
+    }
+    for t in ["step", "sim_time"] {
+        assert!(
+            timelines.iter().any(|x| x == t),
+            "timeline {t} missing: {timelines:?}"
+        );
+    }
+    // rerun on its own (no dexlfd): the episode file converts with the robot from
+    // /robot_description, the step fields and the link transforms.
+    let bin = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/rerun");
+    let st = std::process::Command::new(bin)
+        .args([
+            "mcap",
+            "convert",
+            "ds/episodes/episode_000000.mcap",
+            "-o",
+            "ep.rrd",
+        ])
+        .current_dir(d)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let (raw, _, _) = contents(&d.join("ep.rrd"));
+    for e in [
+        "/step",
+        "/viz/tf",
+        "/robot_description",
+        "/shadow_hand/visual_geometries/palm/V_palm",
+    ] {
+        assert!(
+            raw.iter().any(|x| x.starts_with(e)),
+            "{e} missing from {raw:?}"
+        );
+    }
+    // The headless viewer drew the hand: measured here, 6.5-8% of the 3D view is bright with the
+    // hand and the block in it, 0.002% when the scene is empty but for a far-away speck.
+    let bright = bright_fraction(&d.join("shot.png"));
+    eprintln!("bright pixels in the 3D view: {:.2}%", 100.0 * bright);
+    assert!(
+        bright > 0.01,
+        "the 3D view looks blank ({:.3}% bright)",
+        100.0 * bright
+    );
+}
+
+#[test]
+fn runs_and_bad_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A run directory: learning curves.
+    std::fs::create_dir_all(d.join("run")).unwrap();
+    std::fs::write(
+        d.join("run/metrics.csv"),
+        "epoch,cycle,env_steps,updates,wall_secs,test_success,train_success,critic_loss,actor_loss,expert_buffer_size\n\
+         0,0,100,40,1.0,0.1,0.0,0.5,-0.1,50\n0,1,200,80,2.0,0.2,0.1,0.4,-0.2,50\n1,0,300,120,3.0,0.5,0.2,0.3,-0.3,51\n",
+    )
+    .unwrap();
+    let o = ok(dexlfd_in(d, &["view", "run", "--save", "run.rrd"]));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("5 learning curves"));
+    let (entities, timelines, _) = contents(&d.join("run.rrd"));
+    assert!(
+        entities.iter().any(|e| e == "/curves/success/test_success"),
+        "{entities:?}"
+    );
+    assert!(timelines.iter().any(|t| t == "epoch"));
+
+    std::fs::write(d.join("notes.mcap"), "hello").unwrap();
+    fails_with(
+        dexlfd_in(d, &["view", "notes.mcap", "--save", "x.rrd"]),
+        "not an MCAP file",
+    );
+    fails_with(
+        dexlfd_in(d, &["view", "nothing", "--save", "x.rrd"]),
+        "does not exist",
+    );
+    dataset(d);
+    fails_with(
+        dexlfd_in(d, &["view", "ds", "--episode", "9", "--save", "x.rrd"]),
+        "the dataset has 3 episodes",
+    );
+    // A mesh gone, then the whole robot description.
+    let meshes = d.join("ds/robot/meshes");
+    let first = std::fs::read_dir(&meshes)
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    std::fs::remove_file(&first).unwrap();
+    fails_with(
+        dexlfd_in(d, &["view", "ds", "--save", "x.rrd"]),
+        "which does not exist",
+    );
+    std::fs::remove_dir_all(d.join("ds/robot")).unwrap();
+    fails_with(
+        dexlfd_in(d, &["view", "ds", "--save", "x.rrd"]),
+        "cannot read the dataset's URDF",
+    );
+    // A dataset from a newer dexlfd.
+    let index = d.join("ds/dataset.json");
+    let text = std::fs::read_to_string(&index).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["schema_version"] = serde_json::json!(99);
+    std::fs::write(&index, v.to_string()).unwrap();
+    fails_with(dexlfd_in(d, &["view", "ds", "--save", "x.rrd"]), "99");
+}
