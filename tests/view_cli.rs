@@ -7,7 +7,7 @@ mod common;
 use std::path::Path;
 use std::process::Output;
 
-use common::dexlfd_in;
+use common::{dexlfd_in, rrd_contents as contents};
 
 fn ok(o: Output) -> Output {
     assert!(
@@ -47,37 +47,6 @@ fn dataset(d: &Path) {
             "ds",
         ],
     ));
-}
-
-/// Entity paths, timelines and whether a blueprint store is there, read back with
-/// `rerun rrd print` (the rerun-sdk 0.36.3 in .venv).
-fn contents(rrd: &Path) -> (Vec<String>, Vec<String>, bool) {
-    let bin = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/rerun");
-    let o = std::process::Command::new(bin)
-        .args(["rrd", "print", "-vv"])
-        .arg(rrd)
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&o.stdout).into_owned();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let mut entities: Vec<String> = out
-        .lines()
-        .filter(|l| l.starts_with("Chunk("))
-        .filter_map(|l| l.split(" - ").nth(1))
-        .map(|e| e.trim().to_string())
-        .collect();
-    entities.sort();
-    entities.dedup();
-    let mut timelines: Vec<String> = out
-        .split("index_name: ")
-        .skip(1)
-        .filter_map(|r| r.split_whitespace().next())
-        .map(String::from)
-        .collect();
-    timelines.sort();
-    timelines.dedup();
-    let blueprint = out.contains("Blueprint,");
-    (entities, timelines, blueprint)
 }
 
 /// Fraction of bright pixels (some channel above 170) in the 3D view (the left half below

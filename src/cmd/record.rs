@@ -97,6 +97,16 @@ pub struct RecordArgs {
 
 #[derive(Debug, Args)]
 pub struct TeleopArgs {
+    /// Show the session live in the rerun viewer (started from the project's .venv).
+    #[arg(long, group = "live_view")]
+    view: bool,
+    /// Stream the live view to a running viewer at this gRPC URL instead
+    /// (e.g. rerun+http://127.0.0.1:9876/proxy).
+    #[arg(long, group = "live_view")]
+    view_connect: Option<String>,
+    /// Write the live view to a recording file (.rrd) instead.
+    #[arg(long, group = "live_view")]
+    view_save: Option<PathBuf>,
     /// lmc (the Leap Motion service on 127.0.0.1:6437), lmc:ws://HOST:PORT/v6.json, or
     /// webcam:N.
     #[arg(long, default_value = "lmc")]
@@ -190,8 +200,10 @@ fn run_session(
     source: &mut dyn HandSource,
     o: &SessionOptions,
     live: bool,
+    view: Option<&dexlfd_viewer::rerun::RecordingStream>,
 ) -> anyhow::Result<SessionStats> {
-    run_session_inner(source, o, if live { Output::Live } else { Output::Bar })
+    let output = if live { Output::Live } else { Output::Bar };
+    run_session_inner(source, o, output, view)
 }
 
 #[derive(Clone, Copy, PartialEq)]
@@ -208,6 +220,7 @@ fn run_session_inner(
     source: &mut dyn HandSource,
     o: &SessionOptions,
     output: Output,
+    view: Option<&dexlfd_viewer::rerun::RecordingStream>,
 ) -> anyhow::Result<SessionStats> {
     let live = output == Output::Live;
     let (mut env, env_config) = make_env(o)?;
@@ -247,8 +260,48 @@ fn run_session_inner(
             o.out.display()
         );
     }
+    // The live view: the robot of the dataset, then every step as it is recorded, on a
+    // `session_step` timeline that runs across episodes.
+    let mut live_view = match view {
+        Some(rec) => {
+            dexlfd_viewer::episode_blueprint(false)
+                .send(
+                    rec,
+                    dexlfd_viewer::rerun::blueprint::BlueprintActivation::default(),
+                )
+                .map_err(|e| anyhow::anyhow!("rerun: {e}"))?;
+            let urdf = ds.episode_urdf()?;
+            let urdf_path = o.out.join("robot").join("shadow_hand.urdf");
+            let logger = dexlfd_viewer::StepLogger::new(
+                rec,
+                urdf.as_deref().map(|u| (u, urdf_path.as_path())),
+                true,
+                env_config
+                    .get("block_half_extent_m")
+                    .and_then(|v| v.as_f64())
+                    .unwrap_or(0.025),
+            )?;
+            Some((rec, logger, 0i64))
+        }
+        None => None,
+    };
+    let mut view_error: Option<String> = None;
     let mut session = Session::new(&mut env, pipeline, &mut ds, cfg, &env_config)?;
     let result = session.run(source, &mut |e| match e {
+        Event::Step {
+            episode,
+            record,
+            viz,
+        } => {
+            if let Some((rec, logger, n)) = live_view.as_mut() {
+                rec.set_time_sequence("session_step", *n);
+                rec.set_time_sequence("episode", episode as i64);
+                *n += 1;
+                if let Err(e) = logger.log_step(rec, record.step as usize, record, Some(viz)) {
+                    view_error.get_or_insert(e.to_string());
+                }
+            }
+        }
         Event::Frame(s) => {
             bar.set_position(s.frames as u64);
             bar.set_message(format!("ep {} ok {}", s.episodes_complete, s.successes));
@@ -275,6 +328,9 @@ fn run_session_inner(
         Event::Notice(n) => bar.println(format!("note: {n}")),
     });
     bar.finish_and_clear();
+    if let Some(e) = view_error {
+        eprintln!("note: the live view failed ({e}); the recording itself is unaffected");
+    }
     let stats = match result {
         Ok(s) => s,
         Err(e) => {
@@ -349,7 +405,7 @@ pub fn record_video_quietly(video: &Path, out: &Path) -> anyhow::Result<SessionS
         "10".as_ref(),
     ])?;
     let mut source = VideoSource::file(video, &tracker_config(&w.o), w.o.retarget.handedness)?;
-    run_session_inner(&mut source, &w.o, Output::Quiet)
+    run_session_inner(&mut source, &w.o, Output::Quiet, None)
 }
 
 pub fn record(a: RecordArgs) -> anyhow::Result<()> {
@@ -364,21 +420,48 @@ pub fn record(a: RecordArgs) -> anyhow::Result<()> {
     } else {
         bail!("record needs one input: --video FILE, --lmc-log FILE or --keypoints FILE");
     };
-    with_tee(source.as_mut(), o, false)
+    with_tee(source.as_mut(), o, false, None)
 }
 
 /// Runs the session, through a keypoint-log tee when asked.
-fn with_tee(source: &mut dyn HandSource, o: &SessionOptions, live: bool) -> anyhow::Result<()> {
+fn with_tee(
+    source: &mut dyn HandSource,
+    o: &SessionOptions,
+    live: bool,
+    view: Option<&dexlfd_viewer::rerun::RecordingStream>,
+) -> anyhow::Result<()> {
     match &o.save_keypoints {
         Some(path) => {
             let mut tee = Tee::new(Borrowed(source), path)?;
-            let r = run_session(&mut tee, o, live);
+            let r = run_session(&mut tee, o, live, view);
             let n = tee.finish()?;
             eprintln!("{n} frames -> {}", path.display());
             r.map(|_| ())
         }
-        None => run_session(source, o, live).map(|_| ()),
+        None => run_session(source, o, live, view).map(|_| ()),
     }
+}
+
+/// The live view's recording stream: a spawned viewer, a running one, or a file.
+fn live_view(a: &TeleopArgs) -> anyhow::Result<Option<dexlfd_viewer::rerun::RecordingStream>> {
+    let builder = dexlfd_viewer::rerun::RecordingStreamBuilder::new(dexlfd_viewer::APP_ID);
+    let rerr = |e: dexlfd_viewer::rerun::RecordingStreamError| anyhow::anyhow!("rerun: {e}");
+    if let Some(path) = &a.view_save {
+        return Ok(Some(builder.save(path).map_err(rerr)?));
+    }
+    if let Some(url) = &a.view_connect {
+        return Ok(Some(builder.connect_grpc_opts(url.as_str()).map_err(rerr)?));
+    }
+    if a.view {
+        let bin = super::view::rerun_binary()?;
+        std::process::Command::new(&bin)
+            .spawn()
+            .with_context(|| format!("starting {}", bin.display()))?;
+        // Give the viewer a moment to listen; the stream buffers until it connects.
+        std::thread::sleep(std::time::Duration::from_secs(2));
+        return Ok(Some(builder.connect_grpc().map_err(rerr)?));
+    }
+    Ok(None)
 }
 
 /// A borrowed source as a source (for [`Tee`]).
@@ -441,8 +524,12 @@ pub fn teleop(a: TeleopArgs) -> anyhow::Result<()> {
             a.source
         );
     };
-    // The viewer (rerun) is not part of this build yet: status goes to the terminal.
-    with_tee(source.as_mut(), o, true)
+    let view = live_view(&a)?;
+    let r = with_tee(source.as_mut(), o, true, view.as_ref());
+    if let Some(rec) = view {
+        let _ = rec.flush_blocking();
+    }
+    r
 }
 
 pub fn hand_video(a: HandVideoArgs) -> anyhow::Result<()> {

@@ -244,6 +244,13 @@ pub enum Event<'a> {
         reason: &'a str,
     },
     Notice(&'a str),
+    /// A step was recorded (step 0 is the reset): for live views. With hindsight goals the
+    /// desired goal here is the sampled one; the written episode has the reached one.
+    Step {
+        episode: usize,
+        record: &'a StepRecord,
+        viz: &'a VizFrame,
+    },
 }
 
 /// One teleop session over one source into one dataset.
@@ -347,6 +354,13 @@ impl<'a> Session<'a> {
                         }
                         let l = latest.as_ref().expect("a frame before the first tick");
                         self.tick(r, l, &mut stats)?;
+                        if let Some((record, viz)) = r.steps.last() {
+                            on_event(Event::Step {
+                                episode: r.index,
+                                record,
+                                viz,
+                            });
+                        }
                         if r.k > horizon {
                             let r = running.take().expect("running");
                             stats.episodes_complete += 1;
@@ -422,7 +436,15 @@ impl<'a> Session<'a> {
                     let index = next_index;
                     next_index += 1;
                     armed = self.cfg.boundaries == Boundaries::Horizon;
-                    running = Some(self.begin_episode(index, t, latest.as_ref(), &mut stats)?);
+                    let r = self.begin_episode(index, t, latest.as_ref(), &mut stats)?;
+                    if let Some((record, viz)) = r.steps.last() {
+                        on_event(Event::Step {
+                            episode: r.index,
+                            record,
+                            viz,
+                        });
+                    }
+                    running = Some(r);
                 }
                 on_event(Event::Frame(&stats));
             }

@@ -12,3 +12,35 @@ pub fn dexlfd_in(cwd: &Path, args: &[&str]) -> Output {
         .output()
         .expect("the dexlfd binary runs")
 }
+
+/// Entity paths, timelines and whether a blueprint store is there, read back with
+/// `rerun rrd print` (the rerun-sdk 0.36.3 in .venv).
+#[allow(dead_code)] // not every test file reads recordings
+pub fn rrd_contents(rrd: &Path) -> (Vec<String>, Vec<String>, bool) {
+    let bin = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/rerun");
+    let o = std::process::Command::new(bin)
+        .args(["rrd", "print", "-vv"])
+        .arg(rrd)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut entities: Vec<String> = out
+        .lines()
+        .filter(|l| l.starts_with("Chunk("))
+        .filter_map(|l| l.split(" - ").nth(1))
+        .map(|e| e.trim().to_string())
+        .collect();
+    entities.sort();
+    entities.dedup();
+    let mut timelines: Vec<String> = out
+        .split("index_name: ")
+        .skip(1)
+        .filter_map(|r| r.split_whitespace().next())
+        .map(String::from)
+        .collect();
+    timelines.sort();
+    timelines.dedup();
+    let blueprint = out.contains("Blueprint,");
+    (entities, timelines, blueprint)
+}

@@ -19,7 +19,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use dexlfd_datasets::episode::read_episode_viz;
-use dexlfd_datasets::{read_episode, DatasetError, DatasetIndex, Episode, VizFrame};
+use dexlfd_datasets::{read_episode, DatasetError, DatasetIndex, Episode, StepRecord, VizFrame};
 use dexlfd_retarget::model::Shape;
 use dexlfd_retarget::urdf::parse_urdf;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
@@ -29,6 +29,9 @@ use rerun::blueprint::{
     Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::RecordingStream;
+
+/// The rerun SDK this crate logs with (0.36.3), for callers that make their own streams.
+pub use rerun;
 
 /// Errors of the viewer; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -447,153 +450,86 @@ fn log_robot(
     Ok(model.links.iter().map(|l| l.name.clone()).collect())
 }
 
-fn block_half_extent(env_config: Option<&str>) -> f64 {
+/// The block size from an env configuration (JSON), else the default 0.025 m.
+pub fn block_half_extent(env_config: Option<&str>) -> f64 {
     env_config
         .and_then(|c| serde_json::from_str::<serde_json::Value>(c).ok())
         .and_then(|v| v.get("block_half_extent_m").and_then(|x| x.as_f64()))
         .unwrap_or(0.025)
 }
 
-/// Logs one episode file (see the crate docs).
-pub fn log_episode(
-    rec: &RecordingStream,
-    path: &Path,
-    dataset: Option<&Path>,
-) -> Result<Summary, ViewerError> {
-    let episode = read_episode(path)?;
-    let viz = read_episode_viz(path)?;
-    let shadow = episode.task.starts_with("shadow");
-    let robot = urdf_for(&episode, path, dataset)?;
-    if shadow && robot.is_none() {
-        return Err(ViewerError::MissingUrdf {
-            path: path.to_path_buf(),
-        });
-    }
-    let mut links = Vec::new();
-    let mut joint_names: Vec<String> = Vec::new();
-    if let Some((urdf, urdf_path)) = &robot {
-        links = log_robot(rec, urdf, urdf_path)?;
-        if let Ok(model) = parse_urdf(urdf, urdf_path) {
-            joint_names = dexlfd_retarget::Kinematics::new(&model)
-                .dof_names()
-                .to_vec();
+/// Logs the steps of one episode: the robot's visuals once, then per step the link
+/// transforms, the human skeleton, block and goal, and the time series. Used for episode
+/// files and for live teleop sessions alike.
+pub struct StepLogger {
+    links: Vec<String>,
+    joint_names: Vec<String>,
+    tf: Tf,
+    half_extent: f32,
+    shadow: bool,
+}
+
+impl StepLogger {
+    /// Logs the static parts: the robot from `urdf` (its path resolves relative meshes), the
+    /// world's up axis and the series names. `block_half_extent_m` sizes the block and goal.
+    pub fn new(
+        rec: &RecordingStream,
+        robot: Option<(&str, &Path)>,
+        shadow: bool,
+        block_half_extent_m: f64,
+    ) -> Result<Self, ViewerError> {
+        let mut links = Vec::new();
+        let mut joint_names: Vec<String> = Vec::new();
+        if let Some((urdf, urdf_path)) = robot {
+            links = log_robot(rec, urdf, urdf_path)?;
+            if let Ok(model) = parse_urdf(urdf, urdf_path) {
+                joint_names = dexlfd_retarget::Kinematics::new(&model)
+                    .dof_names()
+                    .to_vec();
+            }
         }
-    }
-    // World: z up (the Shadow scene and PyBullet).
-    rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
-        .map_err(rr)?;
-    let h = block_half_extent(episode.env_config_json.as_deref()) as f32;
-    let mut md = format!(
-        "# Episode {}\n\n| | |\n|---|---|\n| task | {} |\n| seed | {} |\n| source | {} {} |\n| success | {} |\n| return | {:.2} |\n| steps | {} |\n| hindsight goals | {} |\n",
-        path.file_name().unwrap_or_default().to_string_lossy(),
-        episode.task,
-        episode.meta.seed,
-        episode.meta.source_kind,
-        episode.meta.source_path,
-        episode.success,
-        episode.return_,
-        episode.steps.len().saturating_sub(1),
-        episode.meta.hindsight_goals,
-    );
-    for (k, v) in &episode.meta.extra {
-        md.push_str(&format!("| {k} | {v} |\n"));
-    }
-    rec.log_static("info", &rerun::TextDocument::from_markdown(md))
-        .map_err(rr)?;
-    // Series names once.
-    for n in &joint_names {
-        for (what, color) in [("target", [230, 120, 40]), ("position", [60, 130, 220])] {
-            rec.log_static(
-                format!("plots/joints/{n}/{what}"),
-                &rerun::SeriesLines::new()
-                    .with_names([format!("{n} {what}")])
-                    .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])]),
-            )
+        // World: z up (the Shadow scene and PyBullet).
+        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
             .map_err(rr)?;
+        for n in &joint_names {
+            for (what, color) in [("target", [230, 120, 40]), ("position", [60, 130, 220])] {
+                rec.log_static(
+                    format!("plots/joints/{n}/{what}"),
+                    &rerun::SeriesLines::new()
+                        .with_names([format!("{n} {what}")])
+                        .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])]),
+                )
+                .map_err(rr)?;
+            }
         }
+        Ok(StepLogger {
+            links,
+            joint_names,
+            tf: Tf::default(),
+            half_extent: block_half_extent_m as f32,
+            shadow,
+        })
     }
-    let mut tf = Tf::default();
-    for (k, s) in episode.steps.iter().enumerate() {
+
+    /// Robot links logged.
+    pub fn link_count(&self) -> usize {
+        self.links.len()
+    }
+
+    /// Logs step `k` (on the `step` and `sim_time` timelines) with its viewer frame.
+    pub fn log_step(
+        &mut self,
+        rec: &RecordingStream,
+        k: usize,
+        s: &StepRecord,
+        f: Option<&VizFrame>,
+    ) -> Result<(), ViewerError> {
         rec.set_time_sequence("step", k as i64);
         rec.set_duration_secs("sim_time", s.sim_time);
-        if let Some(f) = viz.get(k) {
-            tf.update(f);
-            for l in &links {
-                if let Some(t) = tf.world_from(l) {
-                    rec.log(format!("world/robot/{l}"), &transform(&t))
-                        .map_err(rr)?;
-                }
-            }
-            if let Some((frame, pts)) = &f.keypoints {
-                if let Some(t) = tf.world_from(frame) {
-                    let world: Vec<[f32; 3]> = pts
-                        .iter()
-                        .map(|p| {
-                            let w = t.transform_point(&Point3::new(p[0], p[1], p[2]));
-                            [w.x as f32, w.y as f32, w.z as f32]
-                        })
-                        .collect();
-                    rec.log(
-                        "world/human/keypoints",
-                        &rerun::Points3D::new(world.clone())
-                            .with_radii([0.003])
-                            .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
-                    )
-                    .map_err(rr)?;
-                    if world.len() == 21 {
-                        let strips: Vec<Vec<[f32; 3]>> = BONES
-                            .iter()
-                            .map(|&(a, b)| vec![world[a], world[b]])
-                            .collect();
-                        rec.log(
-                            "world/human/bones",
-                            &rerun::LineStrips3D::new(strips)
-                                .with_radii([0.0012])
-                                .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
-                        )
-                        .map_err(rr)?;
-                    }
-                }
-            }
-            for (ent, pose, solid) in [
-                ("world/block", &f.achieved_goal, true),
-                ("world/goal", &f.desired_goal, false),
-            ] {
-                if let Some(p) = pose {
-                    let q = p.orientation_xyzw;
-                    let c = if solid {
-                        rerun::Color::from_rgb(230, 140, 50)
-                    } else {
-                        rerun::Color::from_rgb(60, 200, 255)
-                    };
-                    rec.log(
-                        ent,
-                        &rerun::Boxes3D::from_centers_and_half_sizes(
-                            [[
-                                p.position[0] as f32,
-                                p.position[1] as f32,
-                                p.position[2] as f32,
-                            ]],
-                            [[h, h, h]],
-                        )
-                        .with_quaternions([rerun::Quaternion::from_xyzw([
-                            q[0] as f32,
-                            q[1] as f32,
-                            q[2] as f32,
-                            q[3] as f32,
-                        ])])
-                        .with_colors([c])
-                        .with_fill_mode(if solid {
-                            rerun::FillMode::Solid
-                        } else {
-                            rerun::FillMode::MajorWireframe
-                        }),
-                    )
-                    .map_err(rr)?;
-                }
-            }
+        if let Some(f) = f {
+            self.log_viz(rec, f)?;
         }
-        if !shadow && s.achieved_goal.len() >= 2 {
+        if !self.shadow && s.achieved_goal.len() >= 2 {
             // Goal spaces without poses (point tasks): achieved and desired as points.
             let p = |g: &[f64]| {
                 [
@@ -619,7 +555,7 @@ pub fn log_episode(
             rec.log(format!("plots/action/{i}"), &rerun::Scalars::single(*a))
                 .map_err(rr)?;
         }
-        for (i, n) in joint_names.iter().enumerate() {
+        for (i, n) in self.joint_names.iter().enumerate() {
             if let (Some(t), Some(q)) = (s.joint_targets.get(i), s.joint_positions.get(i)) {
                 rec.log(
                     format!("plots/joints/{n}/target"),
@@ -640,11 +576,142 @@ pub fn log_episode(
             &rerun::Scalars::single(if s.success { 1.0 } else { 0.0 }),
         )
         .map_err(rr)?;
+        Ok(())
+    }
+
+    fn log_viz(&mut self, rec: &RecordingStream, f: &VizFrame) -> Result<(), ViewerError> {
+        self.tf.update(f);
+        for l in &self.links {
+            if let Some(t) = self.tf.world_from(l) {
+                rec.log(format!("world/robot/{l}"), &transform(&t))
+                    .map_err(rr)?;
+            }
+        }
+        if let Some((frame, pts)) = &f.keypoints {
+            if let Some(t) = self.tf.world_from(frame) {
+                let world: Vec<[f32; 3]> = pts
+                    .iter()
+                    .map(|p| {
+                        let w = t.transform_point(&Point3::new(p[0], p[1], p[2]));
+                        [w.x as f32, w.y as f32, w.z as f32]
+                    })
+                    .collect();
+                rec.log(
+                    "world/human/keypoints",
+                    &rerun::Points3D::new(world.clone())
+                        .with_radii([0.003])
+                        .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
+                )
+                .map_err(rr)?;
+                if world.len() == 21 {
+                    let strips: Vec<Vec<[f32; 3]>> = BONES
+                        .iter()
+                        .map(|&(a, b)| vec![world[a], world[b]])
+                        .collect();
+                    rec.log(
+                        "world/human/bones",
+                        &rerun::LineStrips3D::new(strips)
+                            .with_radii([0.0012])
+                            .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
+                    )
+                    .map_err(rr)?;
+                }
+            }
+        }
+        let h = self.half_extent;
+        for (ent, pose, solid) in [
+            ("world/block", &f.achieved_goal, true),
+            ("world/goal", &f.desired_goal, false),
+        ] {
+            let Some(p) = pose else { continue };
+            let q = p.orientation_xyzw;
+            let c = if solid {
+                rerun::Color::from_rgb(230, 140, 50)
+            } else {
+                rerun::Color::from_rgb(60, 200, 255)
+            };
+            rec.log(
+                ent,
+                &rerun::Boxes3D::from_centers_and_half_sizes(
+                    [[
+                        p.position[0] as f32,
+                        p.position[1] as f32,
+                        p.position[2] as f32,
+                    ]],
+                    [[h, h, h]],
+                )
+                .with_quaternions([rerun::Quaternion::from_xyzw([
+                    q[0] as f32,
+                    q[1] as f32,
+                    q[2] as f32,
+                    q[3] as f32,
+                ])])
+                .with_colors([c])
+                .with_fill_mode(if solid {
+                    rerun::FillMode::Solid
+                } else {
+                    rerun::FillMode::MajorWireframe
+                }),
+            )
+            .map_err(rr)?;
+        }
+        Ok(())
+    }
+}
+
+/// The episode's metadata as a Markdown table.
+pub fn episode_markdown(title: &str, episode: &Episode) -> String {
+    let mut md = format!(
+        "# Episode {title}\n\n| | |\n|---|---|\n| task | {} |\n| seed | {} |\n| source | {} {} |\n| success | {} |\n| return | {:.2} |\n| steps | {} |\n| hindsight goals | {} |\n",
+        episode.task,
+        episode.meta.seed,
+        episode.meta.source_kind,
+        episode.meta.source_path,
+        episode.success,
+        episode.return_,
+        episode.steps.len().saturating_sub(1),
+        episode.meta.hindsight_goals,
+    );
+    for (k, v) in &episode.meta.extra {
+        md.push_str(&format!("| {k} | {v} |\n"));
+    }
+    md
+}
+
+/// Logs one episode file (see the crate docs).
+pub fn log_episode(
+    rec: &RecordingStream,
+    path: &Path,
+    dataset: Option<&Path>,
+) -> Result<Summary, ViewerError> {
+    let episode = read_episode(path)?;
+    let viz = read_episode_viz(path)?;
+    let shadow = episode.task.starts_with("shadow");
+    let robot = urdf_for(&episode, path, dataset)?;
+    if shadow && robot.is_none() {
+        return Err(ViewerError::MissingUrdf {
+            path: path.to_path_buf(),
+        });
+    }
+    let mut logger = StepLogger::new(
+        rec,
+        robot.as_ref().map(|(u, p)| (u.as_str(), p.as_path())),
+        shadow,
+        block_half_extent(episode.env_config_json.as_deref()),
+    )?;
+    let title = path.file_name().unwrap_or_default().to_string_lossy();
+    rec.log_static(
+        "info",
+        &rerun::TextDocument::from_markdown(episode_markdown(&title, &episode)),
+    )
+    .map_err(rr)?;
+    for (k, s) in episode.steps.iter().enumerate() {
+        logger.log_step(rec, k, s, viz.get(k))?;
     }
     Ok(Summary {
         episodes: 1,
         steps: episode.steps.len().saturating_sub(1),
-        links: links.len(),
+        links: logger.link_count(),
         curves: 0,
     })
 }
