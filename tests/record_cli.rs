@@ -7,31 +7,12 @@ mod common;
 use std::path::Path;
 use std::process::Output;
 
-use common::dexlfd_in;
+use common::{dexlfd_in, fails_with, ok};
 use dexlfd_datasets::DatasetReader;
 use dexlfd_retarget::{RetargetConfig, Retargeter};
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use dexlfd_teleop::lmc::{read_lmc_log_lines, ReplayConfig, ReplayServer};
 use dexlfd_teleop::synthetic::HandMotion;
-
-fn ok(o: Output) -> Output {
-    assert!(
-        o.status.success(),
-        "dexlfd failed:\nstdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
-}
-
-fn fails_with(o: Output, needle: &str) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "expected a failure, got success");
-    assert!(
-        err.contains(needle),
-        "expected '{needle}' in the error, got:\n{err}"
-    );
-}
 
 /// Per recorded step (k >= 1): mean palm->fingertip distance (m) between the recorded joint
 /// targets and the ground truth in effect at the step's source time, and the mean absolute

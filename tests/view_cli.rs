@@ -5,25 +5,8 @@
 mod common;
 
 use std::path::Path;
-use std::process::Output;
 
-use common::{dexlfd_in, rrd_contents as contents};
-
-fn ok(o: Output) -> Output {
-    assert!(
-        o.status.success(),
-        "dexlfd failed:\nstdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    o
-}
-
-fn fails_with(o: Output, needle: &str) {
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success(), "expected a failure, got success");
-    assert!(err.contains(needle), "expected '{needle}' in:\n{err}");
-}
+use common::{dexlfd_in, fails_with, ok, rrd_contents as contents};
 
 /// A small teleop dataset: Leap Motion frames of the synthetic motion (no MediaPipe) as
 /// hindsight demos (3 of the 4 complete episodes keep the block, measured here).

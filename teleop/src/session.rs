@@ -336,20 +336,14 @@ impl<'a> Session<'a> {
                 stats.source_secs = t - t0;
                 // Ticks strictly before this frame use the frames before it.
                 if let Some(r) = running.as_mut() {
+                    let mut ended = None;
                     while r.t0 + r.k as f64 * dt < t - 1e-9 {
                         let tau = r.t0 + r.k as f64 * dt;
                         let lost = last_detected
                             .is_none_or(|ld| tau - ld > (self.cfg.hold_steps as f64 + 0.5) * dt);
                         if lost {
-                            let r = running.take().expect("running");
                             stats.tracking_lost += 1;
-                            self.end_episode(
-                                r,
-                                "tracking-lost",
-                                &mut stats,
-                                on_event,
-                                (source_kind, &source_path, &source_hash),
-                            )?;
+                            ended = Some("tracking-lost");
                             break;
                         }
                         let l = latest.as_ref().expect("a frame before the first tick");
@@ -362,17 +356,15 @@ impl<'a> Session<'a> {
                             });
                         }
                         if r.k > horizon {
-                            let r = running.take().expect("running");
                             stats.episodes_complete += 1;
-                            self.end_episode(
-                                r,
-                                "horizon",
-                                &mut stats,
-                                on_event,
-                                (source_kind, &source_path, &source_hash),
-                            )?;
+                            ended = Some("horizon");
                             break;
                         }
+                    }
+                    if let Some(reason) = ended {
+                        let r = running.take().expect("running");
+                        let source = (source_kind, source_path.as_str(), source_hash.as_str());
+                        self.end_episode(r, reason, &mut stats, on_event, source)?;
                     }
                 }
                 if self

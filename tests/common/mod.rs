@@ -3,6 +3,29 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// The output of a command that must have succeeded (else both streams in the panic).
+#[allow(dead_code)] // not every test file uses every helper
+pub fn ok(o: Output) -> Output {
+    assert!(
+        o.status.success(),
+        "dexlfd failed:\nstdout:\n{}\nstderr:\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    o
+}
+
+/// A command that must have failed with `needle` in its error output.
+#[allow(dead_code)]
+pub fn fails_with(o: Output, needle: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "expected a failure, got success");
+    assert!(
+        err.contains(needle),
+        "expected '{needle}' in the error, got:\n{err}"
+    );
+}
+
 /// Runs the dexlfd binary with `cwd` as working and data directory.
 pub fn dexlfd_in(cwd: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_dexlfd"))
