@@ -1411,6 +1411,11 @@ pub(crate) fn write_atomic(path: &Path, text: &[u8]) -> Result<(), DatasetError>
 /// `transforms` holds only what that step's message carried (the writer skips transforms
 /// identical to the last ones sent): accumulate them to get every link.
 pub fn read_episode_viz(path: &Path) -> Result<Vec<VizFrame>, DatasetError> {
+    Ok(read_episode_with_viz(path)?.1)
+}
+
+/// [`read_episode`] and [`read_episode_viz`] from one read of the file.
+pub fn read_episode_with_viz(path: &Path) -> Result<(Episode, Vec<VizFrame>), DatasetError> {
     let data = std::fs::read(path).map_err(DatasetError::io(path))?;
     let episode = parse_episode(&data, path)?;
     let Header { summary, .. } = read_header(&data, path)?;
@@ -1500,5 +1505,5 @@ pub fn read_episode_viz(path: &Path) -> Result<Vec<VizFrame>, DatasetError> {
             slot.desired_goal = f.desired_goal;
         }
     }
-    Ok(frames)
+    Ok((episode, frames))
 }

@@ -38,7 +38,7 @@ pub use dataset::{
     RobotInfo,
 };
 pub use episode::{
-    read_episode, read_episode_viz, Episode, EpisodeArrays, EpisodeHeader, EpisodeMeta,
-    EpisodeSummary, EpisodeWriter, LogLevel, Pose, StepRecord, Transform, VizFrame,
+    read_episode, read_episode_viz, read_episode_with_viz, Episode, EpisodeArrays, EpisodeHeader,
+    EpisodeMeta, EpisodeSummary, EpisodeWriter, LogLevel, Pose, StepRecord, Transform, VizFrame,
 };
 pub use error::DatasetError;

@@ -253,6 +253,34 @@ pub enum Event<'a> {
     },
 }
 
+/// Tells a live view about the step just recorded.
+fn emit_last_step(r: &Running, on_event: &mut dyn FnMut(Event<'_>)) {
+    if let Some((record, viz)) = r.steps.last() {
+        on_event(Event::Step {
+            episode: r.index,
+            record,
+            viz,
+        });
+    }
+}
+
+/// Counts an episode that ended before its horizon (not written) and reports it.
+fn drop_incomplete(
+    r: &Running,
+    reason: &str,
+    stats: &mut SessionStats,
+    on_event: &mut dyn FnMut(Event<'_>),
+) {
+    stats.incomplete += 1;
+    on_event(Event::Episode {
+        stats,
+        index: r.index,
+        written: false,
+        success: false,
+        reason,
+    });
+}
+
 /// One teleop session over one source into one dataset.
 pub struct Session<'a> {
     env: &'a mut ShadowEnv,
@@ -316,14 +344,7 @@ impl<'a> Session<'a> {
                     }
                     SourceItem::Marker { .. } => {
                         if let Some(r) = running.take() {
-                            stats.incomplete += 1;
-                            on_event(Event::Episode {
-                                stats: &stats,
-                                index: r.index,
-                                written: false,
-                                success: false,
-                                reason: "marker-before-horizon",
-                            });
+                            drop_incomplete(&r, "marker-before-horizon", &mut stats, on_event);
                         }
                         armed = true;
                         continue;
@@ -348,13 +369,7 @@ impl<'a> Session<'a> {
                         }
                         let l = latest.as_ref().expect("a frame before the first tick");
                         self.tick(r, l, &mut stats)?;
-                        if let Some((record, viz)) = r.steps.last() {
-                            on_event(Event::Step {
-                                episode: r.index,
-                                record,
-                                viz,
-                            });
-                        }
+                        emit_last_step(r, on_event);
                         if r.k > horizon {
                             stats.episodes_complete += 1;
                             ended = Some("horizon");
@@ -429,13 +444,7 @@ impl<'a> Session<'a> {
                     next_index += 1;
                     armed = self.cfg.boundaries == Boundaries::Horizon;
                     let r = self.begin_episode(index, t, latest.as_ref(), &mut stats)?;
-                    if let Some((record, viz)) = r.steps.last() {
-                        on_event(Event::Step {
-                            episode: r.index,
-                            record,
-                            viz,
-                        });
-                    }
+                    emit_last_step(&r, on_event);
                     running = Some(r);
                 }
                 on_event(Event::Frame(&stats));
@@ -443,14 +452,7 @@ impl<'a> Session<'a> {
             Ok(())
         })();
         if let Some(r) = running.take() {
-            stats.incomplete += 1;
-            on_event(Event::Episode {
-                stats: &stats,
-                index: r.index,
-                written: false,
-                success: false,
-                reason: "source-ended",
-            });
+            drop_incomplete(&r, "source-ended", &mut stats, on_event);
         }
         stats.timing.tracker = source.tracker_ms() * 1e-3;
         stats.timing.total = t_start.elapsed().as_secs_f64();

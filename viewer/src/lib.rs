@@ -18,8 +18,9 @@
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-use dexlfd_datasets::episode::read_episode_viz;
-use dexlfd_datasets::{read_episode, DatasetError, DatasetIndex, Episode, StepRecord, VizFrame};
+use dexlfd_datasets::{
+    read_episode, read_episode_with_viz, DatasetError, DatasetIndex, Episode, StepRecord, VizFrame,
+};
 use dexlfd_retarget::model::Shape;
 use dexlfd_retarget::urdf::parse_urdf;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
@@ -334,12 +335,12 @@ const BONES: [(usize, usize); 21] = [
 ];
 
 /// Logs the robot's visuals once (static): meshes as Asset3D, primitives as shapes, under
-/// `world/robot/<link>/visual_<i>`. Returns the link names.
+/// `world/robot/<link>/visual_<i>`. Returns the model it read.
 fn log_robot(
     rec: &RecordingStream,
     urdf: &str,
     urdf_path: &Path,
-) -> Result<Vec<String>, ViewerError> {
+) -> Result<dexlfd_retarget::RobotModel, ViewerError> {
     let model = parse_urdf(urdf, urdf_path).map_err(|e| ViewerError::Input {
         path: urdf_path.to_path_buf(),
         message: format!("the robot description is not a URDF dexlfd reads: {e}"),
@@ -447,7 +448,7 @@ fn log_robot(
             }
         }
     }
-    Ok(model.links.iter().map(|l| l.name.clone()).collect())
+    Ok(model)
 }
 
 /// The block size from an env configuration (JSON), else the default 0.025 m.
@@ -481,12 +482,11 @@ impl StepLogger {
         let mut links = Vec::new();
         let mut joint_names: Vec<String> = Vec::new();
         if let Some((urdf, urdf_path)) = robot {
-            links = log_robot(rec, urdf, urdf_path)?;
-            if let Ok(model) = parse_urdf(urdf, urdf_path) {
-                joint_names = dexlfd_retarget::Kinematics::new(&model)
-                    .dof_names()
-                    .to_vec();
-            }
+            let model = log_robot(rec, urdf, urdf_path)?;
+            links = model.links.iter().map(|l| l.name.clone()).collect();
+            joint_names = dexlfd_retarget::Kinematics::new(&model)
+                .dof_names()
+                .to_vec();
         }
         // World: z up (the Shadow scene and PyBullet).
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
@@ -684,8 +684,7 @@ pub fn log_episode(
     path: &Path,
     dataset: Option<&Path>,
 ) -> Result<Summary, ViewerError> {
-    let episode = read_episode(path)?;
-    let viz = read_episode_viz(path)?;
+    let (episode, viz) = read_episode_with_viz(path)?;
     let shadow = episode.task.starts_with("shadow");
     let robot = urdf_for(&episode, path, dataset)?;
     if shadow && robot.is_none() {
