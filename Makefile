@@ -18,9 +18,9 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan build build-dev test test-rust test-doc demo bench bench-sb3 check-deps clean
+.PHONY: setup vulkan fonts build build-dev test test-rust test-doc demo bench bench-sb3 check-deps clean
 
-setup: $(STAMP) vulkan
+setup: $(STAMP) vulkan fonts
 
 # The headless rerun viewer (screenshots in `make test`, `dexlfd view --screenshot`) renders
 # with Mesa's software Vulkan driver (lavapipe) when there is no GPU.
@@ -32,6 +32,19 @@ ifeq ($(LVP_ICD),)
 	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q mesa-vulkan-drivers >/dev/null || \
 	  { $$SUDO apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q mesa-vulkan-drivers >/dev/null; } || \
 	  { echo "error: could not install mesa-vulkan-drivers (needed for headless rerun screenshots)"; exit 1; }
+else
+	@true
+endif
+
+# Figures (plotters) draw their text with DejaVu Sans (dexlfd_imitation::figures).
+FONT := $(wildcard /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf)
+fonts:
+ifeq ($(FONT),)
+	@echo "installing DejaVu Sans (fonts-dejavu-core) for the figures"
+	@SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q fonts-dejavu-core >/dev/null || \
+	  { $$SUDO apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q fonts-dejavu-core >/dev/null; } || \
+	  { echo "error: could not install fonts-dejavu-core (or set DEXLFD_FONT to a .ttf file)"; exit 1; }
 else
 	@true
 endif

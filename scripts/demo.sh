@@ -42,16 +42,14 @@ PUSH='{"grip": true, "horizon": 30, "threshold": 0.1, "goal_range": 0.6}'
 rm -rf "$OUT/push-demos" "$OUT/runs" "$OUT/compare"
 "$BIN" expert --task-config "$PUSH" --episodes 50 --out "$OUT/push-demos"
 cat > "$OUT/push.toml" <<'TOML'
-# A small budget for the demo (the defaults are the thesis's settings); the networks of every
-# method 64 x 64, batch 128; GAIL weight 0.5 (the thesis's 0.1 is slow at this budget).
+# A small budget for the demo (the defaults are the thesis's settings): networks 64 x 64,
+# batch 128; GAIL weight 0.5 (the thesis's 0.1 is slow at this budget), for Goal-GAIL and
+# Goal-SGAIL alike.
 cycles = 10
 episodes_per_cycle = 4
 batches_per_cycle = 40
 test_episodes = 20
-[her.ddpg]
-hidden = [64, 64]
-batch_size = 128
-[ddpgfd.ddpg]
+[ddpg]
 hidden = [64, 64]
 batch_size = 128
 [goal_gail]
@@ -59,17 +57,6 @@ gail_weight = 0.5
 disc_hidden = [64, 64]
 disc_batches = 3
 disc_batch_size = 128
-[goal_gail.ddpg]
-hidden = [64, 64]
-batch_size = 128
-[goal_sgail.gail]
-gail_weight = 0.5
-disc_hidden = [64, 64]
-disc_batches = 3
-disc_batch_size = 128
-[goal_sgail.gail.ddpg]
-hidden = [64, 64]
-batch_size = 128
 TOML
 EPOCHS=${DEMO_EPOCHS:-20}
 for seed in 0 1; do

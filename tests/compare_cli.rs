@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use dexlfd_imitation::run::{self, RunConfig};
-use dexlfd_imitation::{EpochMetrics, Method, TrainConfig};
+use dexlfd_imitation::{Builtin, EpochMetrics, TrainConfig};
 
 /// Writes a run directory whose test-success curve is `curve`.
-fn fake_run(dir: &Path, method: Method, seed: u64, curve: &[f64]) {
+fn fake_run(dir: &Path, method: Builtin, seed: u64, curve: &[f64]) {
     let cfg = RunConfig {
         task: "point-push".into(),
         task_config: String::new(),
@@ -18,7 +18,7 @@ fn fake_run(dir: &Path, method: Method, seed: u64, curve: &[f64]) {
         workers: 0,
         label: None,
         train: TrainConfig {
-            method,
+            method: method.name().into(),
             seed,
             epochs: curve.len(),
             ..Default::default()
@@ -75,7 +75,7 @@ fn compare_gives_the_known_stage_statistics() {
         let b: Vec<f64> = (0..epochs).map(|e| base(seed, e)).collect();
         fake_run(
             &root.join(format!("runs/her-s{seed}")),
-            Method::Her,
+            Builtin::Her,
             seed,
             &b,
         );
@@ -84,7 +84,7 @@ fn compare_gives_the_known_stage_statistics() {
             .collect();
         fake_run(
             &root.join(format!("runs/ddpgfd-s{seed}")),
-            Method::Ddpgfd,
+            Builtin::Ddpgfd,
             seed,
             &d,
         );
@@ -95,7 +95,7 @@ fn compare_gives_the_known_stage_statistics() {
                 .collect();
             fake_run(
                 &root.join(format!("runs/gail-s{seed}")),
-                Method::GoalGail,
+                Builtin::GoalGail,
                 seed,
                 &g,
             );
@@ -175,6 +175,9 @@ fn compare_gives_the_known_stage_statistics() {
         "comparison.json",
     ] {
         assert!(root.join("cmp").join(f).is_file(), "no {f}");
+    }
+    for f in ["curves.png", "curves.svg", "curves_env_steps.png", "curves_wall.png"] {
+        common::assert_figure(&root.join("cmp").join(f), 800, 500);
     }
     let md = std::fs::read_to_string(root.join("cmp/stages.md")).unwrap();
     assert!(md.contains("| ddpgfd |") && md.contains("**"), "{md}");

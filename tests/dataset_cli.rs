@@ -1,5 +1,7 @@
 //! End-to-end: `dexlfd dataset ...`, including a recording killed with SIGKILL.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -153,18 +155,8 @@ fn info_validate_stats_filter_merge() {
             .sum::<u64>(),
         12
     );
-    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
-    let mut reader = decoder.read_info().unwrap();
-    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
-    let frame = reader.next_frame(&mut buf).unwrap();
-    let ink = buf[..frame.buffer_size()]
-        .chunks(3)
-        .filter(|p| p != &[255, 255, 255])
-        .count();
-    assert!(
-        ink * 50 > (frame.width * frame.height) as usize,
-        "the histogram PNG is not blank ({ink} coloured pixels)"
-    );
+    // Two histogram panels of 480 x 360.
+    common::assert_figure(&png, 960, 360);
 
     let ok = tmp.path().join("ok");
     let o = dexlfd(

@@ -70,7 +70,7 @@ fn demo_sets_side_by_side() {
     );
     // The sub-optimal expert takes longer: a lower return.
     assert!(rows[0]["mean_return"].as_f64().unwrap() > rows[1]["mean_return"].as_f64().unwrap());
-    assert!(dir.join("f.png").is_file());
+    common::assert_figure(&dir.join("f.png"), 1000, 420);
     // Datasets of different tasks are refused.
     ok(dexlfd(
         &[

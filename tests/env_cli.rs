@@ -107,6 +107,7 @@ fn bench_env_runs_through_workers() {
         &[
             "bench",
             "env",
+            "--debug-build",
             "--task",
             "point-push",
             "--steps",
@@ -117,4 +118,14 @@ fn bench_env_runs_through_workers() {
     ));
     assert!(v["dexlfd_steps_per_sec"].as_f64().unwrap() > 0.0);
     assert!(v["workers_2_steps_per_sec"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn bench_refuses_to_measure_a_debug_build() {
+    // The tests run the debug (test-profile) binary: without --debug-build it must refuse.
+    let tmp = tempfile::tempdir().unwrap();
+    let o = dexlfd(&["bench", "env", "--task", "point-push", "--steps", "10"], tmp.path());
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("release builds only"), "{err}");
 }

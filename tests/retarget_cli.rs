@@ -326,6 +326,7 @@ fn bench_retarget_reports_time_and_tip_error() {
         &[
             "bench",
             "retarget",
+            "--debug-build",
             "--keypoints",
             npz.to_str().unwrap(),
             "--repeat",

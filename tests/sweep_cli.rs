@@ -41,7 +41,7 @@ fn sweep_runs_skips_resumes_and_compares() {
     std::fs::write(
         dir.join("small.toml"),
         "cycles = 2\nepisodes_per_cycle = 2\nbatches_per_cycle = 3\ntest_episodes = 3\n\
-         [her.ddpg]\nhidden = [8]\nbatch_size = 16\n[ddpgfd.ddpg]\nhidden = [8]\nbatch_size = 16\n",
+         [ddpg]\nhidden = [8]\nbatch_size = 16\n",
     )
     .unwrap();
     std::fs::write(

@@ -1,5 +1,7 @@
 //! End-to-end: `dexlfd expert`, `dexlfd train` (new run, resume, refusals) and `dexlfd rollout`.
 
+mod common;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -49,8 +51,7 @@ fn metrics(run: &Path) -> Vec<(u64, u64)> {
 const PUSH: &str = r#"{"grip":true,"horizon":20,"threshold":0.1,"goal_range":0.6}"#;
 const SMALL: &str =
     "cycles = 2\nepisodes_per_cycle = 2\nbatches_per_cycle = 4\ntest_episodes = 4\n\
-                     [ddpgfd.ddpg]\nhidden = [16, 16]\nbatch_size = 32\n\
-                     [her.ddpg]\nhidden = [16, 16]\nbatch_size = 32\n";
+                     [ddpg]\nhidden = [16, 16]\nbatch_size = 32\n";
 
 #[test]
 fn expert_train_resume_rollout() {
@@ -84,9 +85,11 @@ fn expert_train_resume_rollout() {
     );
     ok(sh(&format!("{train} --epochs 1")));
     let run = dir.join("run");
-    for f in ["config.toml", "metrics.csv", "curve.png", "policy.json"] {
+    for f in ["config.toml", "metrics.csv", "curve.png", "curve.svg", "policy.json"] {
         assert!(run.join(f).is_file(), "the run has no {f}");
     }
+    common::assert_figure(&run.join("curve.png"), 800, 500);
+    common::assert_figure(&run.join("curve.svg"), 800, 500);
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(
         config.contains("ddpgfd") && config.contains("seed = 3"),
@@ -98,6 +101,15 @@ fn expert_train_resume_rollout() {
     fails_with(sh(&format!("{train} --epochs 1")), "--resume");
     ok(sh("train --resume --out run --epochs 2"));
     assert_eq!(metrics(&run), vec![(1, 80), (2, 160)]);
+
+    // The policy's test episodes as a dataset, successful or not: valid, and rerun opens it.
+    let o = ok(sh("eval run --episodes 5 --out ev"));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("5 test episodes"));
+    assert_eq!(episodes_in(&dir.join("ev")), 5);
+    ok(sh("dataset validate ev"));
+    ok(sh("view ev --save ev.rrd"));
+    assert!(dir.join("ev.rrd").metadata().unwrap().len() > 1000);
+    fails_with(sh("eval run --episodes 5 --out ev"), "already holds a dataset");
 
     // Demonstrations must be given, and must fit the task; unknown methods are named.
     fails_with(

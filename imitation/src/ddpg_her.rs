@@ -12,18 +12,28 @@
 //! gradients (`Agent::frozen_critic`); the target networks run untracked.
 
 use burn::prelude::*;
-use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Agent, DdpgParams};
+use crate::agent::Agent;
+use crate::method::{Ctx, Method};
 use crate::nets::{scalar, Mlp};
-use crate::replay::{Batch, HerSampler, ReplayBuffer};
+use crate::replay::Batch;
 
-/// DDPG + HER settings: the shared DDPG parameters (every default from baselines).
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Config {
-    pub ddpg: DdpgParams,
+/// DDPG + HER: no state of its own beyond the shared actor-critic; its settings are the run's
+/// `[ddpg]` table.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct DdpgHer;
+
+impl Method for DdpgHer {
+    fn name(&self) -> &str {
+        "her"
+    }
+
+    /// A batch from the agent's replay, then [`update`].
+    fn update(&mut self, ctx: &mut Ctx) -> UpdateStats {
+        let b = ctx.sample_replay(ctx.agent.params.batch_size);
+        update(ctx.agent, &b)
+    }
 }
 
 /// Losses of one update, for the metrics.
@@ -35,8 +45,6 @@ pub struct UpdateStats {
     /// DDPGfD: the behaviour-cloning loss and the fraction of demo samples passing the Q-filter.
     pub bc_loss: f64,
     pub q_filter_pass: f64,
-    /// GAIL: the discriminator loss.
-    pub disc_loss: f64,
 }
 
 /// The Bellman target `y = r + gamma Q'(o', g, pi'(o', g))`, clipped to the return range;
@@ -118,18 +126,4 @@ pub fn ddpg_step(agent: &mut Agent, batch: &Batch, y: Tensor<2>) -> UpdateStats 
 pub fn update(agent: &mut Agent, batch: &Batch) -> UpdateStats {
     let y = bellman_target(agent, batch, agent.column(&batch.rewards));
     ddpg_step(agent, batch, y)
-}
-
-/// Samples a batch from the agent's replay with HER.
-pub fn sample(
-    agent: &Agent,
-    replay: &ReplayBuffer,
-    n: usize,
-    compute_reward: &dyn Fn(&[f64], &[f64]) -> f64,
-    rng: &mut impl Rng,
-) -> Batch {
-    HerSampler {
-        replay_k: agent.params.replay_k,
-    }
-    .sample(replay.episodes(), n, compute_reward, rng)
 }

@@ -9,18 +9,22 @@
 //! demo action (`Q(o, g, a_demo) > Q(o, g, pi(o, g))`, the Q-filter). The critic target is
 //! DDPG's, computed on the whole mixed batch.
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{Agent, DdpgParams};
+use crate::agent::Agent;
 use crate::ddpg_her::{actor_rl_loss, bellman_target, critic_step, UpdateStats};
+use crate::method::{Ctx, Method};
+use crate::metrics::EpochMetrics;
 use crate::nets::{scalar, tensor2, values};
-use crate::replay::Batch;
+use crate::replay::{read_episodes, write_episodes, Batch, EpisodeData, ReplayBuffer};
+use crate::trainer::TrainError;
 
-/// DDPGfD settings.
+/// DDPGfD settings (`[ddpgfd]`; the actor-critic's are the run's `[ddpg]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    pub ddpg: DdpgParams,
     /// Fraction of each batch drawn from the demonstrations (thesis: 0.3; 0.5 for teleop).
     pub expert_ratio: f64,
     /// Weight of the RL part of the actor loss (reference: 0.001).
@@ -34,12 +38,74 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Config {
-            ddpg: DdpgParams::default(),
             expert_ratio: 0.3,
             lambda1: 0.001,
             lambda2: None,
             q_filter: true,
         }
+    }
+}
+
+/// DDPGfD + HER: the fixed demo buffer beside the agent's replay.
+pub struct Ddpgfd {
+    pub cfg: Config,
+    pub demos: ReplayBuffer,
+}
+
+impl Ddpgfd {
+    pub fn new(cfg: Config) -> Self {
+        Ddpgfd {
+            cfg,
+            demos: ReplayBuffer::new(usize::MAX),
+        }
+    }
+}
+
+impl Method for Ddpgfd {
+    fn name(&self) -> &str {
+        "ddpgfd"
+    }
+
+    fn needs_demos(&self) -> bool {
+        true
+    }
+
+    /// The demos fill the demo buffer and seed the normalisers.
+    fn start(&mut self, ctx: &mut Ctx, demos: Vec<EpisodeData>) -> Result<(), TrainError> {
+        for d in demos {
+            self.demos.push(d);
+        }
+        ctx.seed_normalizers(&self.demos);
+        Ok(())
+    }
+
+    /// `batch - demo_batch` agent rows, then `demo_batch` demo rows, then [`update`].
+    fn update(&mut self, ctx: &mut Ctx) -> UpdateStats {
+        let batch_size = ctx.agent.params.batch_size;
+        let n_demo = demo_batch_size(batch_size, self.cfg.expert_ratio);
+        let ab = ctx.sample_replay(batch_size - n_demo);
+        let db = ctx.sample(&self.demos, n_demo);
+        update(ctx.agent, &self.cfg, ab, db)
+    }
+
+    fn metrics(&mut self, row: &mut EpochMetrics) {
+        row.expert_buffer_size = self.demos.len_episodes();
+        row.expert_ratio = self.cfg.expert_ratio;
+    }
+
+    fn save(&self, dir: &Path) -> Result<(), TrainError> {
+        let p = dir.join("demos.bin");
+        write_episodes(&p, self.demos.episodes().iter())
+            .map_err(|e| TrainError::Run(format!("{}: {e}", p.display())))
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), TrainError> {
+        let p = dir.join("demos.bin");
+        self.demos = ReplayBuffer::new(usize::MAX);
+        for e in read_episodes(&p).map_err(|e| TrainError::Run(e.to_string()))? {
+            self.demos.push(e);
+        }
+        Ok(())
     }
 }
 
@@ -108,6 +174,5 @@ pub fn update(agent: &mut Agent, cfg: &Config, agent_batch: Batch, demo: Batch) 
         mean_q: c.mean_q,
         bc_loss: bc_value,
         q_filter_pass: pass,
-        disc_loss: 0.0,
     }
 }

@@ -14,14 +14,23 @@
 //! discriminator's inputs; both are off by default. The reference's gradient penalty is not
 //! implemented (it needs second-order gradients through burn's autodiff).
 
+use std::path::Path;
+
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{init_params, Agent, DdpgParams};
+use crate::agent::{init_params, Agent};
 use crate::ddpg_her::{bellman_target_within, ddpg_step, UpdateStats};
+use crate::ddpgfd::demo_batch_size;
+use crate::goal_sgail::ExpertBuffer;
+use crate::method::{Ctx, Method};
+use crate::metrics::EpochMetrics;
 use crate::nets::{scalar, tensor2, values, Mlp};
-use crate::replay::Batch;
+use crate::replay::{read_episodes, write_episodes, Batch, EpisodeData};
+use crate::run::{read_json, write_json};
+use crate::trainer::TrainError;
+use dexlfd_sim::EnvSpec;
 
 /// How the discriminator reward enters the critic's reward.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -33,11 +42,11 @@ pub enum RewardMix {
     Additive { clip: f64 },
 }
 
-/// Goal-GAIL settings.
+/// Goal-GAIL settings (`[goal_gail]`; Goal-SGAIL uses them too; the actor-critic's are the
+/// run's `[ddpg]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    pub ddpg: DdpgParams,
     /// Expert fraction of each actor-critic batch, alpha (thesis: 0.3; 0.5 for teleop demos).
     pub expert_ratio: f64,
     /// GAIL reward weight w = delta_GAIL (thesis: 0.1; 0.3 for teleop demos).
@@ -56,7 +65,6 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Config {
-            ddpg: DdpgParams::default(),
             expert_ratio: 0.3,
             gail_weight: 0.1,
             reward_mix: RewardMix::Convex,
@@ -66,6 +74,138 @@ impl Default for Config {
             disc_batch_size: 512,
             disc_input_noise: 0.0,
         }
+    }
+}
+
+/// What one discriminator step measured.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct DiscStep {
+    pub loss: f64,
+    pub expert_acc: f64,
+    pub agent_acc: f64,
+}
+
+/// Goal-GAIL: the discriminator, the (fixed) demo buffer and the settings in force.
+pub struct GoalGail {
+    /// The settings in force (Goal-SGAIL may anneal the weight and the ratio).
+    pub cfg: Config,
+    pub disc: Discriminator,
+    /// The demonstrations (Goal-SGAIL: R_E, which it grows).
+    pub expert: ExpertBuffer,
+    /// This epoch's discriminator steps, summed.
+    epoch_disc: (DiscStep, usize),
+}
+
+impl GoalGail {
+    /// For a task with these sizes; the demos come with [`Method::start`].
+    pub fn new(cfg: Config, spec: &EnvSpec, seed: u64) -> Self {
+        GoalGail {
+            disc: Discriminator::new(
+                spec.observation_dim + spec.goal_dim + spec.action_dim,
+                &cfg,
+                seed,
+            ),
+            cfg,
+            expert: ExpertBuffer::new(Vec::new(), 1, 0.0),
+            epoch_disc: (DiscStep::default(), 0),
+        }
+    }
+}
+
+/// The settings in force, saved with a checkpoint.
+#[derive(Serialize, Deserialize)]
+struct GailState {
+    cfg: Config,
+}
+
+impl Method for GoalGail {
+    fn name(&self) -> &str {
+        "goal-gail"
+    }
+
+    fn needs_demos(&self) -> bool {
+        true
+    }
+
+    /// The demos fill the expert buffer and seed the normalisers.
+    fn start(&mut self, ctx: &mut Ctx, demos: Vec<EpisodeData>) -> Result<(), TrainError> {
+        self.expert = ExpertBuffer::new(demos, 1, 0.0);
+        ctx.seed_normalizers(&self.expert.buffer);
+        Ok(())
+    }
+
+    /// `disc_batches` discriminator steps, each on `disc_batch_size / 2` expert and as many
+    /// agent transitions.
+    fn after_collect(&mut self, ctx: &mut Ctx) {
+        let half = self.cfg.disc_batch_size / 2;
+        for _ in 0..self.cfg.disc_batches {
+            let eb = ctx.sample(&self.expert.buffer, half);
+            let ab = ctx.sample_replay(half);
+            let s = self.disc.train_step(ctx.agent, &eb, &ab);
+            let (sum, n) = &mut self.epoch_disc;
+            sum.loss += s.loss;
+            sum.expert_acc += s.expert_acc;
+            sum.agent_acc += s.agent_acc;
+            *n += 1;
+        }
+    }
+
+    /// A batch of agent rows then `round(alpha * batch)` expert rows, then [`update`].
+    fn update(&mut self, ctx: &mut Ctx) -> UpdateStats {
+        let batch_size = ctx.agent.params.batch_size;
+        let n_exp = demo_batch_size(batch_size, self.cfg.expert_ratio);
+        let ab = ctx.sample_replay(batch_size - n_exp);
+        let eb = if n_exp > 0 {
+            ctx.sample(&self.expert.buffer, n_exp)
+        } else {
+            Batch::default()
+        };
+        update(ctx.agent, &self.cfg, &self.disc, ab, eb)
+    }
+
+    fn metrics(&mut self, row: &mut EpochMetrics) {
+        let (sum, n) = std::mem::take(&mut self.epoch_disc);
+        if n > 0 {
+            row.disc_loss = sum.loss / n as f64;
+            row.disc_expert_acc = sum.expert_acc / n as f64;
+            row.disc_agent_acc = sum.agent_acc / n as f64;
+        }
+        row.gail_weight = self.cfg.gail_weight;
+        row.expert_ratio = self.cfg.expert_ratio;
+        row.expert_buffer_size = self.expert.buffer.len_episodes();
+        row.expert_mean_return = self.expert.mean_return();
+    }
+
+    fn save(&self, dir: &Path) -> Result<(), TrainError> {
+        write_json(
+            &dir.join("gail.json"),
+            &GailState {
+                cfg: self.cfg.clone(),
+            },
+        )?;
+        write_json(&dir.join("disc.json"), &self.disc.state())?;
+        let p = dir.join("disc_opt.bin");
+        self.disc
+            .optimizer_record()
+            .save(p.clone())
+            .map_err(|e| TrainError::Run(format!("{}: {e:?}", p.display())))?;
+        let p = dir.join("expert.bin");
+        write_episodes(&p, self.expert.buffer.episodes().iter())
+            .map_err(|e| TrainError::Run(format!("{}: {e}", p.display())))
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), TrainError> {
+        let s: GailState = read_json(&dir.join("gail.json"))?;
+        self.cfg = s.cfg;
+        self.disc.load_state(&read_json(&dir.join("disc.json"))?);
+        let p = dir.join("disc_opt.bin");
+        let rec = burn::optim::OptimizerRecord::load(p.clone())
+            .map_err(|e| TrainError::Run(format!("{}: {e:?}", p.display())))?;
+        self.disc.load_optimizer_record(rec);
+        let p = dir.join("expert.bin");
+        let eps = read_episodes(&p).map_err(|e| TrainError::Run(e.to_string()))?;
+        self.expert = ExpertBuffer::new(eps, 1, 0.0);
+        Ok(())
     }
 }
 
@@ -79,14 +219,14 @@ pub struct Discriminator {
 }
 
 impl Discriminator {
-    pub fn new(agent: &Agent, cfg: &Config, seed: u64) -> Self {
+    /// A discriminator of `d_in = obs + goal + action` inputs.
+    pub fn new(d_in: usize, cfg: &Config, seed: u64) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xD15C);
-        let d_in = agent.obs_dim + agent.goal_dim + agent.action_dim;
         let sizes: Vec<usize> = std::iter::once(d_in)
             .chain(cfg.disc_hidden.iter().copied())
             .chain(std::iter::once(1))
             .collect();
-        let net = Mlp::from_params(&init_params(&sizes, &mut rng), &agent.device);
+        let net = Mlp::from_params(&init_params(&sizes, &mut rng), &crate::nets::device());
         Discriminator {
             net,
             opt: crate::nets::adam(),
@@ -138,8 +278,9 @@ impl Discriminator {
     }
 
     /// One step of the thesis's eq. 4.3: `mean softplus(-D(expert)) + mean softplus(D(agent))`,
-    /// the binary cross-entropy with expert = 1, agent = 0. Returns the loss.
-    pub fn train_step(&mut self, agent: &Agent, expert: &Batch, policy: &Batch) -> f64 {
+    /// the binary cross-entropy with expert = 1, agent = 0. Returns the loss and the accuracy
+    /// on each side before the step (D > 0 on expert rows, D < 0 on agent rows).
+    pub fn train_step(&mut self, agent: &Agent, expert: &Batch, policy: &Batch) -> DiscStep {
         let mut xe = self.inputs(agent, expert);
         let mut xa = self.inputs(agent, policy);
         if self.noise > 0.0 {
@@ -148,13 +289,23 @@ impl Discriminator {
         }
         let de = self.net.forward(xe);
         let da = self.net.forward(xa);
+        let share = |v: Vec<f32>, expert: bool| {
+            let right = v.iter().filter(|&&x| (x > 0.0) == expert).count();
+            right as f64 / v.len().max(1) as f64
+        };
+        let expert_acc = share(values(de.clone().detach()), true);
+        let agent_acc = share(values(da.clone().detach()), false);
         let loss = burn::tensor::activation::softplus(de.neg(), 1.0).mean()
             + burn::tensor::activation::softplus(da, 1.0).mean();
         let value = scalar(&loss);
         let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &self.net);
         let net = std::mem::replace(&mut self.net, Mlp { layers: vec![] });
         self.net = self.opt.step(self.lr, net, grads);
-        value
+        DiscStep {
+            loss: value,
+            expert_acc,
+            agent_acc,
+        }
     }
 
     fn gaussian(&mut self, dims: [usize; 2], device: &Device) -> Tensor<2> {

@@ -12,16 +12,23 @@
 //! `R_E`; everything else is Goal-GAIL. Optionally the GAIL weight and the expert ratio decay
 //! after a chosen epoch (the thesis's stated future work against the late dip below HER).
 
+use std::path::Path;
+
 use serde::{Deserialize, Serialize};
 
-use crate::goal_gail;
+use dexlfd_sim::{EnvSpec, GoalDistance};
+use crate::ddpg_her::UpdateStats;
+use crate::goal_gail::{self, GoalGail};
+use crate::method::{Ctx, Method};
+use crate::metrics::EpochMetrics;
 use crate::replay::{EpisodeData, ReplayBuffer};
+use crate::run::{read_json, write_json};
+use crate::trainer::TrainError;
 
-/// Goal-SGAIL settings.
+/// Goal-SGAIL settings (`[goal_sgail]`: R_E's rules; the GAIL settings are `[goal_gail]`'s).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Config {
-    pub gail: goal_gail::Config,
     /// R_E capacity as a multiple of the initial number of demonstrations.
     pub capacity_factor: usize,
     /// C_comb; `None`: 1.0 for rotation goals, 0.05 for position goals.
@@ -35,12 +42,125 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Config {
-            gail: goal_gail::Config::default(),
             capacity_factor: 10,
             c_comb: None,
             anneal_after_epoch: None,
             anneal_factor: 0.9,
         }
+    }
+}
+
+/// Goal-SGAIL: Goal-GAIL whose expert buffer is R_E.
+pub struct GoalSgail {
+    pub cfg: Config,
+    /// Goal-GAIL, with R_E as its expert buffer.
+    pub gail: GoalGail,
+    rotation_goals: bool,
+}
+
+impl GoalSgail {
+    pub fn new(
+        cfg: Config,
+        gail: goal_gail::Config,
+        spec: &EnvSpec,
+        seed: u64,
+    ) -> Self {
+        GoalSgail {
+            cfg,
+            gail: GoalGail::new(gail, spec, seed),
+            rotation_goals: !matches!(spec.goal_distance, GoalDistance::Euclidean),
+        }
+    }
+}
+
+/// R_E's rules and counters, saved with a checkpoint (its episodes are Goal-GAIL's expert.bin).
+#[derive(Serialize, Deserialize)]
+struct RulesState {
+    capacity_episodes: usize,
+    c_comb: f64,
+    added_far: usize,
+    added_better: usize,
+    rejected: usize,
+}
+
+impl Method for GoalSgail {
+    fn name(&self) -> &str {
+        "goal-sgail"
+    }
+
+    fn needs_demos(&self) -> bool {
+        true
+    }
+
+    /// R_E starts as the demos, capped at `capacity_factor` times their number.
+    fn start(&mut self, ctx: &mut Ctx, demos: Vec<EpisodeData>) -> Result<(), TrainError> {
+        let c_comb = self
+            .cfg
+            .c_comb
+            .unwrap_or(ExpertBuffer::default_c_comb(self.rotation_goals));
+        self.gail.expert = ExpertBuffer::new(demos, self.cfg.capacity_factor, c_comb);
+        ctx.seed_normalizers(&self.gail.expert.buffer);
+        Ok(())
+    }
+
+    /// The thesis's R_E rule on each new episode.
+    fn on_episode(&mut self, ctx: &mut Ctx, episode: &EpisodeData) {
+        let _: Decision = self
+            .gail
+            .expert
+            .consider(episode, &|a, b| ctx.distance(a, b));
+    }
+
+    fn after_collect(&mut self, ctx: &mut Ctx) {
+        self.gail.after_collect(ctx);
+    }
+
+    fn update(&mut self, ctx: &mut Ctx) -> UpdateStats {
+        self.gail.update(ctx)
+    }
+
+    /// The optional annealing of the GAIL weight and the expert ratio.
+    fn end_epoch(&mut self, epochs_done: usize) {
+        if self.cfg.anneal_after_epoch.is_some_and(|e| epochs_done >= e) {
+            self.gail.cfg.gail_weight *= self.cfg.anneal_factor;
+            self.gail.cfg.expert_ratio *= self.cfg.anneal_factor;
+        }
+    }
+
+    fn metrics(&mut self, row: &mut EpochMetrics) {
+        self.gail.metrics(row);
+        let x = &self.gail.expert;
+        row.expert_added_far = x.added_far;
+        row.expert_added_better = x.added_better;
+        row.expert_rejected = x.rejected;
+        row.expert_mean_return = x.mean_return();
+    }
+
+    fn save(&self, dir: &Path) -> Result<(), TrainError> {
+        self.gail.save(dir)?;
+        let x = &self.gail.expert;
+        write_json(
+            &dir.join("r_e.json"),
+            &RulesState {
+                capacity_episodes: x.capacity_episodes,
+                c_comb: x.c_comb,
+                added_far: x.added_far,
+                added_better: x.added_better,
+                rejected: x.rejected,
+            },
+        )
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<(), TrainError> {
+        self.gail.load(dir)?;
+        let s: RulesState = read_json(&dir.join("r_e.json"))?;
+        let x = &mut self.gail.expert;
+        x.capacity_episodes = s.capacity_episodes;
+        x.c_comb = s.c_comb;
+        x.added_far = s.added_far;
+        x.added_better = s.added_better;
+        x.rejected = s.rejected;
+        Ok(())
     }
 }
 

@@ -1,22 +1,33 @@
 //! # dexlfd-imitation
 //!
 //! Learning from demonstration on any [`dexlfd_sim::GoalEnv`]: the DDPG + HER baseline and
-//! DDPGfD + HER, Goal-GAIL and Goal-SGAIL (thesis chapter 4), one file per method, on shared
-//! plumbing: networks on burn ([`nets`]), normalisers, episodic replay and the HER sampler
-//! ([`replay`]), the actor-critic ([`agent`]), the loop ([`trainer`]).
+//! DDPGfD + HER, Goal-GAIL and Goal-SGAIL (thesis chapter 4), one file per method behind the
+//! [`Method`] trait, on shared plumbing: networks on burn ([`nets`]), normalisers, episodic
+//! replay ([`replay`]), goal samplers ([`sampler`], HER `future`), goal curricula
+//! ([`curriculum`]), the actor-critic ([`agent`]), the loop ([`trainer`]), run directories
+//! ([`run`], [`metrics`]). On top: the experiment layer ([`experiment`]: train or resume,
+//! rollout, evaluation, comparison, sweeps) and the figures ([`figures`]).
 
 pub mod agent;
 pub mod compare;
+pub mod curriculum;
 pub mod ddpg_her;
 pub mod ddpgfd;
 pub mod demos;
+pub mod experiment;
 pub mod expert;
+pub mod figures;
 pub mod goal_gail;
 pub mod goal_sgail;
+pub mod method;
+pub mod metrics;
 pub mod nets;
 pub mod normalizer;
 pub mod replay;
 pub mod run;
+pub mod sampler;
 pub mod trainer;
 
-pub use trainer::{Envs, EpochMetrics, Method, TrainConfig, TrainError, TrainState};
+pub use method::{Builtin, Ctx, Method};
+pub use metrics::EpochMetrics;
+pub use trainer::{Envs, Parts, TrainConfig, TrainError, TrainState};

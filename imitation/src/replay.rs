@@ -220,7 +220,7 @@ impl HerSampler {
         episodes: &VecDeque<EpisodeData>,
         n: usize,
         compute_reward: &dyn Fn(&[f64], &[f64]) -> f64,
-        rng: &mut impl Rng,
+        rng: &mut (impl Rng + ?Sized),
     ) -> Batch {
         let Some(first) = episodes.front() else {
             return Batch::default();

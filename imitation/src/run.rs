@@ -3,14 +3,16 @@
 //! ```text
 //! runs/<name>/
 //!   config.toml        the resolved configuration (task, demos, every method parameter)
-//!   metrics.csv        one row per epoch (header: EpochMetrics::HEADER)
+//!   metrics.csv        one row per epoch (columns: the fields of `metrics::EpochMetrics`)
+//!   curve.png, curve.svg   test and train success per epoch
 //!   checkpoint/        the latest complete state, enough to resume exactly:
-//!     state.json       progress, history, RNG states, R_E counters
+//!     state.json       progress, history, RNG state, the sampler's and curriculum's state
 //!     agent.json       actor, critic, targets (with parameter ids), normalisers
-//!     actor_opt.bin, critic_opt.bin, disc_opt.bin   Adam states (burn records)
-//!     disc.json        the discriminator (GAIL methods)
-//!     replay.bin, expert.bin                        the buffers
-//!   policy.json        actor + normalisers + spec, for `dexlfd rollout`
+//!     actor_opt.bin, critic_opt.bin   Adam states (burn records)
+//!     replay.bin       the agent's replay
+//!     (the method's)   e.g. demos.bin (DDPGfD); gail.json, disc.json, disc_opt.bin,
+//!                      expert.bin (Goal-GAIL); r_e.json (Goal-SGAIL)
+//!   policy.json        actor + normalisers + spec, for `dexlfd rollout` and `dexlfd eval`
 //! ```
 //!
 //! A checkpoint is written into `checkpoint.tmp/` and renamed over `checkpoint/`, so a killed
@@ -23,8 +25,9 @@ use serde::{Deserialize, Serialize};
 use crate::agent::{Agent, AgentState};
 use crate::nets::{device, LayerParams, Mlp};
 use crate::normalizer::Normalizer;
+use crate::metrics::{self, EpochMetrics};
 use crate::replay::{read_episodes, write_episodes, ReplayBuffer};
-use crate::trainer::{EpochMetrics, TrainConfig, TrainError, TrainState};
+use crate::trainer::{Parts, TrainConfig, TrainError, TrainState};
 use dexlfd_sim::EnvSpec;
 
 /// `config.toml`.
@@ -58,19 +61,24 @@ struct Progress {
     rng: rand_chacha::ChaCha8Rng,
     spec: EnvSpec,
     config: TrainConfig,
-    expert_counters: Option<(usize, usize, usize, usize, f64)>,
+    #[serde(default)]
+    sampler: serde_json::Value,
+    #[serde(default)]
+    curriculum: serde_json::Value,
 }
 
 fn err(path: &Path, e: impl std::fmt::Display) -> TrainError {
     TrainError::Run(format!("{}: {e}", path.display()))
 }
 
-fn write_json(path: &Path, v: &impl Serialize) -> Result<(), TrainError> {
+/// Writes `v` as JSON to `path` (checkpoint files; errors name the file).
+pub fn write_json(path: &Path, v: &impl Serialize) -> Result<(), TrainError> {
     let text = serde_json::to_vec(v).map_err(|e| err(path, e))?;
     std::fs::write(path, text).map_err(|e| err(path, e))
 }
 
-fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, TrainError> {
+/// Reads what [`write_json`] wrote.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, TrainError> {
     let text = std::fs::read(path).map_err(|e| err(path, e))?;
     serde_json::from_slice(&text).map_err(|e| err(path, e))
 }
@@ -96,13 +104,7 @@ pub fn write_config(dir: &Path, config: &RunConfig) -> Result<(), TrainError> {
 
 /// Writes `metrics.csv` anew with exactly these rows (on resume: the checkpoint's history).
 pub fn rewrite_metrics(dir: &Path, rows: &[EpochMetrics]) -> Result<(), TrainError> {
-    let mut text = format!("{}\n", EpochMetrics::HEADER);
-    for m in rows {
-        text += &m.csv_row();
-        text.push('\n');
-    }
-    let p = dir.join("metrics.csv");
-    std::fs::write(&p, text).map_err(|e| err(&p, e))
+    metrics::write(&dir.join("metrics.csv"), rows)
 }
 
 /// Reads `dir/config.toml`.
@@ -120,52 +122,12 @@ pub fn parse_train_config(path: &Path) -> Result<TrainConfig, TrainError> {
 
 /// Appends an epoch's row to `metrics.csv`.
 pub fn append_metrics(dir: &Path, m: &EpochMetrics) -> Result<(), TrainError> {
-    use std::io::Write as _;
-    let p = dir.join("metrics.csv");
-    let mut f = std::fs::OpenOptions::new()
-        .append(true)
-        .open(&p)
-        .map_err(|e| err(&p, e))?;
-    writeln!(f, "{}", m.csv_row()).map_err(|e| err(&p, e))
+    metrics::append(&dir.join("metrics.csv"), m)
 }
 
-/// Reads `metrics.csv` back.
+/// Reads `metrics.csv` back (an error names the file and line of what does not parse).
 pub fn read_metrics(dir: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
-    let p = dir.join("metrics.csv");
-    let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e))?;
-    let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate().skip(1) {
-        let f: Vec<f64> = line
-            .split(',')
-            .map(|x| x.trim().parse().unwrap_or(f64::NAN))
-            .collect();
-        if f.len() < 17 {
-            return Err(err(
-                &p,
-                format!("line {}: expected 17 fields, found {}", i + 1, f.len()),
-            ));
-        }
-        out.push(EpochMetrics {
-            epoch: f[0] as usize,
-            cycle: f[1] as usize,
-            env_steps: f[2] as usize,
-            updates: f[3] as usize,
-            wall_secs: f[4],
-            test_success: f[5],
-            train_success: f[6],
-            critic_loss: f[7],
-            actor_loss: f[8],
-            disc_loss: f[9],
-            bc_loss: f[10],
-            mean_q: f[11],
-            expert_buffer_size: f[12] as usize,
-            expert_added_far: f[13] as usize,
-            expert_added_better: f[14] as usize,
-            expert_rejected: f[15] as usize,
-            expert_mean_return: f[16],
-        });
-    }
-    Ok(out)
+    metrics::read(&dir.join("metrics.csv"))
 }
 
 /// Writes the checkpoint of `state` into `dir/checkpoint/` (atomically) and the policy.
@@ -175,7 +137,6 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
         std::fs::remove_dir_all(&tmp).map_err(|e| err(&tmp, e))?;
     }
     std::fs::create_dir_all(&tmp).map_err(|e| err(&tmp, e))?;
-    let x = state.expert.as_ref();
     write_json(
         &tmp.join("state.json"),
         &Progress {
@@ -187,15 +148,8 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
             rng: state.rng.clone(),
             spec: state.spec.clone(),
             config: state.config.clone(),
-            expert_counters: x.map(|e| {
-                (
-                    e.added_far,
-                    e.added_better,
-                    e.rejected,
-                    e.capacity_episodes,
-                    e.c_comb,
-                )
-            }),
+            sampler: state.sampler.state(),
+            curriculum: state.curriculum.state(),
         },
     )?;
     write_json(&tmp.join("agent.json"), &state.agent.state())?;
@@ -204,18 +158,9 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
         .map_err(|e| err(&tmp, format!("{e:?}")))?;
     c.save(tmp.join("critic_opt.bin"))
         .map_err(|e| err(&tmp, format!("{e:?}")))?;
-    if let Some(d) = &state.disc {
-        write_json(&tmp.join("disc.json"), &d.state())?;
-        d.optimizer_record()
-            .save(tmp.join("disc_opt.bin"))
-            .map_err(|e| err(&tmp, format!("{e:?}")))?;
-    }
     write_episodes(&tmp.join("replay.bin"), state.replay.episodes().iter())
         .map_err(|e| err(&tmp, e))?;
-    if let Some(e) = x {
-        write_episodes(&tmp.join("expert.bin"), e.buffer.episodes().iter())
-            .map_err(|er| err(&tmp, er))?;
-    }
+    state.method.save(&tmp)?;
     let ck = dir.join("checkpoint");
     if ck.exists() {
         std::fs::remove_dir_all(&ck).map_err(|e| err(&ck, e))?;
@@ -224,11 +169,21 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
     save_policy(&dir.join("policy.json"), &state.agent, &state.spec)
 }
 
-/// Rebuilds the training state from `dir/checkpoint/`.
+/// Rebuilds the training state of a built-in method from `dir/checkpoint/`.
 pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
+    load_checkpoint_with(dir, Parts::builtin)
+}
+
+/// Rebuilds the training state from `dir/checkpoint/` with the parts `parts` makes from the
+/// run's configuration (a method, sampler or curriculum of your own).
+pub fn load_checkpoint_with(
+    dir: &Path,
+    parts: impl FnOnce(&TrainConfig, &EnvSpec) -> Result<Parts, TrainError>,
+) -> Result<TrainState, TrainError> {
     let ck = dir.join("checkpoint");
     let p: Progress = read_json(&ck.join("state.json"))?;
-    let mut state = TrainState::new_empty(p.config.clone(), p.spec.clone());
+    let parts = parts(&p.config, &p.spec)?;
+    let mut state = TrainState::new_empty(p.config.clone(), p.spec.clone(), parts);
     state
         .agent
         .load_state(&read_json::<AgentState>(&ck.join("agent.json"))?);
@@ -244,19 +199,15 @@ pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
         replay.push(e);
     }
     state.replay = replay;
-    if let Some((far, better, rejected, cap, c_comb)) = p.expert_counters {
-        let eps = read_episodes(&ck.join("expert.bin")).map_err(|e| err(&ck, e))?;
-        let mut x = crate::goal_sgail::ExpertBuffer::new(eps, 1, c_comb);
-        x.capacity_episodes = cap;
-        x.added_far = far;
-        x.added_better = better;
-        x.rejected = rejected;
-        state.expert = Some(x);
-    }
-    if let Some(d) = state.disc.as_mut() {
-        d.load_state(&read_json(&ck.join("disc.json"))?);
-        d.load_optimizer_record(load("disc_opt.bin")?);
-    }
+    state.method.load(&ck)?;
+    state
+        .sampler
+        .load_state(&p.sampler)
+        .map_err(|e| err(&ck.join("state.json"), e))?;
+    state
+        .curriculum
+        .load_state(&p.curriculum)
+        .map_err(|e| err(&ck.join("state.json"), e))?;
     state.rng = p.rng;
     state.epoch = p.epoch;
     state.env_steps = p.env_steps;

@@ -1,79 +1,46 @@
 //! The training loop shared by every method (thesis protocol): epochs of cycles; a cycle
 //! collects `episodes_per_cycle` episodes across the environments with the exploring policy,
-//! then runs `batches_per_cycle` updates of the chosen method, then updates the target
-//! networks; each epoch ends with `test_episodes` deterministic episodes, whose final-step
-//! success rate is the reported test success.
+//! then runs `batches_per_cycle` updates of the method, then updates the target networks; each
+//! epoch ends with `test_episodes` deterministic episodes, whose final-step success rate is the
+//! reported test success.
 //!
 //! ```text
 //! for epoch:
 //!   for cycle:
-//!     collect  -> replay (+ Goal-SGAIL: R_E rules on successful episodes)
-//!     for batch: sample (HER) -> update (ddpg_her / ddpgfd / goal_gail)
-//!     (GAIL: discriminator batches)      target networks <- polyak
-//!   evaluate -> metrics.csv, checkpoint
+//!     collect (resets through the goal curriculum) -> method.on_episode -> replay
+//!     normalisers <- the new episodes; method.after_collect
+//!     method.update x batches_per_cycle        target networks <- polyak; method.end_cycle
+//!   evaluate -> metrics row (+ method.metrics); method.end_epoch; sampler/curriculum.end_epoch
 //! ```
+//!
+//! What differs between methods lives in the method's own file behind [`crate::method::Method`];
+//! how batches are relabelled in [`crate::sampler`]; which goal pairs start an episode in
+//! [`crate::curriculum`]. The trainer only schedules.
 
 use std::time::Instant;
 
 use dexlfd_sim::worker::WorkerPool;
-use dexlfd_sim::{EnvSpec, GoalDistance, GoalEnv, Obs, SimError, Step};
+use dexlfd_sim::{EnvSpec, GoalEnv, Obs, SimError, Step};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, DdpgParams};
-use crate::ddpg_her::{self, UpdateStats};
-use crate::ddpgfd;
-use crate::goal_gail::{self, Discriminator};
-use crate::goal_sgail::{self, Decision, ExpertBuffer};
-use crate::replay::{Batch, EpisodeData, HerSampler, ReplayBuffer};
+use crate::curriculum::{AcceptAll, GoalCurriculum, MAX_RESETS};
+use crate::ddpg_her::UpdateStats;
+use crate::method::{Builtin, Ctx, Method};
+pub use crate::metrics::EpochMetrics;
+use crate::replay::{EpisodeData, HerSampler, ReplayBuffer};
+use crate::sampler::GoalSampler;
+use crate::{ddpgfd, goal_gail, goal_sgail};
 
-/// Which learning method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Method {
-    /// DDPG + HER.
-    Her,
-    /// DDPGfD + HER.
-    Ddpgfd,
-    GoalGail,
-    GoalSgail,
-}
-
-impl Method {
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Her => "her",
-            Method::Ddpgfd => "ddpgfd",
-            Method::GoalGail => "goal-gail",
-            Method::GoalSgail => "goal-sgail",
-        }
-    }
-
-    pub fn needs_demos(self) -> bool {
-        self != Method::Her
-    }
-}
-
-impl std::str::FromStr for Method {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "her" | "ddpg-her" => Ok(Method::Her),
-            "ddpgfd" | "ddpgfd-her" => Ok(Method::Ddpgfd),
-            "goal-gail" | "gail" => Ok(Method::GoalGail),
-            "goal-sgail" | "sgail" => Ok(Method::GoalSgail),
-            _ => Err(format!(
-                "unknown method '{s}' (her, ddpgfd, goal-gail, goal-sgail)"
-            )),
-        }
-    }
-}
-
-/// The loop's settings (thesis protocol defaults) and the method configurations.
+/// The run's settings: the schedule (thesis protocol defaults), one set of DDPG settings, and
+/// each method's own table (read only by that method).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
-    pub method: Method,
+    /// `her`, `ddpgfd`, `goal-gail`, `goal-sgail`, or the name of a method given to
+    /// [`TrainState::with_parts`].
+    pub method: String,
     pub seed: u64,
     pub epochs: usize,
     /// Cycles per epoch (thesis: 50).
@@ -84,24 +51,26 @@ pub struct TrainConfig {
     pub batches_per_cycle: usize,
     /// Deterministic test episodes per epoch (thesis: 100).
     pub test_episodes: usize,
-    /// DDPG + HER (used by `her`; the others carry their own copy).
-    pub her: ddpg_her::Config,
+    /// The actor-critic, replay and HER settings every method uses.
+    pub ddpg: DdpgParams,
     pub ddpgfd: ddpgfd::Config,
+    /// Goal-GAIL's settings; Goal-SGAIL uses them too.
     pub goal_gail: goal_gail::Config,
+    /// Goal-SGAIL's R_E rules.
     pub goal_sgail: goal_sgail::Config,
 }
 
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
-            method: Method::Her,
+            method: "her".into(),
             seed: 0,
             epochs: 50,
             cycles: 50,
             episodes_per_cycle: 40,
             batches_per_cycle: 40,
             test_episodes: 100,
-            her: Default::default(),
+            ddpg: Default::default(),
             ddpgfd: Default::default(),
             goal_gail: Default::default(),
             goal_sgail: Default::default(),
@@ -110,27 +79,40 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
+    /// The settings of `method` with the defaults for everything else.
+    pub fn for_method(method: Builtin) -> Self {
+        TrainConfig {
+            method: method.name().into(),
+            ..Default::default()
+        }
+    }
+
+    /// The built-in method named by `method` (aliases like `gail` resolve).
+    pub fn builtin(&self) -> Result<Builtin, String> {
+        self.method.parse()
+    }
+
     /// Refuses settings that cannot run (zero sizes, ratios outside [0, 1]).
     pub fn validate(&self) -> Result<(), String> {
-        let d = self.ddpg();
+        let d = &self.ddpg;
         let positive = [
             ("epochs", self.epochs),
             ("cycles", self.cycles),
             ("episodes_per_cycle", self.episodes_per_cycle),
             ("test_episodes", self.test_episodes),
-            ("batch_size", d.batch_size),
-            ("buffer_size", d.buffer_size),
+            ("ddpg.batch_size", d.batch_size),
+            ("ddpg.buffer_size", d.buffer_size),
         ];
         for (name, v) in positive {
             if v == 0 {
                 return Err(format!("{name} must be at least 1"));
             }
         }
-        let g = gail_config(self);
+        let g = &self.goal_gail;
         for (name, v) in [
             ("ddpgfd.expert_ratio", self.ddpgfd.expert_ratio),
-            ("expert_ratio", g.expert_ratio),
-            ("gail_weight", g.gail_weight),
+            ("goal_gail.expert_ratio", g.expert_ratio),
+            ("goal_gail.gail_weight", g.gail_weight),
         ] {
             if !(0.0..=1.0).contains(&v) {
                 return Err(format!("{name} must be within [0, 1], not {v}"));
@@ -139,32 +121,37 @@ impl TrainConfig {
         Ok(())
     }
 
-    /// The DDPG parameters of the chosen method.
-    pub fn ddpg(&self) -> &DdpgParams {
-        match self.method {
-            Method::Her => &self.her.ddpg,
-            Method::Ddpgfd => &self.ddpgfd.ddpg,
-            Method::GoalGail => &self.goal_gail.ddpg,
-            Method::GoalSgail => &self.goal_sgail.gail.ddpg,
-        }
-    }
-
-    /// Mutable access to every method's DDPG parameters (to set one field for all).
-    /// Sets every method's actor/critic hidden layers and batch size (small budgets, tests).
+    /// Sets the actor/critic hidden layers and the batch size (small budgets, tests).
     pub fn set_networks(&mut self, hidden: &[usize], batch_size: usize) {
-        for d in self.all_ddpg_mut() {
-            d.hidden = hidden.to_vec();
-            d.batch_size = batch_size;
-        }
+        self.ddpg.hidden = hidden.to_vec();
+        self.ddpg.batch_size = batch_size;
+    }
+}
+
+/// The exchangeable parts of a run: the method, the goal sampler and the goal curriculum.
+pub struct Parts {
+    pub method: Box<dyn Method>,
+    pub sampler: Box<dyn GoalSampler>,
+    pub curriculum: Box<dyn GoalCurriculum>,
+}
+
+impl Parts {
+    /// A built-in method (from `config.method`) with HER `future` relabelling (k from
+    /// `[ddpg]`) and no curriculum.
+    pub fn builtin(config: &TrainConfig, spec: &EnvSpec) -> Result<Self, TrainError> {
+        let m = config.builtin().map_err(TrainError::Run)?;
+        Ok(Self::with_method(m.build(config, spec), config))
     }
 
-    pub fn all_ddpg_mut(&mut self) -> [&mut DdpgParams; 4] {
-        [
-            &mut self.her.ddpg,
-            &mut self.ddpgfd.ddpg,
-            &mut self.goal_gail.ddpg,
-            &mut self.goal_sgail.gail.ddpg,
-        ]
+    /// `method` with the default sampler and curriculum.
+    pub fn with_method(method: Box<dyn Method>, config: &TrainConfig) -> Self {
+        Parts {
+            method,
+            sampler: Box::new(HerSampler {
+                replay_k: config.ddpg.replay_k,
+            }),
+            curriculum: Box::new(AcceptAll),
+        }
     }
 }
 
@@ -217,16 +204,53 @@ pub fn collect(
     explore: bool,
     rng: &mut impl Rng,
 ) -> Result<Vec<EpisodeData>, SimError> {
+    collect_with(agent, envs, seeds, explore, rng, None).map(|(e, _)| e)
+}
+
+/// A seed for the `k`-th reset after a goal pair from `seed` was turned down.
+fn reseed(seed: u64, k: usize) -> u64 {
+    seed ^ ((k as u64) << 48) ^ 0x00C0_FFEE
+}
+
+/// [`collect`] with resets through a goal curriculum: a rejected (initial, target) pair is
+/// reset again with another seed, at most [`MAX_RESETS`] times. Also returns the number of
+/// rejections.
+pub fn collect_with(
+    agent: &Agent,
+    envs: &mut Envs,
+    seeds: &[u64],
+    explore: bool,
+    rng: &mut impl Rng,
+    mut curriculum: Option<&mut dyn GoalCurriculum>,
+) -> Result<(Vec<EpisodeData>, usize), SimError> {
     let spec = envs.spec();
     let k = envs.len();
     let mut out = Vec::with_capacity(seeds.len());
+    let mut rejected = 0;
     for chunk in seeds.chunks(k) {
         // Every environment runs each round (so worker batches stay whole); extra ones are
         // dropped.
-        let round: Vec<u64> = (0..k)
+        let mut round: Vec<u64> = (0..k)
             .map(|i| chunk.get(i).copied().unwrap_or(chunk[0] ^ 0xFFFF_0000))
             .collect();
-        let obs0 = envs.reset(&round)?;
+        let mut obs0 = envs.reset(&round)?;
+        if let Some(c) = curriculum.as_deref_mut() {
+            let mut pending: Vec<usize> = (0..chunk.len()).collect();
+            for attempt in 1..=MAX_RESETS {
+                pending.retain(|&i| {
+                    !c.accept(&obs0[i].achieved_goal, &obs0[i].desired_goal, &mut *rng)
+                });
+                if pending.is_empty() {
+                    break;
+                }
+                rejected += pending.len();
+                for &i in &pending {
+                    round[i] = reseed(chunk[i], attempt);
+                }
+                // Environments reset with their unchanged seeds come back as they were.
+                obs0 = envs.reset(&round)?;
+            }
+        }
         let mut eps: Vec<EpisodeData> = obs0.iter().map(|o| EpisodeData::start(&spec, o)).collect();
         let mut current: Vec<Obs> = obs0;
         for _ in 0..spec.horizon {
@@ -250,56 +274,7 @@ pub fn collect(
         }
         out.extend(eps.into_iter().take(chunk.len()));
     }
-    Ok(out)
-}
-
-/// One epoch's row of `metrics.csv`.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct EpochMetrics {
-    pub epoch: usize,
-    pub cycle: usize,
-    pub env_steps: usize,
-    pub updates: usize,
-    pub wall_secs: f64,
-    pub test_success: f64,
-    pub train_success: f64,
-    pub critic_loss: f64,
-    pub actor_loss: f64,
-    pub disc_loss: f64,
-    pub bc_loss: f64,
-    pub mean_q: f64,
-    pub expert_buffer_size: usize,
-    pub expert_added_far: usize,
-    pub expert_added_better: usize,
-    pub expert_rejected: usize,
-    pub expert_mean_return: f64,
-}
-
-impl EpochMetrics {
-    pub const HEADER: &'static str = "epoch,cycle,env_steps,updates,wall_secs,test_success,train_success,critic_loss,actor_loss,disc_loss,bc_loss,mean_q,expert_buffer_size,expert_added_far,expert_added_better,expert_rejected,expert_mean_return";
-
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{},{},{},{},{:.3},{},{},{},{},{},{},{},{},{},{},{},{}",
-            self.epoch,
-            self.cycle,
-            self.env_steps,
-            self.updates,
-            self.wall_secs,
-            self.test_success,
-            self.train_success,
-            self.critic_loss,
-            self.actor_loss,
-            self.disc_loss,
-            self.bc_loss,
-            self.mean_q,
-            self.expert_buffer_size,
-            self.expert_added_far,
-            self.expert_added_better,
-            self.expert_rejected,
-            self.expert_mean_return
-        )
-    }
+    Ok((out, rejected))
 }
 
 /// Everything that changes during training: what a checkpoint holds.
@@ -308,9 +283,10 @@ pub struct TrainState {
     pub spec: EnvSpec,
     pub agent: Agent,
     pub replay: ReplayBuffer,
-    /// Fixed demonstrations (DDPGfD, Goal-GAIL) or R_E (Goal-SGAIL).
-    pub expert: Option<ExpertBuffer>,
-    pub disc: Option<Discriminator>,
+    /// The method, with its own state (demo buffers, discriminator, R_E).
+    pub method: Box<dyn Method>,
+    pub sampler: Box<dyn GoalSampler>,
+    pub curriculum: Box<dyn GoalCurriculum>,
     pub rng: rand_chacha::ChaCha8Rng,
     pub epoch: usize,
     pub env_steps: usize,
@@ -325,7 +301,7 @@ pub enum TrainError {
     #[error(transparent)]
     Sim(#[from] SimError),
     #[error("method {method} needs demonstrations (--demos DIR)")]
-    NoDemos { method: &'static str },
+    NoDemos { method: String },
     #[error("the demonstrations do not fit the task: {0}")]
     DemoMismatch(String),
     #[error(transparent)]
@@ -334,20 +310,30 @@ pub enum TrainError {
     Run(String),
 }
 
-fn rotation_goals(spec: &EnvSpec) -> bool {
-    !matches!(spec.goal_distance, GoalDistance::Euclidean)
-}
-
 impl TrainState {
-    /// A fresh run of `config` on a task with `spec`; `demos` are required by the LfD methods.
+    /// A fresh run of the built-in method `config.method` on a task with `spec`; `demos` are
+    /// required by the LfD methods.
     pub fn new(
         config: TrainConfig,
         spec: EnvSpec,
         demos: Vec<EpisodeData>,
     ) -> Result<Self, TrainError> {
-        if config.method.needs_demos() && demos.is_empty() {
+        let parts = Parts::builtin(&config, &spec)?;
+        Self::with_parts(config, spec, parts, demos)
+    }
+
+    /// A fresh run with these parts (a method, sampler or curriculum of your own);
+    /// `config.method` is set to the method's name.
+    pub fn with_parts(
+        mut config: TrainConfig,
+        spec: EnvSpec,
+        parts: Parts,
+        demos: Vec<EpisodeData>,
+    ) -> Result<Self, TrainError> {
+        config.method = parts.method.name().to_string();
+        if parts.method.needs_demos() && demos.is_empty() {
             return Err(TrainError::NoDemos {
-                method: config.method.name(),
+                method: config.method.clone(),
             });
         }
         for (i, d) in demos.iter().enumerate() {
@@ -361,51 +347,31 @@ impl TrainState {
                 )));
             }
         }
-        let c_comb = config
-            .goal_sgail
-            .c_comb
-            .unwrap_or(ExpertBuffer::default_c_comb(rotation_goals(&spec)));
-        let factor = if config.method == Method::GoalSgail {
-            config.goal_sgail.capacity_factor
-        } else {
-            1
-        };
-        let expert = (!demos.is_empty() && config.method.needs_demos())
-            .then(|| ExpertBuffer::new(demos, factor, c_comb));
         let rng_seed = config.seed.wrapping_mul(0x9E37_79B9).wrapping_add(1);
-        let mut state = Self::new_empty(config, spec);
+        let mut state = Self::new_empty(config, spec, parts);
         state.rng = rand_chacha::ChaCha8Rng::seed_from_u64(rng_seed);
-        state.expert = expert;
-        // The normalisers start from the demonstrations, if any.
-        if let Some(e) = &state.expert {
-            let sampler = HerSampler {
-                replay_k: state.agent.params.replay_k,
-            };
-            let spec = state.spec.clone();
-            let b = sampler.sample(
-                e.buffer.episodes(),
-                1000,
-                &|a, d| spec.compute_reward(a, d),
-                &mut state.rng,
-            );
-            state.agent.update_normalizers(&b);
-        }
+        let demos = if state.method.needs_demos() {
+            demos
+        } else {
+            Vec::new()
+        };
+        let (mut ctx, method) = state.ctx();
+        method.start(&mut ctx, demos)?;
         Ok(state)
     }
 
-    /// The state of a run before any data (a checkpoint is loaded into it; `new` adds the
-    /// demonstrations and the run's sampling generator).
-    pub fn new_empty(config: TrainConfig, spec: EnvSpec) -> Self {
-        let agent = Agent::new(&spec, config.ddpg().clone(), config.seed);
-        let disc = matches!(config.method, Method::GoalGail | Method::GoalSgail)
-            .then(|| Discriminator::new(&agent, gail_config(&config), config.seed));
+    /// The state of a run before any data (a checkpoint is loaded into it; `with_parts` adds
+    /// the demonstrations and the run's sampling generator).
+    pub fn new_empty(config: TrainConfig, spec: EnvSpec, parts: Parts) -> Self {
+        let agent = Agent::new(&spec, config.ddpg.clone(), config.seed);
         TrainState {
-            replay: ReplayBuffer::new(config.ddpg().buffer_size),
+            replay: ReplayBuffer::new(config.ddpg.buffer_size),
             rng: rand_chacha::ChaCha8Rng::seed_from_u64(config.seed),
             spec,
             agent,
-            expert: None,
-            disc,
+            method: parts.method,
+            sampler: parts.sampler,
+            curriculum: parts.curriculum,
             epoch: 0,
             env_steps: 0,
             updates: 0,
@@ -413,6 +379,20 @@ impl TrainState {
             history: Vec::new(),
             config,
         }
+    }
+
+    /// The method and what it may use of the run.
+    fn ctx(&mut self) -> (Ctx<'_>, &mut dyn Method) {
+        (
+            Ctx {
+                agent: &mut self.agent,
+                replay: &self.replay,
+                sampler: self.sampler.as_ref(),
+                spec: &self.spec,
+                rng: &mut self.rng,
+            },
+            self.method.as_mut(),
+        )
     }
 
     /// Seeds of the training episodes of a cycle (distinct across the run).
@@ -438,63 +418,47 @@ impl TrainState {
         on_cycle: &mut dyn FnMut(usize, usize),
     ) -> Result<EpochMetrics, TrainError> {
         let t0 = Instant::now();
-        let spec = self.spec.clone();
-        let reward = |a: &[f64], d: &[f64]| spec.compute_reward(a, d);
-        let distance = |a: &[f64], d: &[f64]| spec.distance(a, d);
         let mut stats = Vec::new();
-        let mut disc_losses = Vec::new();
-        let mut train_success = 0usize;
-        let mut train_count = 0usize;
-        let sampler = HerSampler {
-            replay_k: self.agent.params.replay_k,
-        };
+        let (mut train_success, mut train_count, mut rejected) = (0usize, 0usize, 0usize);
         for cycle in 0..self.config.cycles {
             // Collect.
             let seeds = self.train_seeds(cycle);
-            let episodes = collect(&self.agent, envs, &seeds, true, &mut self.rng)?;
+            let (episodes, r) = collect_with(
+                &self.agent,
+                envs,
+                &seeds,
+                true,
+                &mut self.rng,
+                Some(self.curriculum.as_mut()),
+            )?;
+            rejected += r;
             let mut fresh = ReplayBuffer::new(usize::MAX);
             for e in episodes {
                 train_success += e.success as usize;
                 train_count += 1;
                 self.env_steps += e.len();
-                if self.config.method == Method::GoalSgail {
-                    if let Some(x) = self.expert.as_mut() {
-                        let _: Decision = x.consider(&e, &distance);
-                    }
-                }
+                self.curriculum.on_episode(&e);
+                let (mut ctx, method) = self.ctx();
+                method.on_episode(&mut ctx, &e);
                 fresh.push(e.clone());
                 self.replay.push(e);
             }
             // The normalisers see HER-relabelled transitions of the new episodes (baselines).
-            let nb = sampler.sample(
-                fresh.episodes(),
-                fresh.len_transitions().max(1),
-                &reward,
-                &mut self.rng,
-            );
-            self.agent.update_normalizers(&nb);
-            // Discriminator (Goal-GAIL, Goal-SGAIL).
-            if let (Some(disc), Some(expert)) = (self.disc.as_mut(), self.expert.as_ref()) {
-                let g = gail_config(&self.config);
-                let half = g.disc_batch_size / 2;
-                for _ in 0..g.disc_batches {
-                    let eb = sampler.sample(expert.buffer.episodes(), half, &reward, &mut self.rng);
-                    let ab = sampler.sample(self.replay.episodes(), half, &reward, &mut self.rng);
-                    disc_losses.push(disc.train_step(&self.agent, &eb, &ab));
-                }
-            }
+            let (mut ctx, method) = self.ctx();
+            let nb = ctx.sample(&fresh, fresh.len_transitions().max(1));
+            ctx.agent.update_normalizers(&nb);
+            method.after_collect(&mut ctx);
             // Updates.
             stats.extend(self.train_batches(self.config.batches_per_cycle));
             self.agent.update_targets();
+            let (mut ctx, method) = self.ctx();
+            method.end_cycle(&mut ctx);
             on_cycle(self.epoch, cycle);
         }
-        // Evaluate.
+        // Evaluate (the task's own goals: no curriculum).
         let test = collect(&self.agent, envs, &self.test_seeds(), false, &mut self.rng)?;
         let test_success =
             test.iter().filter(|e| e.success).count() as f64 / test.len().max(1) as f64;
-        self.anneal();
-        self.wall_secs += t0.elapsed().as_secs_f64();
-        self.epoch += 1;
         let mean = |f: &dyn Fn(&UpdateStats) -> f64| {
             if stats.is_empty() {
                 0.0
@@ -502,120 +466,47 @@ impl TrainState {
                 stats.iter().map(f).sum::<f64>() / stats.len() as f64
             }
         };
-        let x = self.expert.as_ref();
-        let m = EpochMetrics {
-            epoch: self.epoch,
-            cycle: self.epoch * self.config.cycles,
+        let mut m = EpochMetrics {
+            epoch: self.epoch + 1,
+            cycle: (self.epoch + 1) * self.config.cycles,
             env_steps: self.env_steps,
             updates: self.updates,
-            wall_secs: self.wall_secs,
             test_success,
             train_success: train_success as f64 / train_count.max(1) as f64,
             critic_loss: mean(&|s| s.critic_loss),
             actor_loss: mean(&|s| s.actor_loss),
-            disc_loss: if disc_losses.is_empty() {
-                0.0
-            } else {
-                disc_losses.iter().sum::<f64>() / disc_losses.len() as f64
-            },
-            bc_loss: mean(&|s| s.bc_loss),
             mean_q: mean(&|s| s.mean_q),
-            expert_buffer_size: x.map(|e| e.buffer.len_episodes()).unwrap_or(0),
-            expert_added_far: x.map(|e| e.added_far).unwrap_or(0),
-            expert_added_better: x.map(|e| e.added_better).unwrap_or(0),
-            expert_rejected: x.map(|e| e.rejected).unwrap_or(0),
-            expert_mean_return: x.map(|e| e.mean_return()).unwrap_or(0.0),
+            bc_loss: mean(&|s| s.bc_loss),
+            q_filter_pass: mean(&|s| s.q_filter_pass),
+            curriculum_rejected: rejected,
+            ..Default::default()
         };
+        self.method.metrics(&mut m);
+        self.method.end_epoch(self.epoch + 1);
+        self.sampler.end_epoch(&self.replay, &mut self.rng);
+        self.curriculum.end_epoch(&self.replay, test_success);
+        self.wall_secs += t0.elapsed().as_secs_f64();
+        self.epoch += 1;
+        m.wall_secs = self.wall_secs;
         self.history.push(m.clone());
         Ok(m)
     }
 
-    /// `n` gradient updates of the method (each samples its HER batch from the buffers), without
-    /// the target update; the trainer calls this once per cycle, benchmarks call it directly.
+    /// `n` gradient updates of the method (each samples its own batch), without the target
+    /// update; the trainer calls this once per cycle, benchmarks call it directly.
     pub fn train_batches(&mut self, n: usize) -> Vec<UpdateStats> {
-        let spec = self.spec.clone();
-        let reward = |a: &[f64], d: &[f64]| spec.compute_reward(a, d);
-        let sampler = HerSampler {
-            replay_k: self.agent.params.replay_k,
-        };
-        let batch_size = self.agent.params.batch_size;
         (0..n)
             .map(|_| {
                 self.updates += 1;
-                self.update_once(batch_size, &sampler, &reward)
+                let (mut ctx, method) = self.ctx();
+                method.update(&mut ctx)
             })
             .collect()
-    }
-
-    fn update_once(
-        &mut self,
-        batch_size: usize,
-        sampler: &HerSampler,
-        reward: &dyn Fn(&[f64], &[f64]) -> f64,
-    ) -> UpdateStats {
-        let cfg = &self.config;
-        match (cfg.method, self.expert.as_ref()) {
-            (Method::Ddpgfd, Some(expert)) => {
-                let n_demo = ddpgfd::demo_batch_size(batch_size, cfg.ddpgfd.expert_ratio);
-                let ab = sampler.sample(
-                    self.replay.episodes(),
-                    batch_size - n_demo,
-                    reward,
-                    &mut self.rng,
-                );
-                let db = sampler.sample(expert.buffer.episodes(), n_demo, reward, &mut self.rng);
-                ddpgfd::update(&mut self.agent, &cfg.ddpgfd, ab, db)
-            }
-            (Method::GoalGail | Method::GoalSgail, Some(expert)) => {
-                let g = gail_config(cfg).clone();
-                let n_exp = ddpgfd::demo_batch_size(batch_size, g.expert_ratio);
-                let ab = sampler.sample(
-                    self.replay.episodes(),
-                    batch_size - n_exp,
-                    reward,
-                    &mut self.rng,
-                );
-                let eb = if n_exp > 0 {
-                    sampler.sample(expert.buffer.episodes(), n_exp, reward, &mut self.rng)
-                } else {
-                    Batch::default()
-                };
-                let disc = self
-                    .disc
-                    .as_ref()
-                    .expect("GAIL methods have a discriminator");
-                goal_gail::update(&mut self.agent, &g, disc, ab, eb)
-            }
-            _ => {
-                let b = sampler.sample(self.replay.episodes(), batch_size, reward, &mut self.rng);
-                ddpg_her::update(&mut self.agent, &b)
-            }
-        }
-    }
-
-    /// Goal-SGAIL's optional annealing of the GAIL weight and the expert ratio.
-    fn anneal(&mut self) {
-        let s = &mut self.config.goal_sgail;
-        if self.config.method == Method::GoalSgail
-            && s.anneal_after_epoch.is_some_and(|e| self.epoch + 1 >= e)
-        {
-            s.gail.gail_weight *= s.anneal_factor;
-            s.gail.expert_ratio *= s.anneal_factor;
-        }
     }
 
     /// Final-step success rate of `n` deterministic episodes with fresh seeds.
     pub fn evaluate(&mut self, envs: &mut Envs, seeds: &[u64]) -> Result<f64, TrainError> {
         let eps = collect(&self.agent, envs, seeds, false, &mut self.rng)?;
         Ok(eps.iter().filter(|e| e.success).count() as f64 / eps.len().max(1) as f64)
-    }
-}
-
-/// The Goal-GAIL configuration in force (Goal-SGAIL carries its own).
-pub fn gail_config(c: &TrainConfig) -> &goal_gail::Config {
-    if c.method == Method::GoalSgail {
-        &c.goal_sgail.gail
-    } else {
-        &c.goal_gail
     }
 }

@@ -4,9 +4,9 @@ use dexlfd_imitation::run::{load_checkpoint, save_checkpoint};
 use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
-fn config(method: Method) -> TrainConfig {
+fn config(method: Builtin) -> TrainConfig {
     let mut c = TrainConfig {
-        method,
+        method: method.name().into(),
         seed: 3,
         epochs: 2,
         cycles: 3,
@@ -19,7 +19,6 @@ fn config(method: Method) -> TrainConfig {
     c.goal_gail.disc_hidden = vec![16];
     c.goal_gail.disc_batches = 2;
     c.goal_gail.disc_batch_size = 32;
-    c.goal_sgail.gail = c.goal_gail.clone();
     c
 }
 
@@ -37,8 +36,8 @@ fn demos() -> Vec<dexlfd_imitation::replay::EpisodeData> {
 
 #[test]
 fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
-    for method in [Method::Her, Method::Ddpgfd, Method::GoalSgail] {
-        let d = if method == Method::Her {
+    for method in [Builtin::Her, Builtin::Ddpgfd, Builtin::GoalSgail] {
+        let d = if method == Builtin::Her {
             vec![]
         } else {
             demos()

@@ -3,9 +3,9 @@
 use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
-fn point_config(method: Method, seed: u64) -> TrainConfig {
+fn point_config(method: Builtin, seed: u64) -> TrainConfig {
     let mut c = TrainConfig {
-        method,
+        method: method.name().into(),
         seed,
         epochs: 20,
         cycles: 10,
@@ -30,7 +30,7 @@ fn envs(task: &str, n: usize) -> Envs {
 fn ddpg_her_learns_point_reach() {
     let t0 = std::time::Instant::now();
     let mut e = envs("point-reach", 2);
-    let mut s = TrainState::new(point_config(Method::Her, 1), e.spec(), vec![]).unwrap();
+    let mut s = TrainState::new(point_config(Builtin::Her, 1), e.spec(), vec![]).unwrap();
     let mut best = 0.0f64;
     for _ in 0..20 {
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
@@ -86,7 +86,7 @@ fn ddpg_her_learns_gym_fetch_reach_in_five_epochs() {
     let t0 = std::time::Instant::now();
     let mut e = envs("gym:FetchReach-v4", 2);
     let c = TrainConfig {
-        method: Method::Her,
+        method: "her".into(),
         seed: 0,
         epochs: 5,
         cycles: 10,

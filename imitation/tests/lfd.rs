@@ -39,9 +39,9 @@ fn task() -> PointConfig {
     }
 }
 
-fn config(method: Method, seed: u64) -> TrainConfig {
+fn config(method: Builtin, seed: u64) -> TrainConfig {
     let mut c = TrainConfig {
-        method,
+        method: method.name().into(),
         seed,
         epochs: EPOCHS,
         cycles: 10,
@@ -55,12 +55,11 @@ fn config(method: Method, seed: u64) -> TrainConfig {
     c.goal_gail.disc_batches = 3;
     c.goal_gail.disc_batch_size = 128;
     c.goal_gail.gail_weight = 0.5;
-    c.goal_sgail.gail = c.goal_gail.clone();
     c
 }
 
 /// Test-success curve of one run.
-fn run(method: Method, seed: u64, demos: &[EpisodeData]) -> Vec<f64> {
+fn run(method: Builtin, seed: u64, demos: &[EpisodeData]) -> Vec<f64> {
     let cfg = serde_json::to_value(task()).unwrap();
     let mut envs = Envs::Local((0..2).map(|_| make("point-push", &cfg).unwrap()).collect());
     let demos = if method.needs_demos() {
@@ -79,18 +78,18 @@ fn each_lfd_method_beats_her_on_point_push_with_optimal_demos() {
     let demos = expert::point_push_demos(50, expert::Quality::Optimal, &task(), 1000);
     assert_eq!(demos.len(), 50);
     let methods = [
-        Method::Her,
-        Method::Ddpgfd,
-        Method::GoalGail,
-        Method::GoalSgail,
+        Builtin::Her,
+        Builtin::Ddpgfd,
+        Builtin::GoalGail,
+        Builtin::GoalSgail,
     ];
-    let jobs: Mutex<Vec<(Method, u64)>> = Mutex::new(
+    let jobs: Mutex<Vec<(Builtin, u64)>> = Mutex::new(
         methods
             .iter()
             .flat_map(|&m| SEEDS.map(|s| (m, s)))
             .collect(),
     );
-    let results: Mutex<Vec<(Method, u64, Vec<f64>)>> = Mutex::new(Vec::new());
+    let results: Mutex<Vec<(Builtin, u64, Vec<f64>)>> = Mutex::new(Vec::new());
     // Two runs at a time (one thread each).
     std::thread::scope(|scope| {
         for _ in 0..2 {
@@ -105,7 +104,7 @@ fn each_lfd_method_beats_her_on_point_push_with_optimal_demos() {
     });
     let mut results = results.into_inner().unwrap();
     results.sort_by_key(|r| r.1);
-    let score = |m: Method| {
+    let score = |m: Builtin| {
         let per_seed: Vec<f64> = results
             .iter()
             .filter(|r| r.0 == m)
@@ -117,7 +116,7 @@ fn each_lfd_method_beats_her_on_point_push_with_optimal_demos() {
             per_seed,
         )
     };
-    let (her, her_seeds) = score(Method::Her);
+    let (her, her_seeds) = score(Builtin::Her);
     eprintln!("her: {her:.3} {her_seeds:.2?}");
     for m in &methods[1..] {
         let (s, seeds) = score(*m);
@@ -125,7 +124,7 @@ fn each_lfd_method_beats_her_on_point_push_with_optimal_demos() {
     }
     for m in &methods[1..] {
         let (s, _) = score(*m);
-        let margin = if *m == Method::GoalSgail { 0.0 } else { 0.05 };
+        let margin = if *m == Builtin::GoalSgail { 0.0 } else { 0.05 };
         assert!(
             s > her + margin,
             "{} scores {s:.3}, plain HER {her:.3}: the demonstrations did not help",

@@ -195,7 +195,7 @@ fn the_discriminator_labels_expert_1_and_agent_0() {
         disc_lr: 1e-3,
         ..Default::default()
     };
-    let mut d = Discriminator::new(&a, &cfg, 5);
+    let mut d = Discriminator::new(a.obs_dim + a.goal_dim + a.action_dim, &cfg, 5);
     // Expert and agent rows differ only in the action: +0.5 vs -0.5 on the first component.
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
     let mut batch = |sign: f64| {
@@ -207,11 +207,15 @@ fn the_discriminator_labels_expert_1_and_agent_0() {
         b
     };
     let (e, p) = (batch(1.0), batch(-1.0));
-    let first = d.train_step(&a, &e, &p);
-    let mut last = first;
+    let s0 = d.train_step(&a, &e, &p);
+    let first = s0.loss;
+    let mut last = s0;
     for _ in 0..200 {
         last = d.train_step(&a, &e, &p);
     }
+    // The accuracies are measured before each step: after 200 steps both sides are right.
+    assert_eq!((last.expert_acc, last.agent_acc), (1.0, 1.0), "{last:?}");
+    let last = last.loss;
     assert!(
         (first - 2.0 * 2f64.ln()).abs() < 0.3,
         "untrained loss {first} is near 2 ln 2"

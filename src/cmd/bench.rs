@@ -14,6 +14,19 @@ use serde::Serialize;
 pub struct BenchArgs {
     #[command(subcommand)]
     command: BenchCommand,
+    /// Run from a debug build anyway (to check that the benchmarks run, as the tests do); its
+    /// numbers are not measurements.
+    #[arg(long, global = true)]
+    debug_build: bool,
+}
+
+/// The profile this binary was built with.
+pub fn build_profile() -> &'static str {
+    if cfg!(debug_assertions) {
+        "debug (dev/test profile: debug assertions on; not a measurement)"
+    } else {
+        "release"
+    }
 }
 
 #[derive(Debug, Subcommand)]
@@ -287,9 +300,9 @@ fn bench_train(task: &str, cycles: usize, updates: usize) -> anyhow::Result<Trai
         test_episodes: 1,
         ..Default::default()
     };
-    config.her.ddpg.hidden = vec![256, 256, 256];
-    config.her.ddpg.batch_size = 256;
-    config.her.ddpg.replay_k = 4;
+    config.ddpg.hidden = vec![256, 256, 256];
+    config.ddpg.batch_size = 256;
+    config.ddpg.replay_k = 4;
     let mut state = TrainState::new(config.clone(), envs.spec(), Vec::new())?;
     // End to end: collection, normaliser updates, HER sampling, updates, target updates (and
     // one test episode, counted in the time but not in the steps).
@@ -299,7 +312,7 @@ fn bench_train(task: &str, cycles: usize, updates: usize) -> anyhow::Result<Trai
     let secs = t.elapsed().as_secs_f64();
     Ok(TrainBench {
         task: task.into(),
-        hidden: config.her.ddpg.hidden.clone(),
+        hidden: config.ddpg.hidden.clone(),
         batch_size: 256,
         replay_k: 4,
         updates,
@@ -311,6 +324,14 @@ fn bench_train(task: &str, cycles: usize, updates: usize) -> anyhow::Result<Trai
 }
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
+    if cfg!(debug_assertions) && !args.debug_build {
+        anyhow::bail!(
+            "this dexlfd is a debug build: dexlfd bench reports speeds from release builds only \
+             (`make bench`, or `cargo build --release` and target/release/dexlfd bench ...); \
+             pass --debug-build to check that the benchmarks run"
+        );
+    }
+    eprintln!("dexlfd bench: {} build", build_profile());
     match args.command {
         BenchCommand::Record {
             seconds,

@@ -178,11 +178,22 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
             let r = DatasetReader::open(&dir)?;
             let s = stats::stats(&r, bins)?;
             if let Some(p) = &png {
-                super::plot::histograms_png(
+                use dexlfd_imitation::figures::{histograms, Panel};
+                let panel = |title: &str, x: &str, h: &stats::Histogram| Panel {
+                    title: title.into(),
+                    x_label: x.into(),
+                    edges: h.edges.clone(),
+                    counts: h.counts.clone(),
+                };
+                histograms(
                     p,
                     &[
-                        ("goal distance d(g_init, g_o)", &s.goal_distance_histogram),
-                        ("episode return", &s.return_histogram),
+                        panel(
+                            "goal distance per episode",
+                            "d(g_init, g_o)",
+                            &s.goal_distance_histogram,
+                        ),
+                        panel("episode return", "return", &s.return_histogram),
                     ],
                 )?;
             }

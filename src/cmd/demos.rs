@@ -25,7 +25,7 @@ enum DemosCommand {
         /// Histogram bins (shared by all datasets).
         #[arg(long, default_value_t = 20)]
         bins: usize,
-        /// The figure (PNG).
+        /// The figure (.png or .svg).
         #[arg(long, default_value = "demos_compare.png")]
         png: PathBuf,
         /// JSON: a list of {dataset, task, episodes, success_rate, mean_return, std_return,
@@ -94,21 +94,21 @@ pub fn run(a: DemosArgs) -> anyhow::Result<()> {
             histogram: stats::Histogram::new(&s.goal_distances, bins.max(1), 0.0, top),
         })
         .collect();
-    let shares: Vec<(&str, Vec<f64>)> = rows
+    let shares: Vec<(String, Vec<f64>)> = rows
         .iter()
         .map(|r| {
             let n = r.histogram.counts.iter().sum::<usize>().max(1) as f64;
             (
-                r.dataset.as_str(),
+                r.dataset.clone(),
                 r.histogram.counts.iter().map(|&c| c as f64 / n).collect(),
             )
         })
         .collect();
-    let returns: Vec<(&str, f64, f64)> = rows
+    let returns: Vec<(String, f64, f64)> = rows
         .iter()
-        .map(|r| (r.dataset.as_str(), r.mean_return, r.std_return))
+        .map(|r| (r.dataset.clone(), r.mean_return, r.std_return))
         .collect();
-    super::plot::demo_sets_png(&png, &rows[0].histogram.edges, &shares, &returns)?;
+    dexlfd_imitation::figures::demo_sets(&png, &rows[0].histogram.edges, &shares, &returns)?;
     if json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else {

@@ -112,9 +112,7 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
             let mut env = make(&task, &serde_json::Value::Null)?;
             env.reset(seed)?;
             let img = env.render(width, height)?;
-            let mut canvas = super::plot::Canvas::new(img.width, img.height);
-            canvas.set_rgb(&img.rgb);
-            canvas.save_png(&out)?;
+            save_rgb_png(&out, img.width, img.height, &img.rgb)?;
             println!("{} {}x{} -> {}", task, width, height, out.display());
         }
         EnvCommand::Check {
@@ -227,4 +225,18 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// An RGB image (8 bits per channel, row-major) as a PNG file.
+fn save_rgb_png(path: &std::path::Path, width: usize, height: usize, rgb: &[u8]) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    let mut e = png::Encoder::new(std::io::BufWriter::new(f), width as u32, height as u32);
+    e.set_color(png::ColorType::Rgb);
+    e.set_depth(png::BitDepth::Eight);
+    let mut w = e
+        .write_header()
+        .with_context(|| format!("writing {}", path.display()))?;
+    w.write_image_data(rgb)
+        .with_context(|| format!("writing {}", path.display()))
 }

@@ -6,7 +6,6 @@ mod dataset;
 mod demos;
 mod doctor;
 mod env;
-mod plot;
 mod record;
 mod retarget;
 mod robot;
@@ -39,10 +38,13 @@ enum Command {
     /// Environments: check, render, list.
     Env(env::EnvArgs),
     /// Trains DDPG+HER, DDPGfD+HER, Goal-GAIL or Goal-SGAIL on a task (a run directory with
-    /// config.toml, metrics.csv, curve.png, checkpoints, policy.json).
+    /// config.toml, metrics.csv, curve.png/.svg, checkpoints, policy.json).
     Train(train::TrainArgs),
     /// Records a trained policy's successful episodes (optionally noisy) as a demo dataset.
     Rollout(train::RolloutArgs),
+    /// Records a run's policy acting on its test episodes (successful or not, marked) as a
+    /// dataset, for `dexlfd view` next to the run's curves.
+    Eval(train::EvalArgs),
     /// Records scripted demonstrations (point-push; optimal or sub-optimal) as a demo dataset.
     Expert(train::ExpertArgs),
     /// Compares runs by method: learning curves over seeds and stage-improvement t-tests
@@ -79,6 +81,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Env(a) => env::run(a),
         Command::Train(a) => train::train(a),
         Command::Rollout(a) => train::rollout(a),
+        Command::Eval(a) => train::eval(a),
         Command::Expert(a) => train::expert(a),
         Command::Compare(a) => compare::run(a),
         Command::Sweep(a) => sweep::run(a),
@@ -103,4 +106,47 @@ pub fn progress(len: u64, what: &str) -> indicatif::ProgressBar {
     );
     bar.set_message(what.to_string());
     bar
+}
+
+/// The experiment layer's progress as a bar on stderr; lines go above it (or to stderr when
+/// the bar is hidden, as it is when stderr is not a terminal).
+pub struct Bar(Option<indicatif::ProgressBar>);
+
+impl Bar {
+    pub fn new() -> Self {
+        Bar(None)
+    }
+}
+
+impl dexlfd_imitation::experiment::Progress for Bar {
+    fn start(&mut self, total: u64, done: u64, what: &str) {
+        let b = progress(total, what);
+        b.set_position(done);
+        self.0 = Some(b);
+    }
+
+    fn inc(&mut self) {
+        if let Some(b) = &self.0 {
+            b.inc(1);
+        }
+    }
+
+    fn line(&mut self, text: &str) {
+        match &self.0 {
+            Some(b) if !b.is_hidden() => b.println(text),
+            _ => eprintln!("{text}"),
+        }
+    }
+
+    fn status(&mut self, text: &str) {
+        if let Some(b) = &self.0 {
+            b.set_message(text.to_string());
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(b) = self.0.take() {
+            b.finish_and_clear();
+        }
+    }
 }

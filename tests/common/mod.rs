@@ -27,6 +27,7 @@ pub fn fails_with(o: Output, needle: &str) {
 }
 
 /// Runs the dexlfd binary with `cwd` as working and data directory.
+#[allow(dead_code)]
 pub fn dexlfd_in(cwd: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_dexlfd"))
         .args(args)
@@ -66,4 +67,39 @@ pub fn rrd_contents(rrd: &Path) -> (Vec<String>, Vec<String>, bool) {
     timelines.dedup();
     let blueprint = out.contains("Blueprint,");
     (entities, timelines, blueprint)
+}
+
+/// Checks that `path` is a figure of `width` x `height` pixels that is not blank: a PNG with
+/// more than 2% non-white pixels in several colours, or an SVG of that size with text in it.
+#[allow(dead_code)]
+pub fn assert_figure(path: &Path, width: u32, height: u32) {
+    let is_svg = path.extension().is_some_and(|e| e == "svg");
+    if is_svg {
+        let text = std::fs::read_to_string(path).unwrap();
+        assert!(
+            text.contains(&format!("width=\"{width}\"")) && text.contains(&format!("height=\"{height}\"")),
+            "{}: not {width}x{height}",
+            path.display()
+        );
+        assert!(text.matches("<text").count() >= 5, "{}: no labels", path.display());
+        assert!(text.contains("<polyline") || text.contains("<path") || text.contains("<rect"));
+        return;
+    }
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let frame = reader.next_frame(&mut buf).unwrap();
+    assert_eq!((frame.width, frame.height), (width, height), "{}", path.display());
+    let channels = frame.buffer_size() / (frame.width * frame.height) as usize;
+    let pixels: Vec<&[u8]> = buf[..frame.buffer_size()].chunks(channels).collect();
+    let ink = pixels.iter().filter(|p| p[..3] != [255, 255, 255]).count();
+    assert!(
+        ink * 50 > pixels.len(),
+        "{} looks blank ({ink} coloured pixels)",
+        path.display()
+    );
+    let mut colours: Vec<[u8; 3]> = pixels.iter().map(|p| [p[0], p[1], p[2]]).collect();
+    colours.sort();
+    colours.dedup();
+    assert!(colours.len() > 8, "{}: only {} colours", path.display(), colours.len());
 }

@@ -225,6 +225,9 @@ pub fn run_blueprint() -> Blueprint {
             TimeSeriesView::new("Expert buffer")
                 .with_origin("/curves/expert")
                 .into(),
+            TimeSeriesView::new("Method (discriminator accuracy, Q-filter, GAIL weight)")
+                .with_origin("/curves/method")
+                .into(),
             TextDocumentView::new("Run").with_origin("/info").into(),
         ])
         .into(),
@@ -814,6 +817,9 @@ fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
             Some("loss")
         } else if name.starts_with("expert") {
             Some("expert")
+        } else if name.ends_with("_acc") || name == "q_filter_pass" || name == "gail_weight" {
+            // The methods' own quantities: discriminator accuracies, DDPGfD's Q-filter.
+            Some("method")
         } else {
             None
         }

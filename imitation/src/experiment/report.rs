@@ -1,0 +1,341 @@
+//! The comparison of training runs by the thesis's protocol (Kuang 2023, Tables 3.1 and
+//! 4.1-4.3; statistics in [`crate::compare`]): runs grouped by method (or label), learning
+//! curves against epochs, env steps and wall-clock time, and stage-improvement t-tests against
+//! a baseline, written as figures (PNG and SVG), `stages.md`, `stages.csv` and
+//! `comparison.json`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::compare::{band, compare, mean_std, Band, SeedCurve, Stage};
+use crate::figures::{self, Axes};
+use crate::{run, EpochMetrics, TrainError};
+
+fn fail(msg: String) -> TrainError {
+    TrainError::Run(msg)
+}
+
+/// What a curve's x value is, per epoch row.
+type XAxis = fn(&EpochMetrics) -> f64;
+
+/// One run, read back.
+struct Run {
+    dir: PathBuf,
+    /// The run's label, or its method's name.
+    method: String,
+    task: String,
+    seed: u64,
+    metrics: Vec<EpochMetrics>,
+}
+
+/// The run directories among `paths` (each a run, or a directory of runs one level down).
+pub fn find_runs(paths: &[PathBuf]) -> Result<Vec<PathBuf>, TrainError> {
+    let mut out = Vec::new();
+    for p in paths {
+        if p.join("config.toml").is_file() {
+            out.push(p.clone());
+            continue;
+        }
+        if !p.is_dir() {
+            return Err(fail(format!(
+                "{}: not a run directory (no such directory)",
+                p.display()
+            )));
+        }
+        let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+            .map_err(|e| fail(format!("reading {}: {e}", p.display())))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|d| d.join("config.toml").is_file())
+            .collect();
+        if found.is_empty() {
+            return Err(fail(format!(
+                "{}: neither a run directory (config.toml) nor a directory of runs",
+                p.display()
+            )));
+        }
+        found.sort();
+        out.extend(found);
+    }
+    Ok(out)
+}
+
+fn read_run(dir: &Path) -> Result<Run, TrainError> {
+    let cfg = run::read_config(dir)?;
+    let metrics = run::read_metrics(dir)?;
+    if metrics.is_empty() {
+        return Err(fail(format!(
+            "{}: no finished epoch in metrics.csv",
+            dir.display()
+        )));
+    }
+    Ok(Run {
+        dir: dir.to_path_buf(),
+        method: cfg
+            .label
+            .clone()
+            .unwrap_or_else(|| cfg.train.method.clone()),
+        task: cfg.task,
+        seed: cfg.train.seed,
+        metrics,
+    })
+}
+
+#[derive(Debug, Serialize)]
+pub struct MethodReport {
+    pub seeds: Vec<u64>,
+    /// Mean test success over seeds at the last epoch every run of the method has.
+    pub final_mean: f64,
+    pub stages: Vec<Stage>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Report {
+    pub baseline: String,
+    pub task: String,
+    pub stage_epochs: usize,
+    pub methods: BTreeMap<String, MethodReport>,
+    pub warnings: Vec<String>,
+}
+
+fn curves(runs: &[&Run], f: impl Fn(&EpochMetrics) -> f64) -> Vec<SeedCurve> {
+    runs.iter()
+        .map(|r| SeedCurve {
+            seed: r.seed,
+            values: r.metrics.iter().map(&f).collect(),
+        })
+        .collect()
+}
+
+/// Compares the runs under `paths` with `baseline` and writes the figures and tables into
+/// `out` (see the module docs); returns the report.
+pub fn compare_runs(
+    paths: &[PathBuf],
+    baseline: &str,
+    stage_epochs: usize,
+    kind: Band,
+    out: &Path,
+) -> Result<Report, TrainError> {
+    if stage_epochs == 0 {
+        return Err(fail("--stage-epochs must be at least 1".into()));
+    }
+    let runs: Vec<Run> = find_runs(paths)?
+        .iter()
+        .map(|d| read_run(d))
+        .collect::<Result<_, TrainError>>()?;
+    let mut warnings = Vec::new();
+    let task = runs[0].task.clone();
+    for r in &runs {
+        if r.task != task {
+            return Err(fail(format!(
+                "{} is a run on '{}', {} on '{task}': compare runs of one task",
+                r.dir.display(),
+                r.task,
+                runs[0].dir.display()
+            )));
+        }
+    }
+    let mut groups: BTreeMap<String, Vec<&Run>> = BTreeMap::new();
+    for r in &runs {
+        groups.entry(r.method.clone()).or_default().push(r);
+    }
+    for (m, rs) in &groups {
+        let mut seeds: Vec<u64> = rs.iter().map(|r| r.seed).collect();
+        seeds.sort();
+        if let Some(w) = seeds.windows(2).find(|w| w[0] == w[1]) {
+            return Err(fail(format!(
+                "two runs of {m} with seed {}: give each seed once",
+                w[0]
+            )));
+        }
+    }
+    let Some(base) = groups.get(baseline) else {
+        return Err(fail(format!(
+            "no run of the baseline '{baseline}' among the runs (methods: {})",
+            groups.keys().cloned().collect::<Vec<_>>().join(", ")
+        )));
+    };
+    let test = |r: &EpochMetrics| r.test_success;
+    let base_curves = curves(base, test);
+    let mut methods = BTreeMap::new();
+    for (m, rs) in &groups {
+        let mc = curves(rs, test);
+        let epochs = mc.iter().map(|c| c.values.len()).min().unwrap_or(0);
+        let final_vals: Vec<f64> = mc.iter().map(|c| c.values[epochs - 1]).collect();
+        let seeds: Vec<u64> = {
+            let mut s: Vec<u64> = mc.iter().map(|c| c.seed).collect();
+            s.sort();
+            s
+        };
+        let stages = if m == baseline {
+            Vec::new()
+        } else {
+            let c = compare(&mc, &base_curves, stage_epochs);
+            warnings.extend(
+                c.warnings
+                    .iter()
+                    .map(|w| format!("{m} vs {baseline}: {w}")),
+            );
+            c.stages
+        };
+        methods.insert(
+            m.clone(),
+            MethodReport {
+                seeds,
+                final_mean: mean_std(&final_vals).0,
+                stages,
+            },
+        );
+    }
+    std::fs::create_dir_all(out).map_err(|e| fail(format!("creating {}: {e}", out.display())))?;
+    // Curves against epochs, env steps and wall-clock time (x = mean over seeds per epoch).
+    let band_name = if kind == Band::MeanStd {
+        "mean ± std"
+    } else {
+        "median, IQR"
+    };
+    let axes: [(&str, &str, XAxis); 3] = [
+        ("curves", "epoch", |m| m.epoch as f64),
+        ("curves_env_steps", "env steps", |m| m.env_steps as f64),
+        ("curves_wall", "wall-clock seconds", |m| m.wall_secs),
+    ];
+    for (file, x_label, xf) in axes {
+        let series: Vec<figures::Band> = groups
+            .iter()
+            .map(|(m, rs)| {
+                let ys = band(&curves(rs, test), kind);
+                let xs = band(&curves(rs, xf), Band::MeanStd);
+                figures::Band {
+                    name: format!("{m} ({} seeds)", rs.len()),
+                    points: xs
+                        .iter()
+                        .zip(&ys)
+                        .map(|(x, y)| (x.0, y.0, y.1, y.2))
+                        .collect(),
+                }
+            })
+            .collect();
+        let axes = Axes {
+            title: format!("test success on {task} ({band_name} over seeds)"),
+            x_label: x_label.into(),
+            y_label: "test success rate".into(),
+            y_range: Some((0.0, 1.0)),
+        };
+        for ext in ["png", "svg"] {
+            figures::bands(&out.join(format!("{file}.{ext}")), &axes, &series)
+                .map_err(|e| fail(e.to_string()))?;
+        }
+    }
+    let report = Report {
+        baseline: baseline.to_string(),
+        task: task.clone(),
+        stage_epochs: stage_epochs,
+        methods,
+        warnings,
+    };
+    let write = |name: &str, text: String| {
+        let p = out.join(name);
+        std::fs::write(&p, text).map_err(|e| fail(format!("{}: {e}", p.display())))
+    };
+    write("stages.md", markdown(&report))?;
+    write("stages.csv", csv(&report))?;
+    write(
+        "comparison.json",
+        serde_json::to_string_pretty(&report).map_err(|e| fail(e.to_string()))?,
+    )?;
+    Ok(report)
+}
+
+fn p_text(p: Option<f64>) -> String {
+    match p {
+        None => "-".into(),
+        Some(p) if p < 0.001 => "<0.001".into(),
+        Some(p) => format!("{p:.3}"),
+    }
+}
+
+/// The stage table as Markdown (what `dexlfd compare` prints).
+pub fn markdown(r: &Report) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Stage improvement over {} on {} (stages of {} epochs)\n",
+        r.baseline, r.task, r.stage_epochs
+    );
+    let _ = writeln!(
+        s,
+        "Improvement = test success minus the baseline's, per epoch and seed, averaged over the\nstage; mean ± std across seeds, p from a one-sample t-test (H0: mean = 0); **bold** where\nthe mean is positive and p < 0.05.\n"
+    );
+    let _ = writeln!(
+        s,
+        "| method | seeds | final success | stage | epochs | mean | std | p |"
+    );
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    for (m, mr) in &r.methods {
+        let seeds = mr
+            .seeds
+            .iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(",");
+        if mr.stages.is_empty() {
+            let _ = writeln!(
+                s,
+                "| {m} | {seeds} | {:.3} | - | - | - | - | - |",
+                mr.final_mean
+            );
+        }
+        for st in &mr.stages {
+            let (b0, b1) = if st.significant {
+                ("**", "**")
+            } else {
+                ("", "")
+            };
+            let _ = writeln!(
+                s,
+                "| {m} | {seeds} | {:.3} | {} | {}-{} | {b0}{:+.3}{b1} | {:.3} | {b0}{}{b1} |",
+                mr.final_mean,
+                st.stage,
+                st.first_epoch,
+                st.last_epoch,
+                st.mean,
+                st.std,
+                p_text(st.p_value)
+            );
+        }
+    }
+    if !r.warnings.is_empty() {
+        let _ = writeln!(s, "\nNot averaged:");
+        for w in &r.warnings {
+            let _ = writeln!(s, "- {w}");
+        }
+    }
+    s
+}
+
+/// The stage table as CSV, one row per method and stage.
+pub fn csv(r: &Report) -> String {
+    let mut s = String::from(
+        "method,baseline,stage,first_epoch,last_epoch,seeds,mean,std,p_value,significant\n",
+    );
+    for (m, mr) in &r.methods {
+        for st in &mr.stages {
+            let _ = writeln!(
+                s,
+                "{m},{},{},{},{},{},{},{},{},{}",
+                r.baseline,
+                st.stage,
+                st.first_epoch,
+                st.last_epoch,
+                mr.seeds.len(),
+                st.mean,
+                st.std,
+                st.p_value.map(|p| p.to_string()).unwrap_or_default(),
+                st.significant
+            );
+        }
+    }
+    s
+}

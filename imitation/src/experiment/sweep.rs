@@ -1,0 +1,310 @@
+//! Sweeps: tasks x methods x seeds x demo sets from a sweep file, planned as run directories
+//! `<out>/<task>/<label>-s<seed>` (each an ordinary [`RunConfig`]), run as a local pool of
+//! training processes, then compared per task with [`super::report::compare_runs`].
+//!
+//! Each run is trained by its own process (every process embeds its own Python interpreter for
+//! the simulators): the pool writes the run's `config.toml` first and starts
+//! `dexlfd train --resume --out DIR`, which starts a new run from its config or resumes one
+//! from its checkpoint. Finished runs are skipped. The same plan maps onto a cluster one run
+//! per job: [`train_command`] gives each run's self-contained `dexlfd train` arguments.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Mutex;
+
+use serde::Deserialize;
+
+use super::report::{compare_runs, Report};
+use super::train::create;
+use super::Progress;
+use crate::compare::Band;
+use crate::method::Builtin;
+use crate::run::{self, RunConfig};
+use crate::TrainError;
+
+/// The sweep file (TOML). Paths are relative to the file's directory.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SweepFile {
+    /// Where the runs go: `<out>/<task>/<label>-s<seed>`, comparisons in `<out>/<task>/compare`.
+    pub out: PathBuf,
+    pub tasks: Vec<String>,
+    pub methods: Vec<String>,
+    pub seeds: Vec<u64>,
+    pub epochs: usize,
+    /// A `dexlfd train --config` TOML for every run.
+    #[serde(default)]
+    pub train_config: Option<PathBuf>,
+    /// Task configurations (JSON text) by task name.
+    #[serde(default)]
+    pub task_config: BTreeMap<String, String>,
+    /// Demonstration datasets by name, used by the methods that need demos (each such method
+    /// runs once per demo set).
+    #[serde(default)]
+    pub demos: BTreeMap<String, PathBuf>,
+    #[serde(default = "default_baseline")]
+    pub baseline: String,
+    #[serde(default = "default_stage")]
+    pub stage_epochs: usize,
+}
+
+fn default_baseline() -> String {
+    "her".into()
+}
+
+fn default_stage() -> usize {
+    10
+}
+
+fn fail(msg: String) -> TrainError {
+    TrainError::Run(msg)
+}
+
+impl SweepFile {
+    /// Reads and checks a sweep file.
+    pub fn read(path: &Path) -> Result<Self, TrainError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| fail(format!("reading {}: {e}", path.display())))?;
+        let f: SweepFile = toml::from_str(&text)
+            .map_err(|e| fail(format!("{} is not a sweep file: {e}", path.display())))?;
+        if f.tasks.is_empty() || f.methods.is_empty() || f.seeds.is_empty() || f.epochs == 0 {
+            return Err(fail(format!(
+                "{}: tasks, methods and seeds must not be empty, epochs at least 1",
+                path.display()
+            )));
+        }
+        Ok(f)
+    }
+}
+
+/// One planned run.
+#[derive(Debug, Clone)]
+pub struct PlannedRun {
+    pub task: String,
+    pub label: String,
+    pub dir: PathBuf,
+    pub config: RunConfig,
+    /// The `--config` file the settings came from (for [`train_command`]).
+    pub train_config: Option<PathBuf>,
+}
+
+/// The runs of a sweep file; `base` is the directory relative paths start from.
+pub fn plan(f: &SweepFile, base: &Path) -> Result<Vec<PlannedRun>, TrainError> {
+    let rel = |p: &Path| {
+        if p.is_absolute() {
+            p.to_path_buf()
+        } else {
+            base.join(p)
+        }
+    };
+    let train_config = f.train_config.as_ref().map(|c| rel(c));
+    let settings = match &train_config {
+        Some(p) => run::parse_train_config(p)?,
+        None => Default::default(),
+    };
+    let mut runs = Vec::new();
+    for task in &f.tasks {
+        for m in &f.methods {
+            let method: Builtin = m.parse().map_err(fail)?;
+            let demo_sets: Vec<(Option<&String>, Option<&PathBuf>)> = if method.needs_demos() {
+                if f.demos.is_empty() {
+                    return Err(fail(format!("method {m} needs demonstrations: add a [demos] table (name = \"dataset dir\")")));
+                }
+                f.demos.iter().map(|(k, v)| (Some(k), Some(v))).collect()
+            } else {
+                vec![(None, None)]
+            };
+            for (name, path) in demo_sets {
+                let label = match name {
+                    Some(n) if f.demos.len() > 1 => format!("{}-{n}", method.name()),
+                    _ => method.name().to_string(),
+                };
+                for &seed in &f.seeds {
+                    let dir = rel(&f.out)
+                        .join(task.replace([':', '/'], "_"))
+                        .join(format!("{label}-s{seed}"));
+                    let mut train = settings.clone();
+                    train.method = method.name().into();
+                    train.seed = seed;
+                    train.epochs = f.epochs;
+                    runs.push(PlannedRun {
+                        task: task.clone(),
+                        label: label.clone(),
+                        dir,
+                        config: RunConfig {
+                            task: task.clone(),
+                            task_config: f.task_config.get(task).cloned().unwrap_or_default(),
+                            demos: path.map(|p| rel(p)),
+                            workers: 0,
+                            label: Some(label.clone()),
+                            train,
+                        },
+                        train_config: train_config.clone(),
+                    });
+                }
+            }
+        }
+    }
+    Ok(runs)
+}
+
+/// The `dexlfd train` arguments that run `r` on its own (a cluster's job per run).
+pub fn train_command(r: &PlannedRun) -> Vec<String> {
+    let c = &r.config;
+    let mut args: Vec<String> = vec![
+        "train".into(),
+        "--task".into(),
+        c.task.clone(),
+        "--method".into(),
+        c.train.method.clone(),
+        "--seed".into(),
+        c.train.seed.to_string(),
+        "--epochs".into(),
+        c.train.epochs.to_string(),
+        "--label".into(),
+        r.label.clone(),
+        "--out".into(),
+        r.dir.display().to_string(),
+    ];
+    if let Some(p) = &c.demos {
+        args.extend(["--demos".into(), p.display().to_string()]);
+    }
+    if let Some(p) = &r.train_config {
+        args.extend(["--config".into(), p.display().to_string()]);
+    }
+    if !c.task_config.is_empty() {
+        args.extend(["--task-config".into(), c.task_config.clone()]);
+    }
+    args
+}
+
+/// Epochs a run directory has finished (0 without one).
+pub fn finished_epochs(dir: &Path) -> usize {
+    run::read_metrics(dir).map(|m| m.len()).unwrap_or(0)
+}
+
+/// How a pool went.
+#[derive(Debug, Clone, Default)]
+pub struct PoolSummary {
+    pub planned: usize,
+    /// Already finished, not started again.
+    pub skipped: usize,
+    pub ran: usize,
+    /// `dir (why; see its train.log)` for each run that failed.
+    pub failures: Vec<String>,
+}
+
+/// Runs the unfinished runs of `runs`, `parallel` at a time. `trainer` is the command that
+/// trains a prepared run directory (the CLI gives `dexlfd train --resume --out`); its output
+/// goes to the run's `train.log`. A run that fails does not stop the others.
+pub fn run_pool(
+    runs: &[PlannedRun],
+    epochs: usize,
+    parallel: usize,
+    trainer: &(dyn Fn(&Path) -> Command + Sync),
+    progress: &mut dyn Progress,
+) -> Result<PoolSummary, TrainError> {
+    let todo: Vec<&PlannedRun> = runs
+        .iter()
+        .filter(|r| finished_epochs(&r.dir) < epochs)
+        .collect();
+    let mut summary = PoolSummary {
+        planned: runs.len(),
+        skipped: runs.len() - todo.len(),
+        ran: todo.len(),
+        failures: Vec::new(),
+    };
+    // Prepare every run directory first: a run that never trained gets the planned config.
+    for r in &todo {
+        if !super::train::has_started(&r.dir) {
+            create(&r.dir, r.config.clone())?;
+        }
+    }
+    progress.start(todo.len() as u64, 0, "runs");
+    let queue = Mutex::new(todo.into_iter());
+    let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let done: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..parallel.max(1) {
+            s.spawn(|| loop {
+                let Some(r) = queue.lock().unwrap_or_else(|e| e.into_inner()).next() else {
+                    break;
+                };
+                let log_path = r.dir.join("train.log");
+                let result = std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(&log_path)
+                    .and_then(|log| {
+                        trainer(&r.dir)
+                            .stdin(Stdio::null())
+                            .stdout(log.try_clone()?)
+                            .stderr(log)
+                            .status()
+                    });
+                let why = match result {
+                    Ok(st) if st.success() => None,
+                    Ok(st) => Some(format!("{st}")),
+                    Err(e) => Some(e.to_string()),
+                };
+                if let Some(why) = why {
+                    failures.lock().unwrap_or_else(|e| e.into_inner()).push(format!(
+                        "{} ({why}; see {})",
+                        r.dir.display(),
+                        log_path.display()
+                    ));
+                }
+                done.lock()
+                    .unwrap_or_else(|e| e.into_inner())
+                    .push(r.label.clone());
+            });
+        }
+        // Progress from this thread: one step per finished run.
+        let mut seen = 0;
+        loop {
+            let n = done.lock().unwrap_or_else(|e| e.into_inner()).len();
+            for _ in seen..n {
+                progress.inc();
+            }
+            seen = n;
+            if n == summary.ran {
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+    });
+    progress.finish();
+    summary.failures = failures.into_inner().unwrap_or_else(|e| e.into_inner());
+    Ok(summary)
+}
+
+/// Compares the finished runs of each task into `<out>/<task>/compare`; returns the tasks
+/// compared with their reports, and the tasks with no finished run.
+pub fn compare_tasks(
+    f: &SweepFile,
+    base: &Path,
+    runs: &[PlannedRun],
+) -> Result<(Vec<(String, PathBuf, Report)>, Vec<String>), TrainError> {
+    let mut tasks: Vec<&String> = runs.iter().map(|r| &r.task).collect();
+    tasks.dedup();
+    let (mut reports, mut empty) = (Vec::new(), Vec::new());
+    for task in tasks {
+        let done: Vec<PathBuf> = runs
+            .iter()
+            .filter(|r| &r.task == task && finished_epochs(&r.dir) > 0)
+            .map(|r| r.dir.clone())
+            .collect();
+        if done.is_empty() {
+            empty.push(task.clone());
+            continue;
+        }
+        let out = base
+            .join(&f.out)
+            .join(task.replace([':', '/'], "_"))
+            .join("compare");
+        let report = compare_runs(&done, &f.baseline, f.stage_epochs, Band::MeanStd, &out)?;
+        reports.push((task.clone(), out, report));
+    }
+    Ok((reports, empty))
+}

@@ -1,0 +1,118 @@
+//! `metrics.csv`: one typed row per epoch, written and read by column name with the `csv`
+//! crate. The trainer fills the schedule and evaluation columns; each method fills the columns
+//! of the quantities it computes (`Method::metrics`); a column a method does not compute stays
+//! 0. Files written before a column existed read with that column at 0.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::trainer::TrainError;
+
+/// One epoch's row of `metrics.csv`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct EpochMetrics {
+    /// Epochs finished (1-based).
+    pub epoch: usize,
+    /// Cycles finished.
+    pub cycle: usize,
+    pub env_steps: usize,
+    pub updates: usize,
+    /// Training time so far (collection, updates, evaluation), seconds.
+    pub wall_secs: f64,
+    /// Final-step success of the deterministic test episodes.
+    pub test_success: f64,
+    /// Final-step success of the epoch's exploring training episodes.
+    pub train_success: f64,
+    /// Means over the epoch's updates.
+    pub critic_loss: f64,
+    pub actor_loss: f64,
+    pub mean_q: f64,
+    /// DDPGfD: the behaviour-cloning loss and the fraction of demo rows passing the Q-filter.
+    pub bc_loss: f64,
+    pub q_filter_pass: f64,
+    /// Goal-GAIL, Goal-SGAIL: the discriminator's loss and its accuracy on expert rows
+    /// (D > 0) and on agent rows (D < 0), means over the epoch's discriminator batches.
+    pub disc_loss: f64,
+    pub disc_expert_acc: f64,
+    pub disc_agent_acc: f64,
+    /// Goal-GAIL, Goal-SGAIL: the GAIL reward weight and expert ratio in force (Goal-SGAIL may
+    /// anneal them).
+    pub gail_weight: f64,
+    pub expert_ratio: f64,
+    /// Episodes in the demo buffer (DDPGfD, Goal-GAIL) or in R_E (Goal-SGAIL).
+    pub expert_buffer_size: usize,
+    /// Goal-SGAIL's R_E decisions so far: added as new goals, added as better, rejected.
+    pub expert_added_far: usize,
+    pub expert_added_better: usize,
+    pub expert_rejected: usize,
+    pub expert_mean_return: f64,
+    /// Initial/target goal pairs the goal curriculum turned down this epoch.
+    pub curriculum_rejected: usize,
+}
+
+fn err(path: &Path, e: impl std::fmt::Display) -> TrainError {
+    TrainError::Run(format!("{}: {e}", path.display()))
+}
+
+/// Writes `path` anew with a header and exactly these rows.
+pub fn write(path: &Path, rows: &[EpochMetrics]) -> Result<(), TrainError> {
+    let mut w = csv::Writer::from_path(path).map_err(|e| err(path, e))?;
+    if rows.is_empty() {
+        // serde writes the header with the first record; an empty file still gets one.
+        w.write_record(header()).map_err(|e| err(path, e))?;
+    }
+    for r in rows {
+        w.serialize(r).map_err(|e| err(path, e))?;
+    }
+    w.flush().map_err(|e| err(path, e))
+}
+
+/// The column names, in order.
+pub fn header() -> Vec<String> {
+    // The header serde writes for a row is the struct's field order.
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let _ = w.serialize(EpochMetrics::default());
+    let bytes = w.into_inner().unwrap_or_default();
+    String::from_utf8_lossy(&bytes)
+        .lines()
+        .next()
+        .unwrap_or_default()
+        .split(',')
+        .map(str::to_string)
+        .collect()
+}
+
+/// Appends one row to `path` (written by [`write`], so its header is there).
+pub fn append(path: &Path, row: &EpochMetrics) -> Result<(), TrainError> {
+    let f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(path)
+        .map_err(|e| err(path, e))?;
+    let mut w = csv::WriterBuilder::new().has_headers(false).from_writer(f);
+    w.serialize(row).map_err(|e| err(path, e))?;
+    w.flush().map_err(|e| err(path, e))
+}
+
+/// Reads `path` back by column name. A file that does not parse is an error naming the file
+/// and the line, never an empty history.
+pub fn read(path: &Path) -> Result<Vec<EpochMetrics>, TrainError> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| err(path, e))?;
+    let headers = r.headers().map_err(|e| err(path, e))?.clone();
+    if headers.iter().all(|h| h != "epoch" && h != "test_success") {
+        return Err(err(
+            path,
+            "line 1: not a metrics file (no epoch or test_success column)",
+        ));
+    }
+    let mut out = Vec::new();
+    for row in r.deserialize() {
+        let row: EpochMetrics = row.map_err(|e| match e.position() {
+            Some(p) => err(path, format!("line {}: {e}", p.line())),
+            None => err(path, e),
+        })?;
+        out.push(row);
+    }
+    Ok(out)
+}

@@ -1,0 +1,230 @@
+//! The training parts are open: a method, a goal sampler and a goal curriculum defined here,
+//! outside the crate, train through `TrainState::with_parts` and resume from checkpoints.
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
+
+use dexlfd_imitation::curriculum::GoalCurriculum;
+use dexlfd_imitation::ddpg_her::{actor_rl_loss, bellman_target, critic_step, UpdateStats};
+use dexlfd_imitation::nets::scalar;
+use dexlfd_imitation::replay::{Batch, ReplayBuffer};
+use dexlfd_imitation::run::{load_checkpoint_with, save_checkpoint};
+use dexlfd_imitation::sampler::GoalSampler;
+use dexlfd_imitation::*;
+use dexlfd_sim::make;
+use rand::{Rng, RngCore};
+
+/// DDPG + HER with delayed policy updates (TD3's idea): the critic steps every update, the
+/// actor every `delay`-th one. Written only against the crate's public parts.
+struct DelayedActor {
+    delay: usize,
+    n: usize,
+    actor_steps: Arc<AtomicUsize>,
+}
+
+impl Method for DelayedActor {
+    fn name(&self) -> &str {
+        "delayed-actor"
+    }
+
+    fn update(&mut self, ctx: &mut Ctx) -> UpdateStats {
+        let batch = ctx.sample_replay(ctx.agent.params.batch_size);
+        let y = bellman_target(ctx.agent, &batch, ctx.agent.column(&batch.rewards));
+        let c = critic_step(ctx.agent, &batch, y);
+        self.n += 1;
+        let mut stats = UpdateStats {
+            critic_loss: c.loss,
+            mean_q: c.mean_q,
+            ..Default::default()
+        };
+        if self.n % self.delay == 0 {
+            let critic = ctx.agent.frozen_critic();
+            let (loss, _, _) = actor_rl_loss(ctx.agent, &critic, c.inputs);
+            stats.actor_loss = scalar(&loss);
+            ctx.agent.step_actor(loss);
+            self.actor_steps.fetch_add(1, Ordering::Relaxed);
+        }
+        stats
+    }
+}
+
+fn config(epochs: usize) -> TrainConfig {
+    let mut c = TrainConfig {
+        seed: 1,
+        epochs,
+        cycles: 10,
+        episodes_per_cycle: 4,
+        batches_per_cycle: 40,
+        test_episodes: 20,
+        ..Default::default()
+    };
+    c.set_networks(&[64, 64], 128);
+    c
+}
+
+fn envs(task: &str) -> Envs {
+    Envs::Local(
+        (0..2)
+            .map(|_| make(task, &serde_json::Value::Null).unwrap())
+            .collect(),
+    )
+}
+
+#[test]
+fn a_method_defined_outside_the_crate_learns_point_reach() {
+    let mut e = envs("point-reach");
+    let steps = Arc::new(AtomicUsize::new(0));
+    let cfg = config(20);
+    let method = DelayedActor {
+        delay: 2,
+        n: 0,
+        actor_steps: steps.clone(),
+    };
+    let parts = Parts::with_method(Box::new(method), &cfg);
+    let mut s = TrainState::with_parts(cfg, e.spec(), parts, vec![]).unwrap();
+    assert_eq!(s.config.method, "delayed-actor");
+    let mut best = 0.0f64;
+    for _ in 0..20 {
+        let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+        eprintln!("epoch {} test {:.2}", m.epoch, m.test_success);
+        best = best.max(m.test_success);
+        if best >= 0.9 {
+            break;
+        }
+    }
+    assert!(best >= 0.9, "test success only reached {best}");
+    assert_eq!(steps.load(Ordering::Relaxed), s.updates / 2);
+}
+
+/// HER with the `final` strategy: relabel with the episode's last achieved goal.
+struct FinalGoal {
+    p: f64,
+    calls: Arc<AtomicUsize>,
+}
+
+impl GoalSampler for FinalGoal {
+    fn name(&self) -> &str {
+        "her-final"
+    }
+
+    fn sample(
+        &self,
+        buffer: &ReplayBuffer,
+        n: usize,
+        compute_reward: &dyn Fn(&[f64], &[f64]) -> f64,
+        rng: &mut dyn RngCore,
+    ) -> Batch {
+        self.calls.fetch_add(1, Ordering::Relaxed);
+        let eps = buffer.episodes();
+        let Some(first) = eps.front() else {
+            return Batch::default();
+        };
+        let mut b = Batch {
+            n,
+            obs_dim: first.obs_dim,
+            goal_dim: first.goal_dim,
+            action_dim: first.action_dim,
+            ..Default::default()
+        };
+        for _ in 0..n {
+            let ei = rng.random_range(0..eps.len());
+            let e = &eps[ei];
+            let t = rng.random_range(0..e.len());
+            let (goal, src) = if rng.random::<f64>() < self.p {
+                (e.achieved_at(e.len()), Some(e.len()))
+            } else {
+                (e.goal_at(t), None)
+            };
+            b.obs.extend_from_slice(e.obs_at(t));
+            b.next_obs.extend_from_slice(e.obs_at(t + 1));
+            b.goals.extend_from_slice(goal);
+            b.actions.extend_from_slice(e.action_at(t));
+            b.next_achieved.extend_from_slice(e.achieved_at(t + 1));
+            b.rewards.push(compute_reward(e.achieved_at(t + 1), goal));
+            b.sources.push((ei, t, src));
+        }
+        b
+    }
+}
+
+/// Only goals within `max` of where the point starts; counts its decisions (checkpointed).
+struct NearGoals {
+    max: f64,
+    seen: usize,
+}
+
+impl GoalCurriculum for NearGoals {
+    fn name(&self) -> &str {
+        "near-goals"
+    }
+
+    fn accept(&mut self, initial: &[f64], desired: &[f64], _: &mut dyn RngCore) -> bool {
+        self.seen += 1;
+        let d: f64 = initial
+            .iter()
+            .zip(desired)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
+        d < self.max
+    }
+
+    fn state(&self) -> serde_json::Value {
+        serde_json::json!({ "seen": self.seen })
+    }
+
+    fn load_state(&mut self, s: &serde_json::Value) -> Result<(), String> {
+        self.seen = s["seen"].as_u64().ok_or("no 'seen'")? as usize;
+        Ok(())
+    }
+}
+
+fn custom_parts(cfg: &TrainConfig, calls: &Arc<AtomicUsize>) -> Parts {
+    Parts {
+        method: Builtin::Her.build(cfg, &envs("point-reach").spec()),
+        sampler: Box::new(FinalGoal {
+            p: 0.8,
+            calls: calls.clone(),
+        }),
+        curriculum: Box::new(NearGoals { max: 0.4, seen: 0 }),
+    }
+}
+
+#[test]
+fn a_sampler_and_a_curriculum_of_our_own_shape_training_and_resume() {
+    let calls = Arc::new(AtomicUsize::new(0));
+    let cfg = config(2);
+    let mut e = envs("point-reach");
+    let mut s =
+        TrainState::with_parts(cfg.clone(), e.spec(), custom_parts(&cfg, &calls), vec![]).unwrap();
+    let m1 = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    // Goals are uniform in [-0.8, 0.8]^2 around a start at the origin: many are farther than
+    // 0.4, and every stored episode must have been accepted.
+    assert!(m1.curriculum_rejected > 0, "{m1:?}");
+    for ep in s.replay.episodes() {
+        let (start, goal) = ep.goal_pair();
+        let d = ((start[0] - goal[0]).powi(2) + (start[1] - goal[1]).powi(2)).sqrt();
+        assert!(d < 0.4, "an episode with a goal {d:.2} away got through");
+    }
+    // Each update and each cycle's normaliser pass went through our sampler.
+    assert!(calls.load(Ordering::Relaxed) >= s.updates + cfg.cycles);
+
+    // Resume with the same parts equals going on.
+    let dir = tempfile::tempdir().unwrap();
+    save_checkpoint(dir.path(), &s).unwrap();
+    let m2 = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    let mut r = load_checkpoint_with(dir.path(), |c, _| Ok(custom_parts(c, &calls))).unwrap();
+    assert_eq!(r.curriculum.state(), serde_json::json!({ "seen": s_seen_after_epoch_1(&m1, &cfg) }));
+    let r2 = r.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    let strip = |m: &EpochMetrics| EpochMetrics {
+        wall_secs: 0.0,
+        ..m.clone()
+    };
+    assert_eq!(strip(&m2), strip(&r2));
+}
+
+/// The curriculum's decisions after epoch 1: one per accepted training episode plus one per
+/// rejection.
+fn s_seen_after_epoch_1(m: &EpochMetrics, cfg: &TrainConfig) -> usize {
+    cfg.cycles * cfg.episodes_per_cycle + m.curriculum_rejected
+}
