@@ -77,6 +77,9 @@ echo
 echo "== 8. the comparison: curves over seeds and stage-improvement t-tests against HER"
 "$BIN" compare "$OUT/runs" --baseline her --stage-epochs 5 --out "$OUT/compare"
 "$BIN" view "$OUT/runs/push-ddpgfd-s0" --save "$OUT/run.rrd"
+# The trained DDPGfD policy acting on its test episodes, as a dataset rerun opens.
+"$BIN" eval "$OUT/runs/push-ddpgfd-s0" --episodes 10 --out "$OUT/eval-ddpgfd"
+"$BIN" view "$OUT/eval-ddpgfd" --save "$OUT/eval-ddpgfd.rrd"
 echo
 echo "outputs in $OUT:"
 echo "  compare/curves.png, compare/stages.md   the comparison (plot and stage t-test table)"
@@ -84,4 +87,5 @@ echo "  demos_compare.png                       optimal vs sub-optimal demos (Fi
 echo "  runs/                                   one directory per training run"
 echo "  hand-demos/, hand-demos.rrd, hand-demos.png   demos recorded from the hand video, in rerun"
 echo "  run.rrd                                 a run's learning curves in rerun"
+echo "  eval-ddpgfd/, eval-ddpgfd.rrd           the DDPGfD policy's test episodes, in rerun"
 echo "open a recording with: .venv/bin/rerun $OUT/hand-demos.rrd (or: $BIN view $OUT/hand-demos)"

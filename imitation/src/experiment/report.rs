@@ -231,7 +231,7 @@ pub fn compare_runs(
     let report = Report {
         baseline: baseline.to_string(),
         task: task.clone(),
-        stage_epochs: stage_epochs,
+        stage_epochs,
         methods,
         warnings,
     };

@@ -279,13 +279,16 @@ pub fn run_pool(
     Ok(summary)
 }
 
+/// One task's comparison: the task, the directory it was written to, the report.
+pub type TaskReport = (String, PathBuf, Report);
+
 /// Compares the finished runs of each task into `<out>/<task>/compare`; returns the tasks
 /// compared with their reports, and the tasks with no finished run.
 pub fn compare_tasks(
     f: &SweepFile,
     base: &Path,
     runs: &[PlannedRun],
-) -> Result<(Vec<(String, PathBuf, Report)>, Vec<String>), TrainError> {
+) -> Result<(Vec<TaskReport>, Vec<String>), TrainError> {
     let mut tasks: Vec<&String> = runs.iter().map(|r| &r.task).collect();
     tasks.dedup();
     let (mut reports, mut empty) = (Vec::new(), Vec::new());
