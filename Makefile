@@ -22,16 +22,20 @@ export CARGO_TERM_COLOR ?= never
 
 setup: $(STAMP) vulkan fonts
 
+# $(call apt_install,PACKAGE,WHY): installs a Debian package (with sudo unless root), updating
+# the package lists once if the first try fails.
+apt_install = SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q $(1) >/dev/null || \
+	  { $$SUDO apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q $(1) >/dev/null; } || \
+	  { echo "error: could not install $(1) ($(2))"; exit 1; }
+
 # The headless rerun viewer (screenshots in `make test`, `dexlfd view --screenshot`) renders
 # with Mesa's software Vulkan driver (lavapipe) when there is no GPU.
 LVP_ICD := $(wildcard /usr/share/vulkan/icd.d/lvp_icd*.json)
 vulkan:
 ifeq ($(LVP_ICD),)
 	@echo "installing Mesa's software Vulkan driver (mesa-vulkan-drivers) for the headless rerun viewer"
-	@SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
-	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q mesa-vulkan-drivers >/dev/null || \
-	  { $$SUDO apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q mesa-vulkan-drivers >/dev/null; } || \
-	  { echo "error: could not install mesa-vulkan-drivers (needed for headless rerun screenshots)"; exit 1; }
+	@$(call apt_install,mesa-vulkan-drivers,needed for headless rerun screenshots)
 else
 	@true
 endif
@@ -41,10 +45,7 @@ FONT := $(wildcard /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf)
 fonts:
 ifeq ($(FONT),)
 	@echo "installing DejaVu Sans (fonts-dejavu-core) for the figures"
-	@SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
-	  DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q fonts-dejavu-core >/dev/null || \
-	  { $$SUDO apt-get update -q >/dev/null && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q fonts-dejavu-core >/dev/null; } || \
-	  { echo "error: could not install fonts-dejavu-core (or set DEXLFD_FONT to a .ttf file)"; exit 1; }
+	@$(call apt_install,fonts-dejavu-core,or set DEXLFD_FONT to a .ttf file)
 else
 	@true
 endif

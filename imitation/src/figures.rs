@@ -223,6 +223,32 @@ fn e2s(e: impl std::fmt::Display) -> String {
     e.to_string()
 }
 
+/// Ticks, tick labels, axis titles and light grid lines of a chart (`x_desc` `None`: no x
+/// ticks, as under bars).
+fn draw_mesh<'a, DB: DrawingBackend + 'a>(
+    c: &mut Chart<'a, DB>,
+    x_desc: Option<&str>,
+    y_desc: &str,
+    labels: usize,
+    size: u32,
+) -> Result<(), String> {
+    let mut mesh = c.configure_mesh();
+    match x_desc {
+        Some(x) => mesh.x_desc(x).x_labels(labels),
+        None => mesh.disable_x_mesh().x_labels(0),
+    };
+    mesh.y_desc(y_desc)
+        .y_labels(labels)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .label_style((FAMILY, size))
+        .axis_desc_style((FAMILY, size + 2))
+        .bold_line_style(BLACK.mix(0.10))
+        .light_line_style(BLACK.mix(0.04))
+        .draw()
+        .map_err(e2s)
+}
+
 /// The chart frame shared by the line and band figures.
 fn chart<'a, DB: DrawingBackend + 'a>(
     root: &'a DrawingArea<DB, Shift>,
@@ -237,19 +263,7 @@ fn chart<'a, DB: DrawingBackend + 'a>(
         .y_label_area_size(62)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)
         .map_err(e2s)?;
-    c.configure_mesh()
-        .x_desc(&axes.x_label)
-        .y_desc(&axes.y_label)
-        .x_labels(8)
-        .y_labels(8)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .label_style((FAMILY, 14))
-        .axis_desc_style((FAMILY, 16))
-        .bold_line_style(BLACK.mix(0.10))
-        .light_line_style(BLACK.mix(0.04))
-        .draw()
-        .map_err(e2s)?;
+    draw_mesh(&mut c, Some(&axes.x_label), &axes.y_label, 8, 14)?;
     Ok(c)
 }
 
@@ -347,19 +361,7 @@ impl Figure for Histograms<'_> {
                 .y_label_area_size(56)
                 .build_cartesian_2d(lo..hi, 0.0..top)
                 .map_err(e2s)?;
-            c.configure_mesh()
-                .x_desc(&p.x_label)
-                .y_desc("episodes")
-                .x_labels(6)
-                .y_labels(6)
-                .x_label_formatter(&|v| tick(*v))
-                .y_label_formatter(&|v| tick(*v))
-                .label_style((FAMILY, 13))
-                .axis_desc_style((FAMILY, 15))
-                .bold_line_style(BLACK.mix(0.10))
-                .light_line_style(BLACK.mix(0.04))
-                .draw()
-                .map_err(e2s)?;
+            draw_mesh(&mut c, Some(&p.x_label), "episodes", 6, 13)?;
             c.draw_series(p.counts.iter().enumerate().filter(|(_, &n)| n > 0).map(|(k, &n)| {
                 Rectangle::new(
                     [(p.edges[k], 0.0), (p.edges[k + 1], n as f64)],
@@ -447,17 +449,7 @@ impl Figure for DemoSets<'_> {
             .y_label_area_size(62)
             .build_cartesian_2d(0.0..n as f64, low..high.max(0.0) + 1e-9)
             .map_err(e2s)?;
-        c.configure_mesh()
-            .disable_x_mesh()
-            .x_labels(0)
-            .y_desc("return (mean ± std)")
-            .y_label_formatter(&|v| tick(*v))
-            .label_style((FAMILY, 13))
-            .axis_desc_style((FAMILY, 15))
-            .bold_line_style(BLACK.mix(0.10))
-            .light_line_style(BLACK.mix(0.04))
-            .draw()
-            .map_err(e2s)?;
+        draw_mesh(&mut c, None, "return (mean ± std)", 8, 13)?;
         for (i, (name, m, s)) in self.returns.iter().enumerate() {
             let (m, s) = (*m, *s);
             let col = colour(i);

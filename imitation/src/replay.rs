@@ -186,6 +186,27 @@ pub struct Batch {
 }
 
 impl Batch {
+    /// Appends transition `t` of episode `e` (index `ei` in its buffer) with `goal` as its goal
+    /// (`source`: the step of `e` whose achieved goal it is, if relabelled) and the reward
+    /// `compute_reward(achieved at t + 1, goal)`. Samplers build their batches with this.
+    pub fn push_transition(
+        &mut self,
+        e: &EpisodeData,
+        ei: usize,
+        t: usize,
+        goal: &[f64],
+        source: Option<usize>,
+        compute_reward: &dyn Fn(&[f64], &[f64]) -> f64,
+    ) {
+        self.obs.extend_from_slice(e.obs_at(t));
+        self.next_obs.extend_from_slice(e.obs_at(t + 1));
+        self.goals.extend_from_slice(goal);
+        self.actions.extend_from_slice(e.action_at(t));
+        self.next_achieved.extend_from_slice(e.achieved_at(t + 1));
+        self.rewards.push(compute_reward(e.achieved_at(t + 1), goal));
+        self.sources.push((ei, t, source));
+    }
+
     /// Rows of `other` appended after these.
     pub fn extend(&mut self, other: Batch) {
         self.n += other.n;
@@ -247,13 +268,7 @@ impl HerSampler {
             } else {
                 (e.goal_at(t), None)
             };
-            b.obs.extend_from_slice(e.obs_at(t));
-            b.next_obs.extend_from_slice(e.obs_at(t + 1));
-            b.goals.extend_from_slice(goal);
-            b.actions.extend_from_slice(e.action_at(t));
-            b.next_achieved.extend_from_slice(e.achieved_at(t + 1));
-            b.rewards.push(compute_reward(e.achieved_at(t + 1), goal));
-            b.sources.push((ei, t, source));
+            b.push_transition(e, ei, t, goal, source, compute_reward);
         }
         b
     }

@@ -135,13 +135,7 @@ impl GoalSampler for FinalGoal {
             } else {
                 (e.goal_at(t), None)
             };
-            b.obs.extend_from_slice(e.obs_at(t));
-            b.next_obs.extend_from_slice(e.obs_at(t + 1));
-            b.goals.extend_from_slice(goal);
-            b.actions.extend_from_slice(e.action_at(t));
-            b.next_achieved.extend_from_slice(e.achieved_at(t + 1));
-            b.rewards.push(compute_reward(e.achieved_at(t + 1), goal));
-            b.sources.push((ei, t, src));
+            b.push_transition(e, ei, t, goal, src, compute_reward);
         }
         b
     }
