@@ -176,7 +176,12 @@ fn compare_gives_the_known_stage_statistics() {
     ] {
         assert!(root.join("cmp").join(f).is_file(), "no {f}");
     }
-    for f in ["curves.png", "curves.svg", "curves_env_steps.png", "curves_wall.png"] {
+    for f in [
+        "curves.png",
+        "curves.svg",
+        "curves_env_steps.png",
+        "curves_wall.png",
+    ] {
         common::assert_figure(&root.join("cmp").join(f), 800, 500);
     }
     let md = std::fs::read_to_string(root.join("cmp/stages.md")).unwrap();

@@ -124,7 +124,10 @@ fn bench_env_runs_through_workers() {
 fn bench_refuses_to_measure_a_debug_build() {
     // The tests run the debug (test-profile) binary: without --debug-build it must refuse.
     let tmp = tempfile::tempdir().unwrap();
-    let o = dexlfd(&["bench", "env", "--task", "point-push", "--steps", "10"], tmp.path());
+    let o = dexlfd(
+        &["bench", "env", "--task", "point-push", "--steps", "10"],
+        tmp.path(),
+    );
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("release builds only"), "{err}");

@@ -85,7 +85,13 @@ fn expert_train_resume_rollout() {
     );
     ok(sh(&format!("{train} --epochs 1")));
     let run = dir.join("run");
-    for f in ["config.toml", "metrics.csv", "curve.png", "curve.svg", "policy.json"] {
+    for f in [
+        "config.toml",
+        "metrics.csv",
+        "curve.png",
+        "curve.svg",
+        "policy.json",
+    ] {
         assert!(run.join(f).is_file(), "the run has no {f}");
     }
     common::assert_figure(&run.join("curve.png"), 800, 500);
@@ -109,7 +115,10 @@ fn expert_train_resume_rollout() {
     ok(sh("dataset validate ev"));
     ok(sh("view ev --save ev.rrd"));
     assert!(dir.join("ev.rrd").metadata().unwrap().len() > 1000);
-    fails_with(sh("eval run --episodes 5 --out ev"), "already holds a dataset");
+    fails_with(
+        sh("eval run --episodes 5 --out ev"),
+        "already holds a dataset",
+    );
 
     // Demonstrations must be given, and must fit the task; unknown methods are named.
     fails_with(

@@ -18,12 +18,7 @@ pub trait GoalCurriculum: Send {
     fn name(&self) -> &str;
 
     /// Whether an episode may start from `initial_achieved` with `desired` as its goal.
-    fn accept(
-        &mut self,
-        initial_achieved: &[f64],
-        desired: &[f64],
-        rng: &mut dyn RngCore,
-    ) -> bool;
+    fn accept(&mut self, initial_achieved: &[f64], desired: &[f64], rng: &mut dyn RngCore) -> bool;
 
     /// Sees every collected training episode (e.g. to track where the agent succeeds).
     fn on_episode(&mut self, _episode: &EpisodeData) {}

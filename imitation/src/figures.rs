@@ -287,17 +287,16 @@ impl Figure for Lines<'_> {
         let mut c = chart(root, axes, ext)?;
         for (i, l) in lines.iter().enumerate() {
             let col = colour(i);
-            c.draw_series(LineSeries::new(l.points.iter().copied(), col.stroke_width(2)))
-                .map_err(e2s)?
-                .label(&l.name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(2)));
+            c.draw_series(LineSeries::new(
+                l.points.iter().copied(),
+                col.stroke_width(2),
+            ))
+            .map_err(e2s)?
+            .label(&l.name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(2)));
             if l.points.len() <= 60 {
-                c.draw_series(
-                    l.points
-                        .iter()
-                        .map(|&p| Circle::new(p, 3, col.filled())),
-                )
-                .map_err(e2s)?;
+                c.draw_series(l.points.iter().map(|&p| Circle::new(p, 3, col.filled())))
+                    .map_err(e2s)?;
             }
         }
         legend(&mut c)
@@ -325,8 +324,11 @@ impl Figure for Bands<'_> {
                 .chain(b.points.iter().rev().map(|p| (p.0, p.2)))
                 .collect();
             if outline.len() >= 3 {
-                c.draw_series(std::iter::once(Polygon::new(outline, col.mix(0.18).filled())))
-                    .map_err(e2s)?;
+                c.draw_series(std::iter::once(Polygon::new(
+                    outline,
+                    col.mix(0.18).filled(),
+                )))
+                .map_err(e2s)?;
             }
             c.draw_series(LineSeries::new(
                 b.points.iter().map(|p| (p.0, p.1)),
@@ -362,19 +364,31 @@ impl Figure for Histograms<'_> {
                 .build_cartesian_2d(lo..hi, 0.0..top)
                 .map_err(e2s)?;
             draw_mesh(&mut c, Some(&p.x_label), "episodes", 6, 13)?;
-            c.draw_series(p.counts.iter().enumerate().filter(|(_, &n)| n > 0).map(|(k, &n)| {
-                Rectangle::new(
-                    [(p.edges[k], 0.0), (p.edges[k + 1], n as f64)],
-                    col.mix(0.85).filled(),
-                )
-            }))
+            c.draw_series(
+                p.counts
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &n)| n > 0)
+                    .map(|(k, &n)| {
+                        Rectangle::new(
+                            [(p.edges[k], 0.0), (p.edges[k + 1], n as f64)],
+                            col.mix(0.85).filled(),
+                        )
+                    }),
+            )
             .map_err(e2s)?;
-            c.draw_series(p.counts.iter().enumerate().filter(|(_, &n)| n > 0).map(|(k, &n)| {
-                Rectangle::new(
-                    [(p.edges[k], 0.0), (p.edges[k + 1], n as f64)],
-                    WHITE.stroke_width(1),
-                )
-            }))
+            c.draw_series(
+                p.counts
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &n)| n > 0)
+                    .map(|(k, &n)| {
+                        Rectangle::new(
+                            [(p.edges[k], 0.0), (p.edges[k + 1], n as f64)],
+                            WHITE.stroke_width(1),
+                        )
+                    }),
+            )
             .map_err(e2s)?;
         }
         Ok(())
@@ -419,7 +433,9 @@ impl Figure for DemoSets<'_> {
             c.draw_series(LineSeries::new(steps, col.stroke_width(2)))
                 .map_err(e2s)?
                 .label(name)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(2))
+                });
         }
         c.configure_series_labels()
             .position(SeriesLabelPosition::UpperRight)
@@ -460,7 +476,9 @@ impl Figure for DemoSets<'_> {
             )))
             .map_err(e2s)?
             .label(format!("{name}: {}", tick(m)))
-            .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], col.mix(0.85).filled()));
+            .legend(move |(x, y)| {
+                Rectangle::new([(x, y - 5), (x + 14, y + 5)], col.mix(0.85).filled())
+            });
             c.draw_series(std::iter::once(PathElement::new(
                 vec![(x + 0.5, m - s), (x + 0.5, m + s)],
                 BLACK.stroke_width(2),

@@ -16,7 +16,6 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use dexlfd_sim::{EnvSpec, GoalDistance};
 use crate::ddpg_her::UpdateStats;
 use crate::goal_gail::{self, GoalGail};
 use crate::method::{Ctx, Method};
@@ -24,6 +23,7 @@ use crate::metrics::EpochMetrics;
 use crate::replay::{EpisodeData, ReplayBuffer};
 use crate::run::{read_json, write_json};
 use crate::trainer::TrainError;
+use dexlfd_sim::{EnvSpec, GoalDistance};
 
 /// Goal-SGAIL settings (`[goal_sgail]`: R_E's rules; the GAIL settings are `[goal_gail]`'s).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -59,12 +59,7 @@ pub struct GoalSgail {
 }
 
 impl GoalSgail {
-    pub fn new(
-        cfg: Config,
-        gail: goal_gail::Config,
-        spec: &EnvSpec,
-        seed: u64,
-    ) -> Self {
+    pub fn new(cfg: Config, gail: goal_gail::Config, spec: &EnvSpec, seed: u64) -> Self {
         GoalSgail {
             cfg,
             gail: GoalGail::new(gail, spec, seed),
@@ -121,7 +116,11 @@ impl Method for GoalSgail {
 
     /// The optional annealing of the GAIL weight and the expert ratio.
     fn end_epoch(&mut self, epochs_done: usize) {
-        if self.cfg.anneal_after_epoch.is_some_and(|e| epochs_done >= e) {
+        if self
+            .cfg
+            .anneal_after_epoch
+            .is_some_and(|e| epochs_done >= e)
+        {
             self.gail.cfg.gail_weight *= self.cfg.anneal_factor;
             self.gail.cfg.expert_ratio *= self.cfg.anneal_factor;
         }

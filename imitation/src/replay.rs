@@ -203,7 +203,8 @@ impl Batch {
         self.goals.extend_from_slice(goal);
         self.actions.extend_from_slice(e.action_at(t));
         self.next_achieved.extend_from_slice(e.achieved_at(t + 1));
-        self.rewards.push(compute_reward(e.achieved_at(t + 1), goal));
+        self.rewards
+            .push(compute_reward(e.achieved_at(t + 1), goal));
         self.sources.push((ei, t, source));
     }
 

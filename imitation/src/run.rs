@@ -23,9 +23,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, AgentState};
+use crate::metrics::{self, EpochMetrics};
 use crate::nets::{device, LayerParams, Mlp};
 use crate::normalizer::Normalizer;
-use crate::metrics::{self, EpochMetrics};
 use crate::replay::{read_episodes, write_episodes, ReplayBuffer};
 use crate::trainer::{Parts, TrainConfig, TrainError, TrainState};
 use dexlfd_sim::EnvSpec;

@@ -208,7 +208,10 @@ fn a_sampler_and_a_curriculum_of_our_own_shape_training_and_resume() {
     save_checkpoint(dir.path(), &s).unwrap();
     let m2 = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
     let mut r = load_checkpoint_with(dir.path(), |c, _| Ok(custom_parts(c, &calls))).unwrap();
-    assert_eq!(r.curriculum.state(), serde_json::json!({ "seen": s_seen_after_epoch_1(&m1, &cfg) }));
+    assert_eq!(
+        r.curriculum.state(),
+        serde_json::json!({ "seen": s_seen_after_epoch_1(&m1, &cfg) })
+    );
     let r2 = r.run_epoch(&mut e, &mut |_, _| {}).unwrap();
     let strip = |m: &EpochMetrics| EpochMetrics {
         wall_secs: 0.0,

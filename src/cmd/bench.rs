@@ -273,56 +273,6 @@ fn bench_env(task: &str, steps: usize) -> anyhow::Result<EnvBench> {
     })
 }
 
-#[derive(Debug, Serialize)]
-struct TrainBench {
-    task: String,
-    hidden: Vec<usize>,
-    batch_size: usize,
-    replay_k: usize,
-    updates: usize,
-    updates_per_sec: f64,
-    env_steps: usize,
-    end_to_end_steps_per_sec: f64,
-    /// The backend's 256 x 256 x 256 f32 matrix product alone.
-    matmul_256_gflops: f64,
-}
-
-/// DDPG + HER as the SB3 comparison runs it: one environment, networks 3 x 256, batch 256,
-/// k = 4, 2 episodes then 40 updates per cycle; one thread.
-fn bench_train(task: &str, cycles: usize, updates: usize) -> anyhow::Result<TrainBench> {
-    use dexlfd_imitation::{Envs, TrainConfig, TrainState};
-    let mut envs = Envs::Local(vec![dexlfd_sim::make(task, &serde_json::Value::Null)?]);
-    let mut config = TrainConfig {
-        epochs: 1,
-        cycles: cycles.max(1),
-        episodes_per_cycle: 2,
-        batches_per_cycle: 40,
-        test_episodes: 1,
-        ..Default::default()
-    };
-    config.ddpg.hidden = vec![256, 256, 256];
-    config.ddpg.batch_size = 256;
-    config.ddpg.replay_k = 4;
-    let mut state = TrainState::new(config.clone(), envs.spec(), Vec::new())?;
-    // End to end: collection, normaliser updates, HER sampling, updates, target updates (and
-    // one test episode, counted in the time but not in the steps).
-    let m = state.run_epoch(&mut envs, &mut |_, _| {})?;
-    let t = Instant::now();
-    state.train_batches(updates);
-    let secs = t.elapsed().as_secs_f64();
-    Ok(TrainBench {
-        task: task.into(),
-        hidden: config.ddpg.hidden.clone(),
-        batch_size: 256,
-        replay_k: 4,
-        updates,
-        updates_per_sec: updates as f64 / secs,
-        env_steps: m.env_steps,
-        end_to_end_steps_per_sec: m.env_steps as f64 / m.wall_secs,
-        matmul_256_gflops: dexlfd_imitation::nets::matmul_gflops(256),
-    })
-}
-
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     if cfg!(debug_assertions) && !args.debug_build {
         anyhow::bail!(
@@ -360,7 +310,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             updates,
             json,
         } => {
-            let b = bench_train(&task, cycles, updates)?;
+            let b = dexlfd_imitation::experiment::speed::train_speed(&task, cycles, updates)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {

@@ -228,7 +228,12 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
 }
 
 /// An RGB image (8 bits per channel, row-major) as a PNG file.
-fn save_rgb_png(path: &std::path::Path, width: usize, height: usize, rgb: &[u8]) -> anyhow::Result<()> {
+fn save_rgb_png(
+    path: &std::path::Path,
+    width: usize,
+    height: usize,
+    rgb: &[u8],
+) -> anyhow::Result<()> {
     use anyhow::Context as _;
     let f = std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
     let mut e = png::Encoder::new(std::io::BufWriter::new(f), width as u32, height as u32);

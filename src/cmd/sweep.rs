@@ -14,7 +14,9 @@ use std::process::Command;
 use anyhow::{bail, Context as _};
 use clap::Args;
 use dexlfd_imitation::experiment::report::markdown;
-use dexlfd_imitation::experiment::sweep::{compare_tasks, plan, run_pool, train_command, SweepFile};
+use dexlfd_imitation::experiment::sweep::{
+    compare_tasks, plan, run_pool, train_command, SweepFile,
+};
 
 use super::Bar;
 
@@ -75,7 +77,8 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         let epochs = f.epochs.to_string();
         let trainer = |dir: &Path| {
             let mut c = Command::new(&exe);
-            c.args(["train", "--resume", "--epochs", &epochs, "--out"]).arg(dir);
+            c.args(["train", "--resume", "--epochs", &epochs, "--out"])
+                .arg(dir);
             c
         };
         let s = run_pool(&runs, f.epochs, parallel, &trainer, &mut Bar::new())?;
@@ -96,7 +99,10 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
             eprintln!("warning: {w}");
         }
         print!("{}", markdown(&report));
-        println!("\n{}: curves.png/.svg, stages.md, stages.csv, comparison.json", out.display());
+        println!(
+            "\n{}: curves.png/.svg, stages.md, stages.csv, comparison.json",
+            out.display()
+        );
     }
     Ok(())
 }

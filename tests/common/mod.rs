@@ -77,11 +77,16 @@ pub fn assert_figure(path: &Path, width: u32, height: u32) {
     if is_svg {
         let text = std::fs::read_to_string(path).unwrap();
         assert!(
-            text.contains(&format!("width=\"{width}\"")) && text.contains(&format!("height=\"{height}\"")),
+            text.contains(&format!("width=\"{width}\""))
+                && text.contains(&format!("height=\"{height}\"")),
             "{}: not {width}x{height}",
             path.display()
         );
-        assert!(text.matches("<text").count() >= 5, "{}: no labels", path.display());
+        assert!(
+            text.matches("<text").count() >= 5,
+            "{}: no labels",
+            path.display()
+        );
         assert!(text.contains("<polyline") || text.contains("<path") || text.contains("<rect"));
         return;
     }
@@ -89,7 +94,12 @@ pub fn assert_figure(path: &Path, width: u32, height: u32) {
     let mut reader = decoder.read_info().unwrap();
     let mut buf = vec![0; reader.output_buffer_size().unwrap()];
     let frame = reader.next_frame(&mut buf).unwrap();
-    assert_eq!((frame.width, frame.height), (width, height), "{}", path.display());
+    assert_eq!(
+        (frame.width, frame.height),
+        (width, height),
+        "{}",
+        path.display()
+    );
     let channels = frame.buffer_size() / (frame.width * frame.height) as usize;
     let pixels: Vec<&[u8]> = buf[..frame.buffer_size()].chunks(channels).collect();
     let ink = pixels.iter().filter(|p| p[..3] != [255, 255, 255]).count();
@@ -101,5 +111,10 @@ pub fn assert_figure(path: &Path, width: u32, height: u32) {
     let mut colours: Vec<[u8; 3]> = pixels.iter().map(|p| [p[0], p[1], p[2]]).collect();
     colours.sort();
     colours.dedup();
-    assert!(colours.len() > 8, "{}: only {} colours", path.display(), colours.len());
+    assert!(
+        colours.len() > 8,
+        "{}: only {} colours",
+        path.display(),
+        colours.len()
+    );
 }

@@ -6,11 +6,13 @@
 //! - [`rollout`]: a trained policy's episodes, until N successes, as a demo dataset; or every
 //!   test episode, successful or not, as an evaluation dataset (`dexlfd eval`).
 //! - [`report`]: the comparison of runs by the thesis's protocol, with its figures and tables.
+//! - [`speed`]: training speed (`dexlfd bench train`).
 //! - [`sweep`]: tasks x methods x seeds x demo sets planned as run directories and run as a
 //!   local process pool.
 
 pub mod report;
 pub mod rollout;
+pub mod speed;
 pub mod sweep;
 pub mod train;
 

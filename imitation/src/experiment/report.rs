@@ -173,11 +173,7 @@ pub fn compare_runs(
             Vec::new()
         } else {
             let c = compare(&mc, &base_curves, stage_epochs);
-            warnings.extend(
-                c.warnings
-                    .iter()
-                    .map(|w| format!("{m} vs {baseline}: {w}")),
-            );
+            warnings.extend(c.warnings.iter().map(|w| format!("{m} vs {baseline}: {w}")));
             c.stages
         };
         methods.insert(

@@ -249,11 +249,14 @@ pub fn run_pool(
                     Err(e) => Some(e.to_string()),
                 };
                 if let Some(why) = why {
-                    failures.lock().unwrap_or_else(|e| e.into_inner()).push(format!(
-                        "{} ({why}; see {})",
-                        r.dir.display(),
-                        log_path.display()
-                    ));
+                    failures
+                        .lock()
+                        .unwrap_or_else(|e| e.into_inner())
+                        .push(format!(
+                            "{} ({why}; see {})",
+                            r.dir.display(),
+                            log_path.display()
+                        ));
                 }
                 done.lock()
                     .unwrap_or_else(|e| e.into_inner())

@@ -116,7 +116,11 @@ pub fn summary_line(m: &EpochMetrics, method: &str) -> String {
         m.wall_secs
     );
     if m.bc_loss != 0.0 {
-        s += &format!("  bc {:.3} (Q-filter {:.0}%)", m.bc_loss, 100.0 * m.q_filter_pass);
+        s += &format!(
+            "  bc {:.3} (Q-filter {:.0}%)",
+            m.bc_loss,
+            100.0 * m.q_filter_pass
+        );
     }
     if m.disc_loss != 0.0 {
         s += &format!(
@@ -126,7 +130,11 @@ pub fn summary_line(m: &EpochMetrics, method: &str) -> String {
     }
     if m.expert_buffer_size > 0 {
         // Goal-SGAIL's expert buffer grows; the other methods' demo buffer is fixed.
-        let name = if method == "goal-sgail" { "R_E" } else { "demos" };
+        let name = if method == "goal-sgail" {
+            "R_E"
+        } else {
+            "demos"
+        };
         s += &format!("  {name} {}", m.expert_buffer_size);
     }
     s
@@ -134,7 +142,11 @@ pub fn summary_line(m: &EpochMetrics, method: &str) -> String {
 
 /// Starts the run in `dir` (its `config.toml`, from [`create`]) or resumes it from its last
 /// checkpoint, and trains it to its epochs.
-pub fn train(dir: &Path, opts: &Continue, progress: &mut dyn Progress) -> Result<Outcome, TrainError> {
+pub fn train(
+    dir: &Path,
+    opts: &Continue,
+    progress: &mut dyn Progress,
+) -> Result<Outcome, TrainError> {
     let mut cfg = run::read_config(dir)?;
     if let Some(n) = opts.epochs {
         if n == 0 {
@@ -207,7 +219,11 @@ pub fn train(dir: &Path, opts: &Continue, progress: &mut dyn Progress) -> Result
         state.agent.params.batch_size,
         dir.display()
     ));
-    progress.start((epochs * cycles) as u64, (state.epoch * cycles) as u64, "cycles");
+    progress.start(
+        (epochs * cycles) as u64,
+        (state.epoch * cycles) as u64,
+        "cycles",
+    );
     let title = format!("{method} on {}: success rate", cfg.task);
     while state.epoch < epochs {
         let m = state.run_epoch(&mut envs, &mut |_, _| progress.inc())?;
