@@ -267,12 +267,17 @@ fn chart<'a, DB: DrawingBackend + 'a>(
     Ok(c)
 }
 
-fn legend<'a, DB: DrawingBackend + 'a>(c: &mut Chart<'a, DB>) -> Result<(), String> {
+/// The legend of the labelled series, in a light box at `at`.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    c: &mut Chart<'a, DB>,
+    at: SeriesLabelPosition,
+    size: u32,
+) -> Result<(), String> {
     c.configure_series_labels()
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(at)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.3))
-        .label_font((FAMILY, 14))
+        .label_font((FAMILY, size))
         .draw()
         .map_err(e2s)
 }
@@ -299,7 +304,7 @@ impl Figure for Lines<'_> {
                     .map_err(e2s)?;
             }
         }
-        legend(&mut c)
+        legend(&mut c, SeriesLabelPosition::UpperLeft, 14)
     }
 }
 
@@ -338,7 +343,7 @@ impl Figure for Bands<'_> {
             .label(&b.name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(2)));
         }
-        legend(&mut c)
+        legend(&mut c, SeriesLabelPosition::UpperLeft, 14)
     }
 }
 
@@ -437,13 +442,7 @@ impl Figure for DemoSets<'_> {
                     PathElement::new(vec![(x, y), (x + 22, y)], col.stroke_width(2))
                 });
         }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .label_font((FAMILY, 13))
-            .draw()
-            .map_err(e2s)?;
+        legend(&mut c, SeriesLabelPosition::UpperRight, 13)?;
         // Right: mean episode return ± std per set (returns are <= 0 with -1/0 rewards).
         let n = self.returns.len().max(1);
         let low = self
@@ -485,13 +484,7 @@ impl Figure for DemoSets<'_> {
             )))
             .map_err(e2s)?;
         }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.3))
-            .label_font((FAMILY, 13))
-            .draw()
-            .map_err(e2s)
+        legend(&mut c, SeriesLabelPosition::LowerRight, 13)
     }
 }
 
