@@ -112,7 +112,12 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let s = dexlfd_viewer::save_rrd(&a.path, &out, a.episode)?;
-    let what = if s.curves > 0 {
+    let what = if s.curves > 0 && s.episodes > 0 {
+        format!(
+            "{} learning curves and evaluation episode 0 of {} ({} steps)",
+            s.curves, s.episodes, s.steps
+        )
+    } else if s.curves > 0 {
         format!("{} learning curves", s.curves)
     } else {
         format!(

@@ -10,10 +10,12 @@
 //! - a **dataset**: one chosen episode as above plus an overview (success rate, histograms of
 //!   returns and of the goal distance d(g_init, g));
 //! - a **run** (`metrics.csv`): learning curves (test and train success, losses, expert
-//!   buffer) against the `epoch`, `cycle` and `wall_time` timelines.
+//!   buffer, the methods' own quantities) against the `epoch`, `cycle` and `wall_time`
+//!   timelines; with evaluation episodes in `RUN/eval` (`dexlfd eval`), the first one in a
+//!   second tab.
 //!
 //! Entities: `world/robot/<link>` (transform per step; visuals below it), `world/human/...`,
-//! `world/block`, `world/goal`, `plots/...`, `info`, `dataset/...`, `curves/...`.
+//! `world/block`, `world/goal`, `plots/...`, `info`, `dataset/...`, `curves/...`, `run_info`.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -147,8 +149,27 @@ pub fn log_path(
             Ok(s)
         }
         Kind::Run => {
-            let s = log_run(rec, path)?;
-            run_blueprint().send(rec, activation()).map_err(rr)?;
+            let mut s = log_run(rec, path)?;
+            // The run's evaluation episodes (`dexlfd eval`, default RUN/eval): the first one
+            // in a second tab, the policy acting next to its curves.
+            let eval = path.join("eval");
+            let index = eval
+                .join("dataset.json")
+                .is_file()
+                .then(|| DatasetIndex::read(&eval))
+                .transpose()?;
+            match index.filter(|i| !i.episodes.is_empty()) {
+                Some(index) => {
+                    let e = log_episode(rec, &eval.join(&index.episodes[0].file), Some(&eval))?;
+                    s.episodes = index.episodes.len();
+                    s.steps = e.steps;
+                    s.links = e.links;
+                    run_with_eval_blueprint()
+                        .send(rec, activation())
+                        .map_err(rr)?;
+                }
+                None => run_blueprint().send(rec, activation()).map_err(rr)?,
+            }
             Ok(s)
         }
     }
@@ -163,28 +184,7 @@ fn activation() -> BlueprintActivation {
 
 /// 3D scene beside the time series, info below; with `overview`, a dataset tab too.
 pub fn episode_blueprint(overview: bool) -> Blueprint {
-    let plots = Vertical::new([
-        TimeSeriesView::new("Joint targets vs positions")
-            .with_origin("/plots/joints")
-            .into(),
-        TimeSeriesView::new("Action")
-            .with_origin("/plots/action")
-            .into(),
-        Horizontal::new([
-            TimeSeriesView::new("Reward and success")
-                .with_origin("/plots/task")
-                .into(),
-            TextDocumentView::new("Episode").with_origin("/info").into(),
-        ])
-        .into(),
-    ]);
-    let episode: ContainerLike = Horizontal::new([
-        Spatial3DView::new("Scene").with_origin("/world").into(),
-        plots.into(),
-    ])
-    .with_column_shares([0.55, 0.45])
-    .with_name("Episode")
-    .into();
+    let episode = episode_container();
     let root: ContainerLike = if overview {
         Tabs::new([
             episode,
@@ -209,9 +209,47 @@ pub fn episode_blueprint(overview: bool) -> Blueprint {
     with_quiet_panels(Blueprint::new(root))
 }
 
+/// The episode tab: the 3D scene beside the time series, the episode's info below them.
+fn episode_container() -> ContainerLike {
+    let plots = Vertical::new([
+        TimeSeriesView::new("Joint targets vs positions")
+            .with_origin("/plots/joints")
+            .into(),
+        TimeSeriesView::new("Action")
+            .with_origin("/plots/action")
+            .into(),
+        Horizontal::new([
+            TimeSeriesView::new("Reward and success")
+                .with_origin("/plots/task")
+                .into(),
+            TextDocumentView::new("Episode").with_origin("/info").into(),
+        ])
+        .into(),
+    ]);
+    Horizontal::new([
+        Spatial3DView::new("Scene").with_origin("/world").into(),
+        plots.into(),
+    ])
+    .with_column_shares([0.55, 0.45])
+    .with_name("Episode")
+    .into()
+}
+
 /// Learning curves.
 pub fn run_blueprint() -> Blueprint {
-    with_quiet_panels(Blueprint::new(Vertical::new([
+    with_quiet_panels(Blueprint::new(run_container()))
+}
+
+/// A run's learning curves, and its evaluation episodes (`dexlfd eval`) in a second tab.
+pub fn run_with_eval_blueprint() -> Blueprint {
+    with_quiet_panels(Blueprint::new(Tabs::new([
+        run_container(),
+        episode_container(),
+    ])))
+}
+
+fn run_container() -> ContainerLike {
+    Vertical::new([
         Horizontal::new([
             TimeSeriesView::new("Success")
                 .with_origin("/curves/success")
@@ -228,10 +266,12 @@ pub fn run_blueprint() -> Blueprint {
             TimeSeriesView::new("Method (discriminator accuracy, Q-filter, GAIL weight)")
                 .with_origin("/curves/method")
                 .into(),
-            TextDocumentView::new("Run").with_origin("/info").into(),
+            TextDocumentView::new("Run").with_origin("/run_info").into(),
         ])
         .into(),
-    ])))
+    ])
+    .with_name("Learning curves")
+    .into()
 }
 
 fn with_quiet_panels(b: Blueprint) -> Blueprint {
@@ -846,7 +886,7 @@ fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
     }
     let config = std::fs::read_to_string(dir.join("config.toml")).unwrap_or_default();
     rec.log_static(
-        "info",
+        "run_info",
         &rerun::TextDocument::from_markdown(format!(
             "# Run {}\n\n{} rows of metrics.csv\n\n```toml\n{config}\n```\n",
             dir.display(),
