@@ -369,32 +369,15 @@ impl Figure for Histograms<'_> {
                 .build_cartesian_2d(lo..hi, 0.0..top)
                 .map_err(e2s)?;
             draw_mesh(&mut c, Some(&p.x_label), "episodes", 6, 13)?;
-            c.draw_series(
-                p.counts
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, &n)| n > 0)
-                    .map(|(k, &n)| {
-                        Rectangle::new(
-                            [(p.edges[k], 0.0), (p.edges[k + 1], n as f64)],
-                            col.mix(0.85).filled(),
-                        )
-                    }),
-            )
-            .map_err(e2s)?;
-            c.draw_series(
-                p.counts
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, &n)| n > 0)
-                    .map(|(k, &n)| {
-                        Rectangle::new(
-                            [(p.edges[k], 0.0), (p.edges[k + 1], n as f64)],
-                            WHITE.stroke_width(1),
-                        )
-                    }),
-            )
-            .map_err(e2s)?;
+            // Filled bars, then a white outline so that neighbours stay apart.
+            for style in [col.mix(0.85).filled(), WHITE.stroke_width(1)] {
+                c.draw_series(p.counts.iter().enumerate().filter(|(_, &n)| n > 0).map(
+                    |(k, &n)| {
+                        Rectangle::new([(p.edges[k], 0.0), (p.edges[k + 1], n as f64)], style)
+                    },
+                ))
+                .map_err(e2s)?;
+            }
         }
         Ok(())
     }

@@ -277,6 +277,13 @@ pub fn collect_with(
     Ok((out, rejected))
 }
 
+/// The first `n` test-episode seeds of a run with seed `seed` (`dexlfd eval` continues them).
+pub fn test_seeds(seed: u64, n: usize) -> Vec<u64> {
+    (0..n as u64)
+        .map(|i| 0xC0FF_EE00_0000 + (seed << 20) + i)
+        .collect()
+}
+
 /// Everything that changes during training: what a checkpoint holds.
 pub struct TrainState {
     pub config: TrainConfig,
@@ -406,9 +413,7 @@ impl TrainState {
 
     /// Seeds of the test episodes (the same every epoch, distinct from training).
     pub fn test_seeds(&self) -> Vec<u64> {
-        (0..self.config.test_episodes as u64)
-            .map(|i| 0xC0FF_EE00_0000 + (self.config.seed << 20) + i)
-            .collect()
+        test_seeds(self.config.seed, self.config.test_episodes)
     }
 
     /// Runs one epoch (cycles + evaluation) and returns its metrics.

@@ -147,10 +147,8 @@ pub fn evaluate(
     let task_config = task_config_value(&cfg.task_config)?;
     let mut envs = make_envs(&cfg.task, &task_config, workers)?;
     check_sizes(&agent, &envs.spec(), &cfg.task)?;
-    // The trainer's test seeds (`TrainState::test_seeds`), continued past its test count.
-    let seeds: Vec<u64> = (0..episodes as u64)
-        .map(|i| 0xC0FF_EE00_0000 + (cfg.train.seed << 20) + i)
-        .collect();
+    // The trainer's test seeds, continued past its test count.
+    let seeds = crate::trainer::test_seeds(cfg.train.seed, episodes);
     let mut writer = DemoWriter::create_or_append(out, &envs.spec(), &task_config)?;
     let source = run_dir_of(run_dir).display().to_string();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.train.seed);
