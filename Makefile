@@ -18,7 +18,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan fonts build build-dev test test-rust test-doc demo bench bench-sb3 check-deps clean
+.PHONY: setup vulkan fonts build build-dev test test-rust test-doc demo bench bench-sb3 reproduce-point-push check-deps clean
 
 setup: $(STAMP) vulkan fonts
 
@@ -88,6 +88,10 @@ test: setup check-deps
 	DEXLFD_BIN=$${CARGO_TARGET_DIR:-target}/debug/dexlfd DEMO_EPOCHS=5 DEMO_OUT=out/demo-ci \
 	  bash scripts/demo.sh > out/demo-ci.log 2>&1 || { tail -n 40 out/demo-ci.log; exit 1; }
 	@tail -n 3 out/demo-ci.log
+
+# The point-push study (REPRODUCTION.md): demo sets, two sweeps, stage tables; resumable.
+reproduce-point-push: build
+	bash scripts/reproduce-point-push.sh
 
 # make demo VIDEO=path/to/hand.mp4 records demos from your video instead of the synthetic one.
 demo: build

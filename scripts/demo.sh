@@ -37,45 +37,36 @@ echo "== 5. the recorded demos in rerun: a recording (.rrd) and a headless scree
 "$BIN" view "$OUT/hand-demos" --save "$OUT/hand-demos.rrd" --screenshot "$OUT/hand-demos.png"
 echo
 echo "== 6. learning from demonstration on point-push: 50 scripted demos; DDPG+HER, DDPGfD+HER,"
-echo "      Goal-GAIL and Goal-SGAIL, 2 seeds each, a small budget (a few minutes)"
-PUSH='{"grip": true, "horizon": 30, "threshold": 0.1, "goal_range": 0.6}'
+echo "      Goal-GAIL and Goal-SGAIL under the thesis's settings (experiments/point-push/train.toml:"
+echo "      GAIL weight 0.1, expert ratio 0.3, 40 discriminator batches of 512, gradient penalty),"
+echo "      2 seeds side by side, 24 epochs (a few minutes)"
+PUSH='{"grip": true, "threshold": 0.1, "horizon": 50, "goal_range": 0.6}'
 rm -rf "$OUT/push-demos" "$OUT/runs" "$OUT/compare"
-"$BIN" expert --task-config "$PUSH" --episodes 50 --out "$OUT/push-demos"
-cat > "$OUT/push.toml" <<'TOML'
-# A small budget for the demo (the defaults are the thesis's settings): networks 64 x 64,
-# batch 128; GAIL weight 0.5 (the thesis's 0.1 is slow at this budget), for Goal-GAIL and
-# Goal-SGAIL alike.
-cycles = 10
-episodes_per_cycle = 4
-batches_per_cycle = 40
-test_episodes = 20
-[ddpg]
-hidden = [64, 64]
-batch_size = 128
-[goal_gail]
-gail_weight = 0.5
-disc_hidden = [64, 64]
-disc_batches = 3
-disc_batch_size = 128
-TOML
-EPOCHS=${DEMO_EPOCHS:-20}
-for seed in 0 1; do
+"$BIN" expert --task-config "$PUSH" --episodes 50 --seed 1000000 --out "$OUT/push-demos"
+EPOCHS=${DEMO_EPOCHS:-24}
+train_seed() {
   for method in her ddpgfd goal-gail goal-sgail; do
     demos=(--demos "$OUT/push-demos")
     [ "$method" = her ] && demos=()
     "$BIN" train --task point-push --task-config "$PUSH" --method "$method" "${demos[@]}" \
-        --seed "$seed" --epochs "$EPOCHS" --config "$OUT/push.toml" --out "$OUT/runs/push-$method-s$seed" \
-        2>&1 | tail -n 1
+        --seed "$1" --epochs "$EPOCHS" --config experiments/point-push/train.toml \
+        --out "$OUT/runs/push-$method-s$1" 2>&1 | tail -n 1
   done
-done
+}
+train_seed 0 & pid=$!
+train_seed 1
+wait "$pid"
 echo
-echo "== 7. the demonstrations side by side (thesis Fig. 4.6): optimal vs sub-optimal scripted demos"
-rm -rf "$OUT/push-demos-suboptimal"
-"$BIN" expert --task-config "$PUSH" --quality suboptimal --episodes 50 --out "$OUT/push-demos-suboptimal" >/dev/null
-"$BIN" demos compare "$OUT/push-demos" "$OUT/push-demos-suboptimal" --png "$OUT/demos_compare.png"
+echo "== 7. the demonstrations side by side (thesis Fig. 4.6): optimal, coverage-sub-optimal"
+echo "      (the easiest 30% of goals) and teleop-like (those goals, slow and wandering)"
+for q in coverage teleop; do
+  rm -rf "$OUT/push-demos-$q"
+  "$BIN" expert --task-config "$PUSH" --quality "$q" --episodes 50 --seed 1000000 --out "$OUT/push-demos-$q" >/dev/null
+done
+"$BIN" demos compare "$OUT/push-demos" "$OUT/push-demos-coverage" "$OUT/push-demos-teleop" --png "$OUT/demos_compare.png"
 echo
 echo "== 8. the comparison: curves over seeds and stage-improvement t-tests against HER"
-"$BIN" compare "$OUT/runs" --baseline her --stage-epochs 5 --out "$OUT/compare"
+"$BIN" compare "$OUT/runs" --baseline her --stage-epochs "$(( EPOCHS >= 8 ? EPOCHS / 4 : 1 ))" --out "$OUT/compare"
 "$BIN" view "$OUT/runs/push-ddpgfd-s0" --save "$OUT/run.rrd"
 # The trained DDPGfD policy acting on its test episodes, as a dataset rerun opens.
 "$BIN" eval "$OUT/runs/push-ddpgfd-s0" --episodes 10 --out "$OUT/eval-ddpgfd"
@@ -83,7 +74,7 @@ echo "== 8. the comparison: curves over seeds and stage-improvement t-tests agai
 echo
 echo "outputs in $OUT:"
 echo "  compare/curves.png, compare/stages.md   the comparison (plot and stage t-test table)"
-echo "  demos_compare.png                       optimal vs sub-optimal demos (Fig. 4.6)"
+echo "  demos_compare.png                       optimal, coverage and teleop-like demos (Fig. 4.6)"
 echo "  runs/                                   one directory per training run"
 echo "  hand-demos/, hand-demos.rrd, hand-demos.png   demos recorded from the hand video, in rerun"
 echo "  run.rrd                                 a run's learning curves in rerun"

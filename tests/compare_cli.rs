@@ -136,6 +136,18 @@ fn compare_gives_the_known_stage_statistics() {
             k + 1
         );
         assert_eq!(st["significant"], true);
+        assert_eq!(st["p_value_seeds"], st["p_value"]);
+        // Pooled: every epoch x seed improvement of the stage (here each seed's lift, 10
+        // times), scipy's one-sample t-test on those 40 values.
+        let pooled: Vec<f64> = x.iter().flat_map(|&v| [v; 10]).collect();
+        let pp = st["p_value_pooled"].as_f64().unwrap();
+        let want = scipy_p(&pooled);
+        assert!(
+            (pp - want).abs() <= 1e-6 * want,
+            "stage {}: pooled p {pp} vs scipy {want}",
+            k + 1
+        );
+        assert!(pp < p, "40 values give the smaller p for the same effect");
     }
     // The final mean is over seeds at the last epoch.
     let final_want = (0..4u64)
@@ -203,4 +215,60 @@ fn compare_gives_the_known_stage_statistics() {
     );
     let o = dexlfd(&["compare", "nowhere"], root);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nowhere"));
+}
+
+#[test]
+fn compare_draws_goal_sgails_expert_buffer_over_the_epochs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    for seed in 0..2u64 {
+        fake_run(
+            &root.join(format!("runs/her-s{seed}")),
+            Builtin::Her,
+            seed,
+            &[0.1; 6],
+        );
+        let dir = root.join(format!("runs/sgail-s{seed}"));
+        fake_run(&dir, Builtin::GoalSgail, seed, &[]);
+        for i in 0..6usize {
+            let size = 50 + 5 * (i + 1) + seed as usize;
+            let m = EpochMetrics {
+                epoch: i + 1,
+                test_success: 0.2,
+                re_far: 3,
+                re_better: 2 + seed as usize,
+                re_rejected: 7,
+                re_size: size,
+                re_demo_share: 50.0 / size as f64,
+                re_mean_return: -10.0,
+                ..Default::default()
+            };
+            run::append_metrics(&dir, &m).unwrap();
+        }
+    }
+    let o = dexlfd(
+        &["compare", "runs", "--stage-epochs", "3", "--out", "cmp"],
+        root,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["expert_buffer_size.png", "expert_buffer_demo_share.png"] {
+        common::assert_figure(&root.join("cmp").join(f), 800, 500);
+        assert!(root.join("cmp").join(f.replace(".png", ".svg")).is_file());
+    }
+    let csv = std::fs::read_to_string(root.join("cmp/expert_buffer.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1 + 6,
+        "only the Goal-SGAIL group has an R_E: {csv}"
+    );
+    assert!(
+        lines[0].starts_with("method,epoch,seeds,re_far,re_better"),
+        "{csv}"
+    );
+    // Epoch 2: sizes 60 and 61 over the two seeds, better 2 and 3.
+    let row: Vec<&str> = lines[2].split(',').collect();
+    assert_eq!(&row[..3], ["goal-sgail", "2", "2"]);
+    assert_eq!(row[4].parse::<f64>().unwrap(), 2.5);
+    assert_eq!(row[7].parse::<f64>().unwrap(), 60.5);
 }

@@ -4,8 +4,14 @@
 //! Curves: test success per epoch, mean and std (or median and inter-quartile range) over
 //! seeds. Stage improvement: `success(method) - success(baseline)` per epoch for each seed the
 //! two share, averaged over a stage of K epochs (10; 5 for short tasks); across seeds the mean,
-//! the sample std and the two-sided p-value of a one-sample t-test of H0: mean = 0. A stage is
-//! significant when its mean is positive and p < 0.05. Only complete stages of the epochs every
+//! the sample std and the two-sided p-value of a one-sample t-test of H0: mean = 0 on the
+//! per-seed stage means (`p_value_seeds`, also `p_value`), and the same test on all the
+//! stage's epoch x seed improvements pooled (`p_value_pooled`: K x seeds values, so smaller
+//! p-values for the same effect). A stage is significant when its mean is positive and the
+//! seeds test gives p < 0.05. The thesis's tables (4.1-4.3) list per-seed stage means and a
+//! p-value "of a one-sample t-test"; the seeds test gives back 12 of their 56 p-values (those
+//! near 0 and a few more), and in most of the others the published value is smaller, as the
+//! pooled test would give: REPRODUCTION.md, "Which t-test". Only complete stages of the epochs every
 //! compared run has are used; what does not match (seeds, epochs) is reported, not averaged.
 
 use serde::Serialize;
@@ -27,8 +33,13 @@ pub struct Stage {
     pub last_epoch: usize,
     pub mean: f64,
     pub std: f64,
-    /// `None` with fewer than 2 seeds, or when every seed gives the same improvement.
+    /// The seeds test (= `p_value_seeds`); `None` with fewer than 2 seeds, or when every seed
+    /// gives the same improvement.
     pub p_value: Option<f64>,
+    pub p_value_seeds: Option<f64>,
+    /// The test on the stage's epoch x seed improvements pooled; `None` with fewer than 2
+    /// values or no spread.
+    pub p_value_pooled: Option<f64>,
     pub significant: bool,
 }
 
@@ -203,18 +214,17 @@ pub fn compare(method: &[SeedCurve], baseline: &[SeedCurve], stage_epochs: usize
     let stages = (0..n_stages)
         .map(|s| {
             let range = s * k..(s + 1) * k;
-            let per_seed: Vec<f64> = pairs
+            let per_epoch: Vec<Vec<f64>> = pairs
                 .iter()
-                .map(|(m, b)| {
-                    range
-                        .clone()
-                        .map(|e| m.values[e] - b.values[e])
-                        .sum::<f64>()
-                        / k as f64
-                })
+                .map(|(m, b)| range.clone().map(|e| m.values[e] - b.values[e]).collect())
+                .collect();
+            let per_seed: Vec<f64> = per_epoch
+                .iter()
+                .map(|v| v.iter().sum::<f64>() / k as f64)
                 .collect();
             let (mean, std) = mean_std(&per_seed);
             let p_value = one_sample_t_test(&per_seed);
+            let pooled: Vec<f64> = per_epoch.concat();
             Stage {
                 stage: s + 1,
                 first_epoch: range.start + 1,
@@ -222,6 +232,8 @@ pub fn compare(method: &[SeedCurve], baseline: &[SeedCurve], stage_epochs: usize
                 mean,
                 std,
                 p_value,
+                p_value_seeds: p_value,
+                p_value_pooled: one_sample_t_test(&pooled),
                 significant: mean > 0.0 && p_value.is_some_and(|p| p < 0.05),
             }
         })

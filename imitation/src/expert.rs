@@ -1,13 +1,14 @@
 //! A scripted expert for `point-push`, so that learning from demonstration can be tested
 //! without a trained agent: it moves behind the puck (on the far side from the goal), then
-//! pushes it to the goal. The `optimal` variant takes the direct route; the `suboptimal` one
-//! pushes only half the time and wanders otherwise (the thesis's "sub-optimal demos").
+//! pushes it to the goal. The demo qualities ([`Quality`]) stand in for the thesis's demo
+//! sources (chapter 4): a fully trained agent (optimal), a semi-trained one (good on the easy
+//! goals only: coverage) and a human teleoperator (easy goals, slow and wandering: teleop).
 
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use dexlfd_sim::point::{PointConfig, PointEnv, PointTask};
-use dexlfd_sim::GoalEnv;
+use dexlfd_sim::{GoalEnv, SimError};
 
 use crate::replay::EpisodeData;
 
@@ -15,8 +16,59 @@ use crate::replay::EpisodeData;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Quality {
+    /// The direct route, goals as the task samples them.
     Optimal,
+    /// A random action half of the time.
     Suboptimal,
+    /// The direct route, but only on the easiest [`EASY_SHARE`] of initial-goal distances
+    /// (`|goal - puck at reset|`), like a semi-trained agent's successes (thesis 4.2).
+    Coverage,
+    /// Coverage's goals, driven like a hesitant teleoperator: idle (a small drift) on a
+    /// [`TELEOP_IDLE`] share of steps, noisy otherwise, with bursts of wandering (the thesis's human demos returned
+    /// -76 against the RL demos' -15 on its block task; these are 4-5x worse than optimal).
+    Teleop,
+}
+
+/// The share of resets (easiest initial-goal distances first) that coverage and teleop demos
+/// are drawn from.
+pub const EASY_SHARE: f64 = 0.3;
+/// Teleop demos: the probability that a step is idle.
+pub const TELEOP_IDLE: f64 = 0.7;
+/// Teleop demos: per-step probability of starting to wander, and the wander's length range.
+const WANDER_P: f64 = 0.15;
+const WANDER_STEPS: std::ops::Range<usize> = 2..6;
+
+impl std::str::FromStr for Quality {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "optimal" => Ok(Quality::Optimal),
+            "suboptimal" | "sub-optimal" => Ok(Quality::Suboptimal),
+            "coverage" => Ok(Quality::Coverage),
+            "teleop" => Ok(Quality::Teleop),
+            q => Err(format!(
+                "unknown demo quality '{q}' (optimal, suboptimal, coverage, teleop)"
+            )),
+        }
+    }
+}
+
+/// The initial-goal distance `|goal - puck|` at a reset: how far the puck must travel.
+fn initial_goal_distance(obs: &[f64], goal: &[f64]) -> f64 {
+    norm([goal[0] - obs[2], goal[1] - obs[3]])
+}
+
+/// The [`EASY_SHARE`] quantile of the initial-goal distance over 1000 resets (seeds from
+/// `seed`): coverage demos keep the resets at or below it.
+pub fn easy_distance(env: &mut PointEnv, seed: u64) -> Result<f64, SimError> {
+    let mut d = (0..1000u64)
+        .map(|i| {
+            env.reset(seed.wrapping_add(i))
+                .map(|o| initial_goal_distance(&o.observation, &o.desired_goal))
+        })
+        .collect::<Result<Vec<f64>, _>>()?;
+    d.sort_by(f64::total_cmp);
+    Ok(d[(EASY_SHARE * d.len() as f64) as usize])
 }
 
 fn norm(v: [f64; 2]) -> f64 {
@@ -90,44 +142,77 @@ pub fn point_push_action(obs: &[f64], goal: &[f64], cfg: &PointConfig) -> [f64; 
 }
 
 /// Demonstration episodes from the scripted expert: `count` successful episodes (seeds
-/// `seed, seed + 1, ...`; failures are skipped).
+/// `seed, seed + 1, ...`; failures and, for coverage and teleop, resets beyond the easy
+/// distance are skipped). Fewer than `count` when the expert fails too often.
 pub fn point_push_demos(
     count: usize,
     quality: Quality,
     cfg: &PointConfig,
     seed: u64,
-) -> Vec<EpisodeData> {
-    point_push_episodes(count, quality, cfg, seed)
+) -> Result<Vec<EpisodeData>, SimError> {
+    Ok(point_push_episodes(count, quality, cfg, seed)?
         .into_iter()
         .map(|(_, e)| e)
-        .collect()
+        .collect())
 }
 
-/// [`point_push_demos`] with each episode's environment seed.
+/// [`point_push_demos`] with each episode's environment seed. An invalid task config is an
+/// error.
 pub fn point_push_episodes(
     count: usize,
     quality: Quality,
     cfg: &PointConfig,
     seed: u64,
-) -> Vec<(u64, EpisodeData)> {
-    let Ok(mut env) = PointEnv::new(PointTask::Push, cfg.clone()) else {
-        return Vec::new();
-    };
+) -> Result<Vec<(u64, EpisodeData)>, SimError> {
+    let mut env = PointEnv::new(PointTask::Push, cfg.clone())?;
     let spec = env.spec().clone();
+    let easy = match quality {
+        Quality::Coverage | Quality::Teleop => Some(easy_distance(&mut env, seed)?),
+        Quality::Optimal | Quality::Suboptimal => None,
+    };
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5EED);
     let mut out = Vec::new();
     let mut s = seed;
-    while out.len() < count && s < seed + 20 * count as u64 + 100 {
-        let Ok(o) = env.reset(s) else { break };
+    let tries = if easy.is_some() { 60 } else { 20 };
+    while out.len() < count && s < seed + tries * count as u64 + 100 {
+        let o = env.reset(s)?;
         s += 1;
+        if easy.is_some_and(|d| initial_goal_distance(&o.observation, &o.desired_goal) > d) {
+            continue;
+        }
         let mut e = EpisodeData::start(&spec, &o);
         let mut obs = o;
+        let mut wander: (usize, [f64; 2]) = (0, [0.0; 2]);
         for _ in 0..spec.horizon {
             let mut a = point_push_action(&obs.observation, &obs.desired_goal, cfg);
-            if quality == Quality::Suboptimal && rng.random_bool(0.5) {
-                a = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+            match quality {
+                Quality::Suboptimal if rng.random_bool(0.5) => {
+                    a = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+                }
+                Quality::Teleop => {
+                    if wander.0 == 0 && rng.random_bool(WANDER_P) {
+                        let th = rng.random_range(0.0..std::f64::consts::TAU);
+                        wander = (rng.random_range(WANDER_STEPS), [th.cos(), th.sin()]);
+                    }
+                    let noise = |r: &mut rand_chacha::ChaCha8Rng| r.random_range(-0.1..0.1);
+                    let scale = if rng.random_bool(TELEOP_IDLE) {
+                        0.0
+                    } else {
+                        1.0
+                    };
+                    a = if wander.0 > 0 {
+                        wander.0 -= 1;
+                        [0.5 * wander.1[0], 0.5 * wander.1[1]]
+                    } else {
+                        [
+                            (scale * a[0] + noise(&mut rng)).clamp(-1.0, 1.0),
+                            (scale * a[1] + noise(&mut rng)).clamp(-1.0, 1.0),
+                        ]
+                    };
+                }
+                _ => {}
             }
-            let Ok(step) = env.step(&a) else { break };
+            let step = env.step(&a)?;
             e.push_step(&obs.desired_goal, &a, &step);
             obs = step.obs;
         }
@@ -135,5 +220,5 @@ pub fn point_push_episodes(
             out.push((s - 1, e));
         }
     }
-    out
+    Ok(out)
 }

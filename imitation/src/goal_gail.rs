@@ -1,6 +1,6 @@
 //! Goal-GAIL (Ding et al. 2019, "Goal-conditioned imitation learning"; thesis 4.1.4).
 //!
-//! The diff from `ddpg_her.rs`: a discriminator `D(o, g, a)` (a logit; MLP 4 x 256 in the
+//! The diff from `ddpg_her.rs`: a discriminator `D(o, g, a)` (a logit; MLP 3 x 256 as in the
 //! thesis experiments) is trained each cycle for `disc_batches` batches of `disc_batch_size`
 //! on expert transitions (HER-relabelled, label 1) against agent transitions (label 0) with the
 //! binary cross-entropy of thesis eq. 4.3; the critic's reward is recomputed at sample time as
@@ -9,10 +9,27 @@
 //! DDPG's with the mixed reward, clipped to the mixed return range
 //! `[-(1 - w) / (1 - gamma), w / (1 - gamma)]`.
 //!
+//! The discriminator's loss carries the gradient penalty of the Goal-GAIL reference code
+//! (Ding et al.'s implementation, after WGAN-GP): `lambda mean (||grad_x D(x_hat)|| - 1)^2` on
+//! random interpolates `x_hat = u x_expert + (1 - u) x_agent`, `u ~ U(0, 1)` per row, lambda
+//! 10. For a ReLU MLP `grad_x D` is a product of the weight matrices and the forward pass's
+//! ReLU masks ([`Mlp::input_gradient`]), an ordinary differentiable function of the weights,
+//! so burn's first-order autodiff trains it.
+//!
+//! When the discriminator trains: after the cycle's policy updates and the target networks'
+//! step, as the reference code orders it (`disc_schedule = "after_updates"`, the default), or
+//! before them (`"before_updates"`). Its agent samples are HER-relabelled like the policy's
+//! batches (thesis section 4.2.2, `disc_agent_relabel = true`, the default) or keep the goals
+//! they were collected with (the reference code, `false`); expert samples are always relabelled.
+//!
 //! Options the reference code has: the additive mixing rule `r = r_env + w clip(D)` (a
 //! documented deviation of that code from eq. 4.7) and Gaussian input noise on the
-//! discriminator's inputs; both are off by default. The reference's gradient penalty is not
-//! implemented (it needs second-order gradients through burn's autodiff).
+//! discriminator's inputs; both are off by default.
+//!
+//! Batch sizes: the thesis's mini-batch of 5120 (section 4.2.3) is 20 MPI workers x 256, the
+//! OpenAI baselines layout, each worker averaging its gradient with the others; this project
+//! trains one learner, so its `batch_size` 256 is one worker's share, and the gradient is
+//! noisier than the thesis's by about sqrt(20) for the same number of updates.
 
 use std::path::Path;
 
@@ -52,7 +69,10 @@ pub struct Config {
     /// GAIL reward weight w = delta_GAIL (thesis: 0.1; 0.3 for teleop demos).
     pub gail_weight: f64,
     pub reward_mix: RewardMix,
-    /// Discriminator hidden layers (thesis experiments: 4 x 256).
+    /// Discriminator hidden layers: 3 x 256, like the actor and the critic. The thesis's
+    /// chapter 3 says "three fully connected hidden layers with 256 nodes" for the policy
+    /// and discriminator networks, chapter 4 (section 4.2.3) "4 layers with 256 nodes per
+    /// layer"; OpenAI baselines' HER, which its code builds on, has 3 hidden layers of 256.
     pub disc_hidden: Vec<usize>,
     pub disc_lr: f64,
     /// Discriminator batches per cycle and their size (half expert, half agent).
@@ -60,6 +80,23 @@ pub struct Config {
     pub disc_batch_size: usize,
     /// Std of Gaussian noise added to the discriminator's (normalised) inputs; 0 = off.
     pub disc_input_noise: f64,
+    /// Gradient-penalty weight lambda (reference code: 10; 0 = off).
+    pub grad_penalty: f64,
+    /// When the discriminator trains in a cycle.
+    pub disc_schedule: DiscSchedule,
+    /// Whether the discriminator's agent samples are HER-relabelled (thesis 4.2.2) or keep
+    /// their collected goals (reference code).
+    pub disc_agent_relabel: bool,
+}
+
+/// When the discriminator's batches run in a cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DiscSchedule {
+    /// After the policy updates and the target step (the Goal-GAIL reference code).
+    AfterUpdates,
+    /// After collection, before the policy updates.
+    BeforeUpdates,
 }
 
 impl Default for Config {
@@ -68,11 +105,14 @@ impl Default for Config {
             expert_ratio: 0.3,
             gail_weight: 0.1,
             reward_mix: RewardMix::Convex,
-            disc_hidden: vec![256, 256, 256, 256],
+            disc_hidden: vec![256, 256, 256],
             disc_lr: 1e-3,
             disc_batches: 40,
             disc_batch_size: 512,
             disc_input_noise: 0.0,
+            grad_penalty: 10.0,
+            disc_schedule: DiscSchedule::AfterUpdates,
+            disc_agent_relabel: true,
         }
     }
 }
@@ -80,7 +120,10 @@ impl Default for Config {
 /// What one discriminator step measured.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DiscStep {
+    /// Cross-entropy plus the penalty term.
     pub loss: f64,
+    /// The penalty term, lambda times its mean.
+    pub penalty: f64,
     pub expert_acc: f64,
     pub agent_acc: f64,
 }
@@ -112,6 +155,30 @@ impl GoalGail {
     }
 }
 
+impl GoalGail {
+    /// `disc_batches` discriminator steps, each on `disc_batch_size / 2` expert and as many
+    /// agent transitions.
+    pub fn train_discriminator(&mut self, ctx: &mut Ctx) {
+        let half = self.cfg.disc_batch_size / 2;
+        for _ in 0..self.cfg.disc_batches {
+            let eb = ctx.sample(&self.expert.buffer, half);
+            let ab = if self.cfg.disc_agent_relabel {
+                ctx.sample_replay(half)
+            } else {
+                let replay = ctx.replay;
+                ctx.sample_unrelabelled(replay, half)
+            };
+            let s = self.disc.train_step(ctx.agent, &eb, &ab);
+            let (sum, n) = &mut self.epoch_disc;
+            sum.loss += s.loss;
+            sum.penalty += s.penalty;
+            sum.expert_acc += s.expert_acc;
+            sum.agent_acc += s.agent_acc;
+            *n += 1;
+        }
+    }
+}
+
 /// The settings in force, saved with a checkpoint.
 #[derive(Serialize, Deserialize)]
 struct GailState {
@@ -134,19 +201,15 @@ impl Method for GoalGail {
         Ok(())
     }
 
-    /// `disc_batches` discriminator steps, each on `disc_batch_size / 2` expert and as many
-    /// agent transitions.
     fn after_collect(&mut self, ctx: &mut Ctx) {
-        let half = self.cfg.disc_batch_size / 2;
-        for _ in 0..self.cfg.disc_batches {
-            let eb = ctx.sample(&self.expert.buffer, half);
-            let ab = ctx.sample_replay(half);
-            let s = self.disc.train_step(ctx.agent, &eb, &ab);
-            let (sum, n) = &mut self.epoch_disc;
-            sum.loss += s.loss;
-            sum.expert_acc += s.expert_acc;
-            sum.agent_acc += s.agent_acc;
-            *n += 1;
+        if self.cfg.disc_schedule == DiscSchedule::BeforeUpdates {
+            self.train_discriminator(ctx);
+        }
+    }
+
+    fn end_cycle(&mut self, ctx: &mut Ctx) {
+        if self.cfg.disc_schedule == DiscSchedule::AfterUpdates {
+            self.train_discriminator(ctx);
         }
     }
 
@@ -167,6 +230,7 @@ impl Method for GoalGail {
         let (sum, n) = std::mem::take(&mut self.epoch_disc);
         if n > 0 {
             row.disc_loss = sum.loss / n as f64;
+            row.disc_grad_penalty = sum.penalty / n as f64;
             row.disc_expert_acc = sum.expert_acc / n as f64;
             row.disc_agent_acc = sum.agent_acc / n as f64;
         }
@@ -215,6 +279,7 @@ pub struct Discriminator {
     opt: burn::optim::ModuleOptimizer,
     lr: f64,
     noise: f64,
+    grad_penalty: f64,
     rng: rand_chacha::ChaCha8Rng,
 }
 
@@ -232,6 +297,7 @@ impl Discriminator {
             opt: crate::nets::adam(),
             lr: cfg.disc_lr,
             noise: cfg.disc_input_noise,
+            grad_penalty: cfg.grad_penalty,
             rng,
         }
     }
@@ -278,8 +344,9 @@ impl Discriminator {
     }
 
     /// One step of the thesis's eq. 4.3: `mean softplus(-D(expert)) + mean softplus(D(agent))`,
-    /// the binary cross-entropy with expert = 1, agent = 0. Returns the loss and the accuracy
-    /// on each side before the step (D > 0 on expert rows, D < 0 on agent rows).
+    /// the binary cross-entropy with expert = 1, agent = 0, plus the gradient penalty (module
+    /// docs). Returns the loss, the penalty and the accuracy on each side before the step
+    /// (D > 0 on expert rows, D < 0 on agent rows).
     pub fn train_step(&mut self, agent: &Agent, expert: &Batch, policy: &Batch) -> DiscStep {
         let mut xe = self.inputs(agent, expert);
         let mut xa = self.inputs(agent, policy);
@@ -287,25 +354,52 @@ impl Discriminator {
             xe = xe.clone() + self.gaussian(xe.dims(), &agent.device);
             xa = xa.clone() + self.gaussian(xa.dims(), &agent.device);
         }
-        let de = self.net.forward(xe);
-        let da = self.net.forward(xa);
+        let de = self.net.forward(xe.clone());
+        let da = self.net.forward(xa.clone());
         let share = |v: Vec<f32>, expert: bool| {
             let right = v.iter().filter(|&&x| (x > 0.0) == expert).count();
             right as f64 / v.len().max(1) as f64
         };
         let expert_acc = share(values(de.clone().detach()), true);
         let agent_acc = share(values(da.clone().detach()), false);
-        let loss = burn::tensor::activation::softplus(de.neg(), 1.0).mean()
+        let mut loss = burn::tensor::activation::softplus(de.neg(), 1.0).mean()
             + burn::tensor::activation::softplus(da, 1.0).mean();
+        let mut penalty = 0.0;
+        if self.grad_penalty > 0.0 {
+            let u = self.uniform_rows(xe.dims()[0].min(xa.dims()[0]), &agent.device);
+            let gp = self.penalty(&xe, &xa, u) * self.grad_penalty;
+            penalty = scalar(&gp);
+            loss = loss + gp;
+        }
         let value = scalar(&loss);
         let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &self.net);
         let net = std::mem::replace(&mut self.net, Mlp { layers: vec![] });
         self.net = self.opt.step(self.lr, net, grads);
         DiscStep {
             loss: value,
+            penalty,
             expert_acc,
             agent_acc,
         }
+    }
+
+    /// `mean (||grad_x D(x_hat)|| - 1)^2` on the interpolates `x_hat = u xe + (1 - u) xa` of
+    /// the first `u.len()` rows of each side (`u`: a column of weights), as a differentiable
+    /// function of the discriminator's weights.
+    pub fn penalty(&self, xe: &Tensor<2>, xa: &Tensor<2>, u: Tensor<2>) -> Tensor<1> {
+        let rows = u.dims()[0];
+        let xe = xe.clone().narrow(0, 0, rows).detach();
+        let xa = xa.clone().narrow(0, 0, rows).detach();
+        let x_hat = xe * u.clone() + xa * (u.neg() + 1.0);
+        let g = self.net.input_gradient(x_hat);
+        let norm = (g.clone() * g).sum_dim(1).add_scalar(1e-12).sqrt();
+        (norm - 1.0).powi_scalar(2).mean()
+    }
+
+    /// A column of `rows` uniform [0, 1) weights from the discriminator's generator.
+    fn uniform_rows(&mut self, rows: usize, device: &Device) -> Tensor<2> {
+        let v = (0..rows).map(|_| self.rng.random::<f32>()).collect();
+        tensor2(v, rows, 1, device)
     }
 
     fn gaussian(&mut self, dims: [usize; 2], device: &Device) -> Tensor<2> {

@@ -21,7 +21,7 @@
 
 use std::path::Path;
 
-use dexlfd_sim::{EnvSpec, GoalDistance};
+use dexlfd_sim::EnvSpec;
 use rand::RngCore;
 use serde::{Deserialize, Serialize};
 
@@ -57,14 +57,21 @@ impl Ctx<'_> {
         self.sample(replay, n)
     }
 
+    /// `n` transitions from `buffer` with the goals they were collected with (no relabelling;
+    /// rewards as stored are recomputed for those goals).
+    pub fn sample_unrelabelled(&mut self, buffer: &ReplayBuffer, n: usize) -> Batch {
+        let spec = self.spec;
+        crate::replay::HerSampler { replay_k: 0 }.sample(
+            buffer.episodes(),
+            n,
+            &|a, d| spec.compute_reward(a, d),
+            &mut *self.rng,
+        )
+    }
+
     /// The task's goal distance (Euclidean, or the rotation angle).
     pub fn distance(&self, a: &[f64], b: &[f64]) -> f64 {
         self.spec.distance(a, b)
-    }
-
-    /// Whether the task's goals are orientations (compared by angle) rather than positions.
-    pub fn rotation_goals(&self) -> bool {
-        !matches!(self.spec.goal_distance, GoalDistance::Euclidean)
     }
 
     /// Seeds the normalisers from `buffer` (1000 relabelled transitions), as a run with

@@ -32,9 +32,11 @@ pub struct EpochMetrics {
     /// DDPGfD: the behaviour-cloning loss and the fraction of demo rows passing the Q-filter.
     pub bc_loss: f64,
     pub q_filter_pass: f64,
-    /// Goal-GAIL, Goal-SGAIL: the discriminator's loss and its accuracy on expert rows
-    /// (D > 0) and on agent rows (D < 0), means over the epoch's discriminator batches.
+    /// Goal-GAIL, Goal-SGAIL: the discriminator's loss (cross-entropy plus the gradient
+    /// penalty), the penalty term alone (lambda times its mean), and the accuracy on expert
+    /// rows (D > 0) and on agent rows (D < 0), means over the epoch's discriminator batches.
     pub disc_loss: f64,
+    pub disc_grad_penalty: f64,
     pub disc_expert_acc: f64,
     pub disc_agent_acc: f64,
     /// Goal-GAIL, Goal-SGAIL: the GAIL reward weight and expert ratio in force (Goal-SGAIL may
@@ -43,11 +45,20 @@ pub struct EpochMetrics {
     pub expert_ratio: f64,
     /// Episodes in the demo buffer (DDPGfD, Goal-GAIL) or in R_E (Goal-SGAIL).
     pub expert_buffer_size: usize,
-    /// Goal-SGAIL's R_E decisions so far: added as new goals, added as better, rejected.
-    pub expert_added_far: usize,
-    pub expert_added_better: usize,
-    pub expert_rejected: usize,
+    /// Mean return of the episodes in the demo buffer (or R_E).
     pub expert_mean_return: f64,
+    /// Goal-SGAIL's R_E this epoch: successful episodes added because no episode in R_E has a
+    /// goal pair within C_comb (`re_far`), added because they beat the nearest one's return
+    /// (`re_better`), kept out (`re_rejected`), and the oldest episodes pushed out by the cap
+    /// (`re_evicted`); then R_E's size, the share of it that is original demonstrations and
+    /// its mean return at the epoch's end.
+    pub re_far: usize,
+    pub re_better: usize,
+    pub re_rejected: usize,
+    pub re_evicted: usize,
+    pub re_size: usize,
+    pub re_demo_share: f64,
+    pub re_mean_return: f64,
     /// Initial/target goal pairs the goal curriculum turned down this epoch.
     pub curriculum_rejected: usize,
 }

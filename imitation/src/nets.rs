@@ -79,6 +79,31 @@ impl Mlp {
         x
     }
 
+    /// The gradient of the network's single output with respect to its inputs, one row per
+    /// input row, as a differentiable function of the weights: for ReLU hidden layers it is
+    /// `W_1 diag(m_1) W_2 diag(m_2) ... w_L` with the ReLU masks `m_l` of the forward pass at
+    /// `x` held constant (they are piecewise constant in the weights), so no second-order
+    /// autodiff is needed to penalise it. `x` itself is treated as a constant.
+    pub fn input_gradient(&self, x: Tensor<2>) -> Tensor<2> {
+        let n = self.layers.len();
+        let mut masks = Vec::with_capacity(n.saturating_sub(1));
+        let mut h = x.detach();
+        for l in &self.layers[..n - 1] {
+            h = l.forward(h).detach();
+            masks.push(h.clone().greater_elem(0.0).float());
+            h = burn::tensor::activation::relu(h);
+        }
+        let rows = h.dims()[0];
+        let device = h.device();
+        // d out / d h_{L-1} = w_L^T for every row, then back through each mask and weight.
+        let mut g = Tensor::<2>::ones([rows, 1], &device)
+            .matmul(self.layers[n - 1].weight.val().transpose());
+        for (l, m) in self.layers[..n - 1].iter().zip(&masks).rev() {
+            g = (g * m.clone()).matmul(l.weight.val().transpose());
+        }
+        g
+    }
+
     /// `polyak * self + (1 - polyak) * online`, layer by layer (target networks).
     pub fn polyak(&self, online: &Mlp, polyak: f64) -> Mlp {
         let mix = |t: Tensor<2>, o: Tensor<2>| (t * polyak + o * (1.0 - polyak)).detach();

@@ -31,7 +31,7 @@ fn envs() -> Envs {
 }
 
 fn demos() -> Vec<dexlfd_imitation::replay::EpisodeData> {
-    expert::point_push_demos(4, expert::Quality::Optimal, &Default::default(), 0)
+    expert::point_push_demos(4, expert::Quality::Optimal, &Default::default(), 0).unwrap()
 }
 
 #[test]

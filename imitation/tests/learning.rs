@@ -59,7 +59,8 @@ fn the_scripted_expert_solves_point_push() {
         dexlfd_imitation::expert::Quality::Optimal,
         &cfg,
         0,
-    );
+    )
+    .unwrap();
     assert_eq!(demos.len(), 20);
     let tried = demos.len();
     eprintln!(
@@ -71,7 +72,8 @@ fn the_scripted_expert_solves_point_push() {
         dexlfd_imitation::expert::Quality::Suboptimal,
         &cfg,
         0,
-    );
+    )
+    .unwrap();
     eprintln!(
         "sub-optimal demos: {} (mean return {:.1})",
         sub.len(),

@@ -1,22 +1,19 @@
-//! Learning from demonstration helps: on `point-push` (magnetic-gripper variant, where random
-//! exploration rarely moves the puck and HER alone learns slowly), each LfD method given 50
-//! optimal scripted demonstrations beats plain DDPG + HER after the same budget, averaged over
-//! seeds 0, 1, 2 (the same seeds for every method).
+//! Learning from demonstration, under the thesis's settings, does what the point-push study
+//! (REPRODUCTION.md, "point-push") found, on seeds the study did not use (5, 6, 7; the study
+//! ran 0-4).
 //!
-//! Measured at this budget (mean of the 3 seeds): HER 0.03, DDPGfD 0.68, Goal-GAIL 0.15,
-//! Goal-SGAIL 0.04; with seeds 3-5 instead: HER 0.08, DDPGfD 0.59, Goal-GAIL 0.19, Goal-SGAIL
-//! 0.16. DDPGfD and Goal-GAIL must beat HER by 0.05; Goal-SGAIL beats it by only 0.015 on
-//! seeds 0-2, so it is held to "better than HER". With optimal demos its self-adaptive buffer
-//! fills with the agent's own (exploring) successes — 200+ of them beside the 50 demos by
-//! epoch 40 — which dilutes the demonstrations; the thesis (chapter 4 summary) also reports no gain
-//! of Goal-SGAIL over Goal-GAIL with optimal RL demos. Scaling C_comb to this goal space (0.2
-//! instead of Fetch's 0.05) or 10 discriminator batches per cycle did not change that here.
-//!
-//! Budget per run: 40 epochs x 10 cycles x 4 episodes, 40 updates of 128 per cycle, 64 x 64
-//! networks; the score of a run is its mean test success over the last 10 epochs (20 test
-//! episodes each). Goal-GAIL and Goal-SGAIL use w = 0.5 and 3 discriminator batches per
-//! cycle (the thesis's w = 0.1 learns too slowly for a budget this small; see the method docs).
-//! Runs are deterministic (seeded networks, environments and samplers).
+//! The task, the demos and the settings are the study's: point-push with the magnetic gripper
+//! (`{"grip": true, "threshold": 0.1, "horizon": 50, "goal_range": 0.6}`), 50 scripted demos
+//! (seed 1000000) of the optimal and the teleop-like quality, `experiments/point-push/
+//! train.toml` (GAIL weight 0.1, expert ratio 0.3, 40 discriminator batches of 512 per cycle
+//! with the gradient penalty, 3 x 64 networks) and `train-teleop.toml` (GAIL weight 0.3,
+//! expert ratio 0.5) for the teleop-like demos. Each run is as long as its claims need (24 or
+//! 36 of the study's 48 epochs: its stages 1-3, where it separates the methods). The claims,
+//! their margins and the study's values (mean over seeds 0-4) are in `CLAIMS`; a margin is
+//! about three standard errors of a 3-seed mean below the study's value (the study's per-seed
+//! std: 0.05-0.09).
+
+mod common;
 
 use std::sync::Mutex;
 
@@ -25,71 +22,124 @@ use dexlfd_imitation::*;
 use dexlfd_sim::make;
 use dexlfd_sim::point::PointConfig;
 
-const EPOCHS: usize = 40;
-const SCORED: usize = 10;
-const SEEDS: [u64; 3] = [0, 1, 2];
+const SEEDS: [u64; 3] = [5, 6, 7];
 
 fn task() -> PointConfig {
-    PointConfig {
-        grip: true,
-        threshold: 0.1,
-        horizon: 30,
-        goal_range: 0.6,
-        ..Default::default()
-    }
+    common::study_task()
 }
 
-fn config(method: Builtin, seed: u64) -> TrainConfig {
-    let mut c = TrainConfig {
-        method: method.name().into(),
-        seed,
-        epochs: EPOCHS,
-        cycles: 10,
-        episodes_per_cycle: 4,
-        batches_per_cycle: 40,
-        test_episodes: 20,
-        ..Default::default()
-    };
-    c.set_networks(&[64, 64], 128);
-    c.goal_gail.disc_hidden = vec![64, 64];
-    c.goal_gail.disc_batches = 3;
-    c.goal_gail.disc_batch_size = 128;
-    c.goal_gail.gail_weight = 0.5;
-    c
+/// A method and the demos it learns from.
+type Setup = (Builtin, Demos);
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Demos {
+    None,
+    Optimal,
+    Teleop,
 }
 
-/// Test-success curve of one run.
-fn run(method: Builtin, seed: u64, demos: &[EpisodeData]) -> Vec<f64> {
+/// Test-success curve of one run of `epochs` epochs.
+fn run(
+    method: Builtin,
+    demos: Demos,
+    seed: u64,
+    epochs: usize,
+    sets: &[Vec<EpisodeData>; 2],
+) -> Vec<f64> {
     let cfg = serde_json::to_value(task()).unwrap();
-    let mut envs = Envs::Local((0..2).map(|_| make("point-push", &cfg).unwrap()).collect());
-    let demos = if method.needs_demos() {
-        demos.to_vec()
-    } else {
-        Vec::new()
+    let mut envs = Envs::Local(vec![make("point-push", &cfg).unwrap()]);
+    let (mut c, d) = match demos {
+        Demos::None => (common::study_config("train.toml"), Vec::new()),
+        Demos::Optimal => (common::study_config("train.toml"), sets[0].clone()),
+        Demos::Teleop => (common::study_config("train-teleop.toml"), sets[1].clone()),
     };
-    let mut s = TrainState::new(config(method, seed), envs.spec(), demos).unwrap();
-    (0..EPOCHS)
+    c.method = method.name().into();
+    c.seed = seed;
+    c.epochs = epochs;
+    let mut s = TrainState::new(c, envs.spec(), d).unwrap();
+    (0..epochs)
         .map(|_| s.run_epoch(&mut envs, &mut |_, _| {}).unwrap().test_success)
         .collect()
 }
 
+/// A claim: `method` (with `demos`) minus `baseline` (with `base_demos`), test success
+/// averaged over `epochs` (1-based, inclusive) and the three seeds, is above `margin`.
+struct Claim {
+    what: &'static str,
+    method: Setup,
+    baseline: Setup,
+    epochs: (usize, usize),
+    /// The study's mean over seeds 0-4 for the same epochs, for the message.
+    study: f64,
+    margin: f64,
+}
+
+const CLAIMS: [Claim; 4] = [
+    Claim {
+        what: "DDPGfD+HER learns far faster than HER from optimal demos (stages 1-2)",
+        method: (Builtin::Ddpgfd, Demos::Optimal),
+        baseline: (Builtin::Her, Demos::None),
+        epochs: (1, 24),
+        study: 0.484,
+        margin: 0.3,
+    },
+    Claim {
+        what: "Goal-SGAIL beats HER in stage 2 with optimal demos",
+        method: (Builtin::GoalSgail, Demos::Optimal),
+        baseline: (Builtin::Her, Demos::None),
+        epochs: (13, 24),
+        study: 0.239,
+        margin: 0.08,
+    },
+    Claim {
+        what: "Goal-SGAIL beats HER in stage 2 with teleop-like demos",
+        method: (Builtin::GoalSgail, Demos::Teleop),
+        baseline: (Builtin::Her, Demos::None),
+        epochs: (13, 24),
+        study: 0.224,
+        margin: 0.1,
+    },
+    Claim {
+        what: "Goal-SGAIL beats Goal-GAIL in stage 3 with teleop-like demos (thesis Table 4.3)",
+        method: (Builtin::GoalSgail, Demos::Teleop),
+        baseline: (Builtin::GoalGail, Demos::Teleop),
+        epochs: (25, 36),
+        study: 0.172,
+        margin: 0.07,
+    },
+];
+
 #[test]
-fn each_lfd_method_beats_her_on_point_push_with_optimal_demos() {
-    let demos = expert::point_push_demos(50, expert::Quality::Optimal, &task(), 1000);
-    assert_eq!(demos.len(), 50);
-    let methods = [
-        Builtin::Her,
-        Builtin::Ddpgfd,
-        Builtin::GoalGail,
-        Builtin::GoalSgail,
+fn each_lfd_claim_of_the_point_push_study_holds_on_new_seeds() {
+    let sets = [
+        expert::point_push_demos(50, expert::Quality::Optimal, &task(), 1_000_000).unwrap(),
+        expert::point_push_demos(50, expert::Quality::Teleop, &task(), 1_000_000).unwrap(),
     ];
-    let jobs: Mutex<Vec<(Builtin, u64)>> = Mutex::new(
-        methods
+    assert!(sets.iter().all(|s| s.len() == 50));
+    let mut configs: Vec<Setup> = Vec::new();
+    for c in &CLAIMS {
+        for m in [c.method, c.baseline] {
+            if !configs.contains(&m) {
+                configs.push(m);
+            }
+        }
+    }
+    // Each configuration runs as long as the claims on it need.
+    let epochs = |m: Setup| {
+        CLAIMS
+            .iter()
+            .filter(|c| c.method == m || c.baseline == m)
+            .map(|c| c.epochs.1)
+            .max()
+            .unwrap_or(0)
+    };
+    let jobs: Mutex<Vec<(Setup, u64)>> = Mutex::new(
+        configs
             .iter()
             .flat_map(|&m| SEEDS.map(|s| (m, s)))
             .collect(),
     );
-    let results: Mutex<Vec<(Builtin, u64, Vec<f64>)>> = Mutex::new(Vec::new());
+    let results: Mutex<Vec<(Setup, u64, Vec<f64>)>> = Mutex::new(Vec::new());
     // Two runs at a time (one thread each).
     std::thread::scope(|scope| {
         for _ in 0..2 {
@@ -97,38 +147,39 @@ fn each_lfd_method_beats_her_on_point_push_with_optimal_demos() {
                 let Some((m, s)) = jobs.lock().unwrap().pop() else {
                     break;
                 };
-                let curve = run(m, s, &demos);
+                let curve = run(m.0, m.1, s, epochs(m), &sets);
                 results.lock().unwrap().push((m, s, curve));
             });
         }
     });
-    let mut results = results.into_inner().unwrap();
-    results.sort_by_key(|r| r.1);
-    let score = |m: Builtin| {
-        let per_seed: Vec<f64> = results
+    let results = results.into_inner().unwrap();
+    let mean_over = |m: Setup, (a, b): (usize, usize)| -> Vec<(u64, f64)> {
+        let mut v: Vec<(u64, f64)> = results
             .iter()
             .filter(|r| r.0 == m)
-            .map(|r| r.2[EPOCHS - SCORED..].iter().sum::<f64>() / SCORED as f64)
+            .map(|r| (r.1, r.2[a - 1..b].iter().sum::<f64>() / (b + 1 - a) as f64))
             .collect();
-        assert_eq!(per_seed.len(), SEEDS.len());
-        (
-            per_seed.iter().sum::<f64>() / per_seed.len() as f64,
-            per_seed,
-        )
+        v.sort_by_key(|x| x.0);
+        v
     };
-    let (her, her_seeds) = score(Builtin::Her);
-    eprintln!("her: {her:.3} {her_seeds:.2?}");
-    for m in &methods[1..] {
-        let (s, seeds) = score(*m);
-        eprintln!("{}: {s:.3} {seeds:.2?} (her {her:.3})", m.name());
-    }
-    for m in &methods[1..] {
-        let (s, _) = score(*m);
-        let margin = if *m == Builtin::GoalSgail { 0.0 } else { 0.05 };
-        assert!(
-            s > her + margin,
-            "{} scores {s:.3}, plain HER {her:.3}: the demonstrations did not help",
-            m.name()
+    let mut failed = Vec::new();
+    for c in &CLAIMS {
+        let m = mean_over(c.method, c.epochs);
+        let b = mean_over(c.baseline, c.epochs);
+        let per_seed: Vec<f64> = m.iter().zip(&b).map(|(x, y)| x.1 - y.1).collect();
+        let diff = per_seed.iter().sum::<f64>() / per_seed.len() as f64;
+        let line = format!(
+            "{}: {diff:+.3} (seeds {per_seed:+.2?}; study {:+.3}; needs > {:+.3})",
+            c.what, c.study, c.margin
         );
+        eprintln!("{line}");
+        if diff <= c.margin {
+            failed.push(line);
+        }
     }
+    assert!(
+        failed.is_empty(),
+        "claims that did not hold:\n{}",
+        failed.join("\n")
+    );
 }

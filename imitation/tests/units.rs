@@ -193,6 +193,8 @@ fn the_discriminator_labels_expert_1_and_agent_0() {
     let cfg = goal_gail::Config {
         disc_hidden: vec![32, 32],
         disc_lr: 1e-3,
+        // The penalty bounds the logits' slope; this test is about the labels alone.
+        grad_penalty: 0.0,
         ..Default::default()
     };
     let mut d = Discriminator::new(a.obs_dim + a.goal_dim + a.action_dim, &cfg, 5);
@@ -278,7 +280,9 @@ fn sgail_buffer_adds_far_or_better_episodes_and_keeps_its_cap() {
         x.consider(&reach([0.0, 0.03], [0.0, 1.03], -50.0, true), &euclid),
         Decision::AddedFar
     );
-    assert_eq!((x.added_better, x.added_far, x.rejected), (1, 1, 2));
+    assert_eq!((x.total.better, x.total.far, x.total.rejected), (1, 1, 2));
+    assert_eq!(x.total.evicted, 0);
+    assert_eq!(x.demo_share(), 0.5);
     assert_eq!(x.buffer.len_episodes(), 4);
     // FIFO at the cap: the oldest (the first demo) goes first.
     assert_eq!(
@@ -286,6 +290,14 @@ fn sgail_buffer_adds_far_or_better_episodes_and_keeps_its_cap() {
         Decision::AddedFar
     );
     assert_eq!(x.buffer.len_episodes(), 4);
+    assert_eq!(x.total.evicted, 1);
+    assert_eq!(x.demo_share(), 0.25, "one of the two demos is left");
+    let epoch = x.take_epoch_counts();
+    assert_eq!(
+        (epoch.far, epoch.better, epoch.rejected, epoch.evicted),
+        (2, 1, 2, 1)
+    );
+    assert_eq!(x.epoch, Default::default(), "counts restart each epoch");
     let goals: Vec<&[f64]> = x
         .buffer
         .episodes()
@@ -305,4 +317,171 @@ fn sgail_buffer_adds_far_or_better_episodes_and_keeps_its_cap() {
         x.consider(&reach([0.0, 0.0], [1.0, 0.0], -3.0, true), &euclid),
         Decision::AddedBetter
     );
+}
+
+#[test]
+fn c_comb_defaults_to_a_sixth_of_the_goal_range_in_the_tasks_units() {
+    let env = make("point-push", &serde_json::json!({"goal_range": 0.6})).unwrap();
+    let push = env.spec().clone();
+    assert!((ExpertBuffer::default_c_comb(&push) - 0.2).abs() < 1e-12);
+    // The thesis's values (section 4.2.3): Fetch's 0.3 m target box gives 0.05; rotation
+    // goals (2 pi) give 1.05 for its 1.0.
+    let fetch = dexlfd_sim::env::EnvSpec {
+        goal_width: 0.3,
+        ..push.clone()
+    };
+    assert!((ExpertBuffer::default_c_comb(&fetch) - 0.05).abs() < 1e-12);
+    let rot = dexlfd_sim::env::EnvSpec {
+        goal_distance: dexlfd_sim::GoalDistance::RotationAngle,
+        goal_width: std::f64::consts::TAU,
+        ..push.clone()
+    };
+    assert!((ExpertBuffer::default_c_comb(&rot) - 1.047).abs() < 1e-3);
+    // No goal box declared: the success threshold.
+    let none = dexlfd_sim::env::EnvSpec {
+        goal_width: 0.0,
+        ..push
+    };
+    assert_eq!(ExpertBuffer::default_c_comb(&none), none.success_threshold);
+}
+
+#[test]
+fn goal_sgail_logs_its_buffer_each_epoch_and_the_counts_add_up() {
+    use dexlfd_imitation::{Builtin, Envs, TrainConfig, TrainState};
+    // point-reach with a wide threshold, so that exploring episodes often succeed; demos
+    // from a scripted move-to-goal policy.
+    let cfg = serde_json::json!({"threshold": 0.25, "horizon": 20, "goal_range": 0.6});
+    let mut env = make("point-reach", &cfg).unwrap();
+    let spec = env.spec().clone();
+    let demos: Vec<EpisodeData> = (0..10)
+        .map(|seed| {
+            let mut o = env.reset(100 + seed).unwrap();
+            let mut e = EpisodeData::start(&spec, &o);
+            for _ in 0..spec.horizon {
+                let a: Vec<f64> = (0..2)
+                    .map(|k| ((o.desired_goal[k] - o.observation[k]) / 0.1).clamp(-1.0, 1.0))
+                    .collect();
+                let step = env.step(&a).unwrap();
+                e.push_step(&o.desired_goal, &a, &step);
+                o = step.obs;
+            }
+            assert!(e.success);
+            e
+        })
+        .collect();
+    let mut envs = Envs::Local(vec![env]);
+    let mut c = TrainConfig {
+        method: Builtin::GoalSgail.name().into(),
+        seed: 3,
+        epochs: 4,
+        cycles: 4,
+        episodes_per_cycle: 4,
+        batches_per_cycle: 4,
+        test_episodes: 4,
+        ..Default::default()
+    };
+    c.set_networks(&[32], 64);
+    c.goal_gail.disc_hidden = vec![32];
+    c.goal_gail.disc_batches = 2;
+    c.goal_gail.disc_batch_size = 64;
+    c.goal_sgail.capacity_factor = 2;
+    // A large C_comb: every success is compared by return with its nearest demo.
+    c.goal_sgail.c_comb = Some(10.0);
+    let mut s = TrainState::new(c, envs.spec(), demos).unwrap();
+    let rows: Vec<_> = (0..4)
+        .map(|_| s.run_epoch(&mut envs, &mut |_, _| {}).unwrap())
+        .collect();
+    let mut size = 10usize;
+    for r in &rows {
+        size = size + r.re_far + r.re_better - r.re_evicted;
+        assert_eq!(r.re_size, size, "{r:?}");
+        assert!(r.re_size <= 20);
+        assert!((0.0..=1.0).contains(&r.re_demo_share));
+        assert!(r.re_mean_return <= 0.0 && r.re_mean_return > -20.0, "{r:?}");
+        assert_eq!(r.re_far, 0, "with C_comb 10 nothing is far");
+        assert!(r.disc_grad_penalty > 0.0, "{r:?}");
+    }
+    let decided: usize = rows.iter().map(|r| r.re_better + r.re_rejected).sum();
+    assert!(decided > 0, "some successes reached R_E's rule: {rows:?}");
+}
+
+/// A Goal-GAIL method (demos: 3 episodes) and a replay of 3 episodes on point-reach's sizes;
+/// `f` gets the method and a `Ctx` over that replay.
+fn with_gail(
+    schedule: goal_gail::DiscSchedule,
+    f: impl FnOnce(&mut goal_gail::GoalGail, &mut dexlfd_imitation::method::Ctx),
+) {
+    use dexlfd_imitation::method::{Ctx, Method};
+    let (mut a, spec) = agent(true);
+    let cfg = goal_gail::Config {
+        disc_hidden: vec![16],
+        disc_batches: 2,
+        disc_batch_size: 16,
+        disc_schedule: schedule,
+        ..Default::default()
+    };
+    let mut g = goal_gail::GoalGail::new(cfg, &spec, 1);
+    let mut replay = dexlfd_imitation::replay::ReplayBuffer::new(usize::MAX);
+    for i in 0..3 {
+        replay.push(episode(i, 10, 4, 2, 2));
+    }
+    let sampler = HerSampler { replay_k: 4 };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let mut ctx = Ctx {
+        agent: &mut a,
+        replay: &replay,
+        sampler: &sampler,
+        spec: &spec,
+        rng: &mut rng,
+    };
+    g.start(
+        &mut ctx,
+        (10..13).map(|i| episode(i, 10, 4, 2, 2)).collect(),
+    )
+    .unwrap();
+    f(&mut g, &mut ctx);
+}
+
+#[test]
+fn the_discriminator_trains_after_the_policy_updates_unless_told_before() {
+    use dexlfd_imitation::method::Method;
+    for schedule in [
+        goal_gail::DiscSchedule::AfterUpdates,
+        goal_gail::DiscSchedule::BeforeUpdates,
+    ] {
+        with_gail(schedule, |g, ctx| {
+            let p0 = g.disc.net.params();
+            g.after_collect(ctx);
+            let p1 = g.disc.net.params();
+            g.end_cycle(ctx);
+            let p2 = g.disc.net.params();
+            let after = schedule == goal_gail::DiscSchedule::AfterUpdates;
+            assert_eq!(p0 == p1, after, "{schedule:?}: trained after collection?");
+            assert_eq!(
+                p1 == p2,
+                !after,
+                "{schedule:?}: trained at the cycle's end?"
+            );
+        });
+    }
+}
+
+#[test]
+fn unrelabelled_agent_samples_keep_their_collected_goals() {
+    with_gail(goal_gail::DiscSchedule::AfterUpdates, |_, ctx| {
+        let replay = ctx.replay;
+        let plain = ctx.sample_unrelabelled(replay, 400);
+        assert!(plain.sources.iter().all(|s| s.2.is_none()));
+        // The goal of each row is the one stored with that transition (see `episode`).
+        for (r, &(e, t, _)) in plain.sources.iter().enumerate() {
+            let want = replay.episodes()[e].goals[t * 2];
+            assert_eq!(plain.goals[r * 2], want);
+        }
+        let her = ctx.sample_replay(400);
+        let relabelled = her.sources.iter().filter(|s| s.2.is_some()).count();
+        assert!(
+            relabelled > 250,
+            "HER relabels about 80%: {relabelled} of 400"
+        );
+    });
 }

@@ -35,6 +35,7 @@ class GymEnv:
         else:
             out["kind"] = "euclidean"
             out["distance_threshold"] = float(u.distance_threshold)
+            out["target_range"] = float(getattr(u, "target_range", 0.0) or 0.0)
         return out
 
     @staticmethod

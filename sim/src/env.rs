@@ -52,6 +52,12 @@ pub struct EnvSpec {
     pub success_threshold: f64,
     /// Actions are in `[-max_action, max_action]` per dimension.
     pub max_action: f64,
+    /// Width of the desired goals' range along one coordinate, in the goal distance's units
+    /// (Fetch: the 0.3 m target box; rotation goals: 2 pi, or 2 pi / threshold where the
+    /// distance is a ratio to the threshold); 0 where the task has no such box. Goal-SGAIL
+    /// scales its C_comb by it.
+    #[serde(default)]
+    pub goal_width: f64,
 }
 
 fn quat_angle(a: &[f64], b: &[f64]) -> f64 {

@@ -54,9 +54,19 @@ impl GymEnv {
                 rotation_threshold: get_f("rotation_threshold")?,
                 target_position: get_s("target_position")?,
                 target_rotation: get_s("target_rotation")?,
+                target_range: get_f("target_range")?,
             };
             Ok((env.unbind(), f))
         })?;
+        // One goal coordinate's range: Fetch's target box (2 x target_range); for hand
+        // manipulation the rotation angle's 2 pi in the distance's threshold-ratio units.
+        let goal_width = match facts.kind.as_str() {
+            "hand_manipulate" if facts.target_rotation != "ignore" => {
+                std::f64::consts::TAU / facts.rotation_threshold
+            }
+            "hand_manipulate" => 0.0,
+            _ => 2.0 * facts.target_range,
+        };
         let (goal_distance, success_threshold) = match facts.kind.as_str() {
             "hand_manipulate" => (
                 GoalDistance::GymManipulate {
@@ -79,6 +89,7 @@ impl GymEnv {
             goal_distance,
             success_threshold,
             max_action: facts.max_action,
+            goal_width,
         };
         Ok(GymEnv {
             spec,
@@ -131,6 +142,8 @@ struct GymFacts {
     rotation_threshold: f64,
     target_position: String,
     target_rotation: String,
+    /// Half-width of the target box (Fetch tasks); 0 when the env has none.
+    target_range: f64,
 }
 
 fn obs_from(v: &[Vec<f64>]) -> Obs {

@@ -123,6 +123,7 @@ impl PointEnv {
             goal_distance: GoalDistance::Euclidean,
             success_threshold: cfg.threshold,
             max_action: 1.0,
+            goal_width: 2.0 * cfg.goal_range,
         };
         Ok(PointEnv {
             task,
@@ -230,15 +231,16 @@ impl GoalEnv for PointEnv {
             (self.agent[1] + s * a[1]).clamp(-1.0, 1.0),
         ];
         if self.task == PointTask::Push && self.cfg.grip {
-            if self.gripped || dist(self.puck, new_agent) < self.cfg.contact_distance {
-                if !self.gripped {
-                    self.gripped = true;
-                }
+            if self.gripped {
                 let (dx, dy) = (new_agent[0] - self.agent[0], new_agent[1] - self.agent[1]);
                 self.puck = [
                     (self.puck[0] + dx).clamp(-1.0, 1.0),
                     (self.puck[1] + dy).clamp(-1.0, 1.0),
                 ];
+            } else if dist(self.puck, new_agent) < self.cfg.contact_distance {
+                // Touched at the end of this move: the puck attaches where it is and moves
+                // with the point from the next step on.
+                self.gripped = true;
             }
             self.agent = new_agent;
         } else if self.task == PointTask::Push {

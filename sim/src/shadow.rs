@@ -212,6 +212,7 @@ impl ShadowEnv {
                 goal_distance: GoalDistance::RotationAngle,
                 success_threshold: cfg.rotation_threshold_rad,
                 max_action: 1.0,
+                goal_width: std::f64::consts::TAU,
             },
             ShadowTask::Reach => EnvSpec {
                 name: task.name().into(),
@@ -223,6 +224,7 @@ impl ShadowEnv {
                 goal_distance: GoalDistance::Euclidean,
                 success_threshold: cfg.reach_threshold_m,
                 max_action: 1.0,
+                goal_width: 0.0,
             },
         };
         let scene = make_scene(task, &cfg, &model)?;

@@ -309,6 +309,7 @@ impl WorkerPool {
                 dt_secs: 0.0,
                 goal_distance: crate::env::GoalDistance::Euclidean,
                 success_threshold: 0.0,
+                goal_width: 0.0,
                 max_action: 1.0,
             },
             workers: Vec::new(),

@@ -28,7 +28,7 @@ pub struct CompareArgs {
     #[arg(long, default_value = "compare")]
     out: PathBuf,
     /// Print the comparison as JSON: {baseline, methods: {NAME: {seeds, final_mean, stages:
-    /// [{stage, mean, std, p_value, significant}]}}, warnings}.
+    /// [{stage, mean, std, p_value, p_value_seeds, p_value_pooled, significant}]}}, warnings}.
     #[arg(long)]
     json: bool,
 }

@@ -214,7 +214,8 @@ pub struct ExpertArgs {
     /// The task (the scripted expert knows point-push).
     #[arg(long, default_value = "point-push")]
     task: String,
-    /// optimal or suboptimal (a random action half of the time).
+    /// optimal; suboptimal (a random action half of the time); coverage (optimal on the easiest
+    /// 30% of initial-goal distances); teleop (coverage's goals, slow, noisy and wandering).
     #[arg(long, default_value = "optimal")]
     quality: String,
     /// Successful episodes to record.
@@ -234,11 +235,7 @@ pub fn expert(a: ExpertArgs) -> anyhow::Result<()> {
     if a.task != "point-push" {
         bail!("the scripted expert knows point-push only; record demonstrations of '{}' with dexlfd rollout (a trained policy) or a teleoperation recording", a.task);
     }
-    let quality = match a.quality.as_str() {
-        "optimal" => expert::Quality::Optimal,
-        "suboptimal" | "sub-optimal" => expert::Quality::Suboptimal,
-        q => bail!("unknown --quality '{q}' (optimal, suboptimal)"),
-    };
+    let quality: expert::Quality = a.quality.parse().map_err(anyhow::Error::msg)?;
     let config = task_config_value(a.task_config.as_deref().unwrap_or(""))?;
     let point: dexlfd_sim::point::PointConfig = if config.is_null() {
         Default::default()
@@ -246,7 +243,7 @@ pub fn expert(a: ExpertArgs) -> anyhow::Result<()> {
         serde_json::from_value(config.clone()).context("--task-config does not fit point-push")?
     };
     let spec = make(&a.task, &config)?.spec().clone();
-    let eps = expert::point_push_episodes(a.episodes, quality, &point, a.seed);
+    let eps = expert::point_push_episodes(a.episodes, quality, &point, a.seed)?;
     let mut out = DemoWriter::create_or_append(&a.out, &spec, &config)?;
     let bar = super::progress(eps.len() as u64, "episodes");
     for (seed, e) in &eps {

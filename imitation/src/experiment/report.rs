@@ -2,7 +2,8 @@
 //! 4.1-4.3; statistics in [`crate::compare`]): runs grouped by method (or label), learning
 //! curves against epochs, env steps and wall-clock time, and stage-improvement t-tests against
 //! a baseline, written as figures (PNG and SVG), `stages.md`, `stages.csv` and
-//! `comparison.json`.
+//! `comparison.json`; with Goal-SGAIL runs also its expert buffer over the epochs
+//! (`expert_buffer_size`, `expert_buffer_demo_share`, `expert_buffer.csv`).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -200,18 +201,7 @@ pub fn compare_runs(
     for (file, x_label, xf) in axes {
         let series: Vec<figures::Band> = groups
             .iter()
-            .map(|(m, rs)| {
-                let ys = band(&curves(rs, test), kind);
-                let xs = band(&curves(rs, xf), Band::MeanStd);
-                figures::Band {
-                    name: format!("{m} ({} seeds)", rs.len()),
-                    points: xs
-                        .iter()
-                        .zip(&ys)
-                        .map(|(x, y)| (x.0, y.0, y.1, y.2))
-                        .collect(),
-                }
-            })
+            .map(|(m, rs)| group_band(m, rs, test, xf, kind))
             .collect();
         let axes = Axes {
             title: format!("test success on {task} ({band_name} over seeds)"),
@@ -224,6 +214,7 @@ pub fn compare_runs(
                 .map_err(|e| fail(e.to_string()))?;
         }
     }
+    expert_buffer_figures(&groups, &task, out)?;
     let report = Report {
         baseline: baseline.to_string(),
         task: task.clone(),
@@ -244,6 +235,107 @@ pub fn compare_runs(
     Ok(report)
 }
 
+/// One group's band of `y` (centre and spread over seeds per epoch) against the seeds' mean
+/// of `x`.
+fn group_band(
+    name: &str,
+    runs: &[&Run],
+    y: impl Fn(&EpochMetrics) -> f64,
+    x: impl Fn(&EpochMetrics) -> f64,
+    kind: Band,
+) -> figures::Band {
+    let ys = band(&curves(runs, y), kind);
+    let xs = band(&curves(runs, x), Band::MeanStd);
+    figures::Band {
+        name: format!("{name} ({} seeds)", runs.len()),
+        points: xs
+            .iter()
+            .zip(&ys)
+            .map(|(x, y)| (x.0, y.0, y.1, y.2))
+            .collect(),
+    }
+}
+
+/// Goal-SGAIL's R_E over the epochs, for the groups that have one: its size and the share of
+/// original demos in it (`expert_buffer_size`, `expert_buffer_demo_share`, mean ± std over
+/// seeds), and `expert_buffer.csv` with every `re_*` column's mean over seeds per epoch.
+fn expert_buffer_figures(
+    groups: &BTreeMap<String, Vec<&Run>>,
+    task: &str,
+    out: &Path,
+) -> Result<(), TrainError> {
+    let with_re: Vec<(&String, &Vec<&Run>)> = groups
+        .iter()
+        .filter(|(_, rs)| rs.iter().any(|r| r.metrics.iter().any(|m| m.re_size > 0)))
+        .collect();
+    if with_re.is_empty() {
+        return Ok(());
+    }
+    let epoch = |m: &EpochMetrics| m.epoch as f64;
+    type Col = fn(&EpochMetrics) -> f64;
+    /// File name, y label, column, y range.
+    type Fig = (&'static str, &'static str, Col, Option<(f64, f64)>);
+    let figs: [Fig; 2] = [
+        (
+            "expert_buffer_size",
+            "episodes in R_E",
+            |m| m.re_size as f64,
+            None,
+        ),
+        (
+            "expert_buffer_demo_share",
+            "share of original demos in R_E",
+            |m| m.re_demo_share,
+            Some((0.0, 1.0)),
+        ),
+    ];
+    for (file, y_label, col, y_range) in figs {
+        let series: Vec<figures::Band> = with_re
+            .iter()
+            .map(|(m, rs)| group_band(m, rs, col, epoch, Band::MeanStd))
+            .collect();
+        let axes = Axes {
+            title: format!("Goal-SGAIL's expert buffer R_E on {task} (mean ± std over seeds)"),
+            x_label: "epoch".into(),
+            y_label: y_label.into(),
+            y_range,
+        };
+        for ext in ["png", "svg"] {
+            figures::bands(&out.join(format!("{file}.{ext}")), &axes, &series)
+                .map_err(|e| fail(e.to_string()))?;
+        }
+    }
+    let cols: [(&str, Col); 7] = [
+        ("re_far", |m| m.re_far as f64),
+        ("re_better", |m| m.re_better as f64),
+        ("re_rejected", |m| m.re_rejected as f64),
+        ("re_evicted", |m| m.re_evicted as f64),
+        ("re_size", |m| m.re_size as f64),
+        ("re_demo_share", |m| m.re_demo_share),
+        ("re_mean_return", |m| m.re_mean_return),
+    ];
+    let mut text = String::from("method,epoch,seeds");
+    for (c, _) in &cols {
+        text += &format!(",{c}");
+    }
+    text.push('\n');
+    for (m, rs) in &with_re {
+        let per_col: Vec<Vec<(f64, f64, f64)>> = cols
+            .iter()
+            .map(|(_, f)| band(&curves(rs, *f), Band::MeanStd))
+            .collect();
+        for e in 0..per_col[0].len() {
+            text += &format!("{m},{},{}", e + 1, rs.len());
+            for c in &per_col {
+                text += &format!(",{:.4}", c[e].0);
+            }
+            text.push('\n');
+        }
+    }
+    let p = out.join("expert_buffer.csv");
+    std::fs::write(&p, text).map_err(|e| fail(format!("{}: {e}", p.display())))
+}
+
 fn p_text(p: Option<f64>) -> String {
     match p {
         None => "-".into(),
@@ -262,13 +354,13 @@ pub fn markdown(r: &Report) -> String {
     );
     let _ = writeln!(
         s,
-        "Improvement = test success minus the baseline's, per epoch and seed, averaged over the\nstage; mean ± std across seeds, p from a one-sample t-test (H0: mean = 0); **bold** where\nthe mean is positive and p < 0.05.\n"
+        "Improvement = test success minus the baseline's, per epoch and seed, averaged over the\nstage; mean ± std across seeds; p (seeds): one-sample t-test of the per-seed stage means\n(H0: mean = 0); p (pooled): the same test on every epoch x seed improvement of the stage;\n**bold** where the mean is positive and p (seeds) < 0.05.\n"
     );
     let _ = writeln!(
         s,
-        "| method | seeds | final success | stage | epochs | mean | std | p |"
+        "| method | seeds | final success | stage | epochs | mean | std | p (seeds) | p (pooled) |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for (m, mr) in &r.methods {
         let seeds = mr
             .seeds
@@ -279,7 +371,7 @@ pub fn markdown(r: &Report) -> String {
         if mr.stages.is_empty() {
             let _ = writeln!(
                 s,
-                "| {m} | {seeds} | {:.3} | - | - | - | - | - |",
+                "| {m} | {seeds} | {:.3} | - | - | - | - | - | - |",
                 mr.final_mean
             );
         }
@@ -291,14 +383,15 @@ pub fn markdown(r: &Report) -> String {
             };
             let _ = writeln!(
                 s,
-                "| {m} | {seeds} | {:.3} | {} | {}-{} | {b0}{:+.3}{b1} | {:.3} | {b0}{}{b1} |",
+                "| {m} | {seeds} | {:.3} | {} | {}-{} | {b0}{:+.3}{b1} | {:.3} | {b0}{}{b1} | {} |",
                 mr.final_mean,
                 st.stage,
                 st.first_epoch,
                 st.last_epoch,
                 st.mean,
                 st.std,
-                p_text(st.p_value)
+                p_text(st.p_value_seeds),
+                p_text(st.p_value_pooled)
             );
         }
     }
@@ -314,13 +407,13 @@ pub fn markdown(r: &Report) -> String {
 /// The stage table as CSV, one row per method and stage.
 pub fn csv(r: &Report) -> String {
     let mut s = String::from(
-        "method,baseline,stage,first_epoch,last_epoch,seeds,mean,std,p_value,significant\n",
+        "method,baseline,stage,first_epoch,last_epoch,seeds,mean,std,p_value_seeds,p_value_pooled,significant\n",
     );
     for (m, mr) in &r.methods {
         for st in &mr.stages {
             let _ = writeln!(
                 s,
-                "{m},{},{},{},{},{},{},{},{},{}",
+                "{m},{},{},{},{},{},{},{},{},{},{}",
                 r.baseline,
                 st.stage,
                 st.first_epoch,
@@ -328,7 +421,8 @@ pub fn csv(r: &Report) -> String {
                 mr.seeds.len(),
                 st.mean,
                 st.std,
-                st.p_value.map(|p| p.to_string()).unwrap_or_default(),
+                st.p_value_seeds.map(|p| p.to_string()).unwrap_or_default(),
+                st.p_value_pooled.map(|p| p.to_string()).unwrap_or_default(),
                 st.significant
             );
         }
