@@ -214,3 +214,44 @@ fn bad_dataset_paths_get_clear_errors() {
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("dataset.json") && e.contains("not JSON"), "{e}");
 }
+
+#[test]
+fn an_invalid_dataset_fails_validate_with_an_error_that_names_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("d");
+    let s = ds.to_str().unwrap();
+    let o = dexlfd(
+        &[
+            "dataset",
+            "synth",
+            "--out",
+            s,
+            "--episodes",
+            "2",
+            "--steps",
+            "3",
+        ],
+        tmp.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Damage one finished episode file.
+    let ep = std::fs::read_dir(ds.join("episodes"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .unwrap();
+    let bytes = std::fs::read(&ep).unwrap();
+    std::fs::write(&ep, &bytes[..bytes.len() / 2]).unwrap();
+    for args in [
+        vec!["dataset", "validate", s],
+        vec!["dataset", "validate", s, "--json"],
+    ] {
+        let o = dexlfd(&args, tmp.path());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{args:?}: an invalid dataset fails");
+        assert!(
+            err.contains("is not a valid dataset") && err.contains(s) && err.contains("--repair"),
+            "{args:?}: {err}"
+        );
+    }
+}

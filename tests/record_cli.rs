@@ -272,9 +272,22 @@ fn bad_inputs_fail_clearly() {
         rec(&["--lmc-log", "garbage.jsonl"]),
         "'hands' is not an array",
     );
+    // A task that is not a Shadow hand task (given once: `rec` adds no --task of its own
+    // here).
     fails_with(
-        rec(&["--keypoints", "nohand.jsonl", "--task", "point-push"]),
-        "the argument '--task <TASK>' cannot be used multiple times",
+        dexlfd_in(
+            d,
+            &[
+                "record",
+                "--keypoints",
+                "nohand.jsonl",
+                "--task",
+                "point-push",
+                "--out",
+                "ds",
+            ],
+        ),
+        "--task point-push: teleop drives the Shadow hand",
     );
     let o = dexlfd_in(
         d,

@@ -118,3 +118,51 @@ fn sweep_runs_skips_resumes_and_compares() {
     let o = dexlfd(&["sweep", "--config", "bad.toml"], dir);
     assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("bad.toml"));
 }
+
+#[test]
+fn a_run_with_an_unreadable_metrics_file_is_reported_and_left_alone() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(
+        dir.join("sweep.toml"),
+        format!(
+            "out = \"sw\"\ntasks = [\"point-push\"]\nmethods = [\"her\"]\nseeds = [0, 1]\n\
+             epochs = 1\ntrain_config = \"small.toml\"\n[task_config]\n\"point-push\" = '{PUSH}'\n"
+        ),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("small.toml"),
+        "cycles = 1\nepisodes_per_cycle = 2\nbatches_per_cycle = 2\ntest_episodes = 2\n\
+         [ddpg]\nhidden = [8]\nbatch_size = 16\n",
+    )
+    .unwrap();
+    // A user's run whose metrics.csv was damaged (a hand edit, a full disk).
+    let run = dir.join("sw/point-push/her-s0");
+    std::fs::create_dir_all(&run).unwrap();
+    let config = "# the user's own run\n";
+    let metrics = "epoch,test_success\n1,0.5\n2,not-a-number\n";
+    std::fs::write(run.join("config.toml"), config).unwrap();
+    std::fs::write(run.join("metrics.csv"), metrics).unwrap();
+    let o = dexlfd(&["sweep", "--config", "sweep.toml", "--parallel", "1"], dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "an unreadable run is not a finished one: {err}"
+    );
+    assert!(
+        err.contains("her-s0") && err.contains("metrics.csv") && err.contains("line 3"),
+        "the file and line are named: {err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(run.join("config.toml")).unwrap(),
+        config
+    );
+    assert_eq!(
+        std::fs::read_to_string(run.join("metrics.csv")).unwrap(),
+        metrics
+    );
+    // The other seed ran.
+    let other = std::fs::read_to_string(dir.join("sw/point-push/her-s1/metrics.csv")).unwrap();
+    assert_eq!(other.lines().count(), 2, "{other}");
+}

@@ -216,3 +216,105 @@ fn runs_and_bad_inputs() {
     std::fs::write(&index, v.to_string()).unwrap();
     fails_with(dexlfd_in(d, &["view", "ds", "--save", "x.rrd"]), "99");
 }
+
+/// `(local address, port)` of every listening TCP socket of the processes whose command line
+/// contains `needle` (hex addresses as /proc/net/tcp{,6} writes them).
+fn listening_sockets(needle: &str) -> Vec<(String, u16)> {
+    let mut inodes = std::collections::HashSet::new();
+    for p in std::fs::read_dir("/proc").unwrap().flatten() {
+        let cmd = std::fs::read(p.path().join("cmdline")).unwrap_or_default();
+        if !String::from_utf8_lossy(&cmd).contains(needle) {
+            continue;
+        }
+        let Ok(fds) = std::fs::read_dir(p.path().join("fd")) else {
+            continue;
+        };
+        for fd in fds.flatten() {
+            let link = std::fs::read_link(fd.path()).unwrap_or_default();
+            let l = link.to_string_lossy();
+            if let Some(i) = l.strip_prefix("socket:[").and_then(|x| x.strip_suffix(']')) {
+                inodes.insert(i.to_string());
+            }
+        }
+    }
+    let mut out = Vec::new();
+    for table in ["/proc/net/tcp", "/proc/net/tcp6"] {
+        for line in std::fs::read_to_string(table)
+            .unwrap_or_default()
+            .lines()
+            .skip(1)
+        {
+            let f: Vec<&str> = line.split_whitespace().collect();
+            // local_address, state (0A = LISTEN), inode.
+            if f.len() > 9 && f[3] == "0A" && inodes.contains(f[9]) {
+                let (addr, port) = f[1].split_once(':').unwrap();
+                out.push((addr.to_string(), u16::from_str_radix(port, 16).unwrap()));
+            }
+        }
+    }
+    out
+}
+
+/// Loopback as /proc/net/tcp{,6} write it: 127.0.0.1, ::1, ::ffff:127.0.0.1.
+fn is_loopback(hex: &str) -> bool {
+    matches!(
+        hex,
+        "0100007F" | "00000000000000000000000001000000" | "0000000000000000FFFF00000100007F"
+    )
+}
+
+#[test]
+fn the_web_viewer_listens_on_this_machine_only() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(dexlfd_in(
+        d,
+        &[
+            "dataset",
+            "synth",
+            "--out",
+            "ds",
+            "--episodes",
+            "1",
+            "--steps",
+            "3",
+        ],
+    ));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .current_dir(d)
+        .env("DEXLFD_DATA_DIR", d)
+        .args(["view", "ds", "--web"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let needle = format!("dexlfd-view-{}.rrd", child.id());
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    let mut socks = Vec::new();
+    while std::time::Instant::now() < deadline {
+        socks = listening_sockets(&needle);
+        if socks.len() >= 2 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(200));
+    }
+    // Stop the viewer (and the dexlfd waiting on it).
+    for p in std::fs::read_dir("/proc").unwrap().flatten() {
+        let cmd = std::fs::read(p.path().join("cmdline")).unwrap_or_default();
+        if String::from_utf8_lossy(&cmd).contains(&needle) {
+            if let Ok(pid) = p.file_name().to_string_lossy().parse::<i32>() {
+                unsafe { libc::kill(pid, libc::SIGKILL) };
+            }
+        }
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        socks.len() >= 2,
+        "the web viewer and its gRPC server listen: {socks:?}"
+    );
+    assert!(
+        socks.iter().all(|(a, _)| is_loopback(a)),
+        "every listening socket is on loopback: {socks:?}"
+    );
+}

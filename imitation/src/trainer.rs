@@ -162,11 +162,18 @@ pub enum Envs {
 }
 
 impl Envs {
-    pub fn spec(&self) -> EnvSpec {
-        match self {
+    /// The task's spec; an empty set of environments is an error.
+    pub fn spec(&self) -> Result<EnvSpec, TrainError> {
+        if self.is_empty() {
+            return Err(TrainError::Run(
+                "no environments: give at least one (Envs::Local(vec![env]) or a worker pool)"
+                    .into(),
+            ));
+        }
+        Ok(match self {
             Envs::Local(v) => v[0].spec().clone(),
             Envs::Workers(p) => p.spec().clone(),
-        }
+        })
     }
 
     pub fn len(&self) -> usize {
@@ -203,7 +210,7 @@ pub fn collect(
     seeds: &[u64],
     explore: bool,
     rng: &mut impl Rng,
-) -> Result<Vec<EpisodeData>, SimError> {
+) -> Result<Vec<EpisodeData>, TrainError> {
     collect_with(agent, envs, seeds, explore, rng, None).map(|(e, _)| e)
 }
 
@@ -222,8 +229,8 @@ pub fn collect_with(
     explore: bool,
     rng: &mut impl Rng,
     mut curriculum: Option<&mut dyn GoalCurriculum>,
-) -> Result<(Vec<EpisodeData>, usize), SimError> {
-    let spec = envs.spec();
+) -> Result<(Vec<EpisodeData>, usize), TrainError> {
+    let spec = envs.spec()?;
     let k = envs.len();
     let mut out = Vec::with_capacity(seeds.len());
     let mut rejected = 0;

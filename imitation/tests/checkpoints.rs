@@ -43,13 +43,13 @@ fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
             demos()
         };
         let mut e = envs();
-        let mut straight = TrainState::new(config(method), e.spec(), d.clone()).unwrap();
+        let mut straight = TrainState::new(config(method), e.spec().unwrap(), d.clone()).unwrap();
         let a1 = straight.run_epoch(&mut e, &mut |_, _| {}).unwrap();
         let a2 = straight.run_epoch(&mut e, &mut |_, _| {}).unwrap();
 
         let dir = tempfile::tempdir().unwrap();
         let mut e = envs();
-        let mut first = TrainState::new(config(method), e.spec(), d).unwrap();
+        let mut first = TrainState::new(config(method), e.spec().unwrap(), d).unwrap();
         let b1 = first.run_epoch(&mut e, &mut |_, _| {}).unwrap();
         save_checkpoint(dir.path(), &first).unwrap();
         drop(first);

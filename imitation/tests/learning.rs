@@ -30,7 +30,7 @@ fn envs(task: &str, n: usize) -> Envs {
 fn ddpg_her_learns_point_reach() {
     let t0 = std::time::Instant::now();
     let mut e = envs("point-reach", 2);
-    let mut s = TrainState::new(point_config(Builtin::Her, 1), e.spec(), vec![]).unwrap();
+    let mut s = TrainState::new(point_config(Builtin::Her, 1), e.spec().unwrap(), vec![]).unwrap();
     let mut best = 0.0f64;
     for _ in 0..20 {
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
@@ -97,7 +97,7 @@ fn ddpg_her_learns_gym_fetch_reach_in_five_epochs() {
         test_episodes: 10,
         ..Default::default()
     };
-    let mut s = TrainState::new(c, e.spec(), vec![]).unwrap();
+    let mut s = TrainState::new(c, e.spec().unwrap(), vec![]).unwrap();
     let mut last = 0.0;
     for _ in 0..5 {
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();

@@ -56,7 +56,7 @@ fn run(
     c.method = method.name().into();
     c.seed = seed;
     c.epochs = epochs;
-    let mut s = TrainState::new(c, envs.spec(), d).unwrap();
+    let mut s = TrainState::new(c, envs.spec().unwrap(), d).unwrap();
     (0..epochs)
         .map(|_| s.run_epoch(&mut envs, &mut |_, _| {}).unwrap().test_success)
         .collect()

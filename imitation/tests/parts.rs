@@ -81,7 +81,7 @@ fn a_method_defined_outside_the_crate_learns_point_reach() {
         actor_steps: steps.clone(),
     };
     let parts = Parts::with_method(Box::new(method), &cfg);
-    let mut s = TrainState::with_parts(cfg, e.spec(), parts, vec![]).unwrap();
+    let mut s = TrainState::with_parts(cfg, e.spec().unwrap(), parts, vec![]).unwrap();
     assert_eq!(s.config.method, "delayed-actor");
     let mut best = 0.0f64;
     for _ in 0..20 {
@@ -175,7 +175,7 @@ impl GoalCurriculum for NearGoals {
 
 fn custom_parts(cfg: &TrainConfig, calls: &Arc<AtomicUsize>) -> Parts {
     Parts {
-        method: Builtin::Her.build(cfg, &envs("point-reach").spec()),
+        method: Builtin::Her.build(cfg, &envs("point-reach").spec().unwrap()),
         sampler: Box::new(FinalGoal {
             p: 0.8,
             calls: calls.clone(),
@@ -189,8 +189,13 @@ fn a_sampler_and_a_curriculum_of_our_own_shape_training_and_resume() {
     let calls = Arc::new(AtomicUsize::new(0));
     let cfg = config(2);
     let mut e = envs("point-reach");
-    let mut s =
-        TrainState::with_parts(cfg.clone(), e.spec(), custom_parts(&cfg, &calls), vec![]).unwrap();
+    let mut s = TrainState::with_parts(
+        cfg.clone(),
+        e.spec().unwrap(),
+        custom_parts(&cfg, &calls),
+        vec![],
+    )
+    .unwrap();
     let m1 = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
     // Goals are uniform in [-0.8, 0.8]^2 around a start at the origin: many are farther than
     // 0.4, and every stored episode must have been accepted.

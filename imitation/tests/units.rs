@@ -387,7 +387,7 @@ fn goal_sgail_logs_its_buffer_each_epoch_and_the_counts_add_up() {
     c.goal_sgail.capacity_factor = 2;
     // A large C_comb: every success is compared by return with its nearest demo.
     c.goal_sgail.c_comb = Some(10.0);
-    let mut s = TrainState::new(c, envs.spec(), demos).unwrap();
+    let mut s = TrainState::new(c, envs.spec().unwrap(), demos).unwrap();
     let rows: Vec<_> = (0..4)
         .map(|_| s.run_epoch(&mut envs, &mut |_, _| {}).unwrap())
         .collect();
@@ -484,4 +484,27 @@ fn unrelabelled_agent_samples_keep_their_collected_goals() {
             "HER relabels about 80%: {relabelled} of 400"
         );
     });
+}
+
+#[test]
+fn an_empty_set_of_environments_is_an_error_not_a_panic() {
+    use dexlfd_imitation::{Envs, TrainConfig, TrainState};
+    let mut none = Envs::Local(vec![]);
+    let e = none.spec().unwrap_err();
+    assert!(e.to_string().contains("no environments"), "{e}");
+    let (a, spec) = agent(true);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+    let e = dexlfd_imitation::trainer::collect(&a, &mut none, &[1, 2], true, &mut rng).unwrap_err();
+    assert!(e.to_string().contains("no environments"), "{e}");
+    let mut s = TrainState::new(
+        TrainConfig {
+            cycles: 1,
+            ..Default::default()
+        },
+        spec,
+        vec![],
+    )
+    .unwrap();
+    let e = s.run_epoch(&mut none, &mut |_, _| {}).unwrap_err();
+    assert!(e.to_string().contains("no environments"), "{e}");
 }

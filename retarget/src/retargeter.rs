@@ -176,6 +176,8 @@ pub struct RetargetResult {
     pub iterations: usize,
     /// Whether the solver met a convergence test.
     pub converged: bool,
+    /// Why the solver stopped: converged, stalled (no step accepted) or at its iteration cap.
+    pub termination: crate::solver::Termination,
     /// True when this is the previous solution held over an invalid frame.
     pub held: bool,
 }
@@ -636,7 +638,8 @@ impl Retargeter {
             action,
             loss: report.cost,
             iterations: report.iterations,
-            converged: report.converged,
+            converged: report.converged(),
+            termination: report.termination,
             held: false,
         };
         self.prev_act = Some(self.q_act.clone());

@@ -57,6 +57,21 @@ impl Default for SolverConfig {
     }
 }
 
+/// Why the solver stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Termination {
+    /// A convergence test was met: the projected gradient, the model's predicted decrease,
+    /// or an accepted step's size or decrease fell below its tolerance.
+    Converged,
+    /// No step was accepted in the last iteration: every damped trial raised the cost although
+    /// the model predicted a decrease (a minimum only up to the problem's nonlinearity or
+    /// noise, or a Jacobian that does not fit the residuals).
+    Stalled,
+    /// `max_iterations` were taken without meeting a test.
+    IterationCap,
+}
+
 /// What the solver did.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolveReport {
@@ -64,8 +79,14 @@ pub struct SolveReport {
     pub cost: f64,
     /// Gauss–Newton iterations taken.
     pub iterations: usize,
-    /// Whether a convergence test was met before the iteration cap.
-    pub converged: bool,
+    pub termination: Termination,
+}
+
+impl SolveReport {
+    /// Whether a convergence test was met (not stalled, not capped).
+    pub fn converged(&self) -> bool {
+        self.termination == Termination::Converged
+    }
 }
 
 /// Reusable buffers, so that solving allocates nothing once warmed up.
@@ -201,6 +222,7 @@ pub fn solve<P: Residuals>(
     let mut mu = cfg.initial_damping;
     let mut iterations = 0;
     let mut converged = false;
+    let mut stalled = false;
     while iterations < cfg.max_iterations {
         iterations += 1;
         // IRLS weights for the Huber loss.
@@ -291,6 +313,8 @@ pub fn solve<P: Residuals>(
                 continue;
             }
             if ws.free.is_empty() {
+                // Every variable is held at a bound: a constrained minimum.
+                converged = true;
                 break;
             }
             // The projected step (clamped into the box); if clamping spoils it (the model
@@ -346,23 +370,28 @@ pub fn solve<P: Residuals>(
             // Rejected. If the model expected little anyway, the nonlinearity is at the noise
             // level of what is left: stop here rather than shrink the step again and again.
             if predicted <= 100.0 * cfg.cost_tolerance * cost {
-                converged = true;
                 break;
             }
             mu *= 4.0;
         }
-        if !accepted {
-            // No damped step lowers the cost: a (constrained) minimum up to precision.
-            converged = true;
+        if !accepted && !converged {
+            // No damped step lowers the cost: stop, and say so.
+            stalled = true;
         }
-        if converged {
+        if converged || stalled {
             break;
         }
     }
     SolveReport {
         cost,
         iterations,
-        converged,
+        termination: if converged {
+            Termination::Converged
+        } else if stalled {
+            Termination::Stalled
+        } else {
+            Termination::IterationCap
+        },
     }
 }
 
@@ -412,12 +441,63 @@ mod tests {
             &cfg(),
             &mut Workspace::default(),
         );
-        assert!(rep.converged);
+        assert_eq!(rep.termination, Termination::Converged);
         // Gradient of 0.5|r|^2 vanishes at the solution.
         let (a, b) = (x[0], x[1]);
         let g0 = (a - 1.0) + 0.01 * a * b * b;
         let g1 = (b + 2.0) + 0.01 * b * a * a;
         assert!(g0.abs() < 1e-6 && g1.abs() < 1e-6, "{x:?}");
+    }
+
+    /// r(x) = x - 1 with a Jacobian of the wrong sign: every model step goes uphill.
+    struct WrongJacobian;
+    impl Residuals for WrongJacobian {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn terms(&self) -> usize {
+            1
+        }
+        fn eval(&mut self, x: &[f64], r: &mut [f64], jac: Option<&mut [f64]>) {
+            r.copy_from_slice(&[x[0] - 1.0, 0.0, 0.0]);
+            if let Some(j) = jac {
+                j.copy_from_slice(&[-1.0, 0.0, 0.0]);
+            }
+        }
+    }
+
+    #[test]
+    fn a_solve_without_an_accepted_step_is_stalled_and_a_capped_one_says_so() {
+        let mut x = vec![0.0];
+        let rep = solve(
+            &mut WrongJacobian,
+            &mut x,
+            &[0.0],
+            &[-10.0],
+            &[10.0],
+            &cfg(),
+            &mut Workspace::default(),
+        );
+        assert_eq!(rep.termination, Termination::Stalled, "{rep:?}");
+        assert!(!rep.converged());
+        assert_eq!(x, vec![0.0], "no step was taken");
+        // One iteration on a problem that needs several.
+        let mut x = vec![0.0, 0.0];
+        let capped = SolverConfig {
+            max_iterations: 1,
+            ..cfg()
+        };
+        let rep = solve(
+            &mut Toy,
+            &mut x,
+            &[0.0, 0.0],
+            &[-10.0; 2],
+            &[10.0; 2],
+            &capped,
+            &mut Workspace::default(),
+        );
+        assert_eq!(rep.termination, Termination::IterationCap, "{rep:?}");
+        assert_eq!(rep.iterations, 1);
     }
 
     #[test]
@@ -432,7 +512,7 @@ mod tests {
             &cfg(),
             &mut Workspace::default(),
         );
-        assert!(rep.converged);
+        assert_eq!(rep.termination, Termination::Converged);
         assert_eq!(x[0], 0.5, "upper bound active");
         assert_eq!(x[1], -1.0, "lower bound active");
     }

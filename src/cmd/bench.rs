@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use anyhow::bail;
 use clap::{Args, Subcommand};
+use dexlfd_retarget::solver::Termination;
 use dexlfd_retarget::{Method, RetargetConfig, Retargeter};
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use dexlfd_teleop::keypoints::{read_keypoints, HandednessRule};
@@ -84,7 +85,8 @@ enum BenchCommand {
         /// Passes over the frames (timings pool all passes; each pass starts cold).
         #[arg(long, default_value_t = 3)]
         repeat: usize,
-        /// Print JSON: a list of {method, frames, median_us, p95_us, tip_vector_error_mm}.
+        /// Print JSON: a list of {method, frames, median_us, p95_us, tip_vector_error_mm,
+        /// mean_iterations, converged_fraction, stalled_fraction, capped_fraction}.
         #[arg(long)]
         json: bool,
     },
@@ -165,7 +167,10 @@ struct RetargetBench {
     p95_us: f64,
     tip_vector_error_mm: f64,
     mean_iterations: f64,
+    /// How the solves ended: a convergence test met, no step accepted, the iteration cap.
     converged_fraction: f64,
+    stalled_fraction: f64,
+    capped_fraction: f64,
 }
 
 fn percentile(sorted: &[f64], p: f64) -> f64 {
@@ -396,7 +401,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 let mut times_us = Vec::with_capacity(hands.len() * repeat);
                 let mut err_sum = 0.0;
                 let mut iters = 0usize;
-                let mut converged = 0usize;
+                let mut ends = [0usize; 3];
                 for pass in 0..repeat.max(1) {
                     r.reset();
                     for h in &hands {
@@ -406,7 +411,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                         if pass == 0 {
                             err_sum += r.tip_vector_error(h, &out.joints, 1.2)?;
                             iters += out.iterations;
-                            converged += out.converged as usize;
+                            ends[match out.termination {
+                                Termination::Converged => 0,
+                                Termination::Stalled => 1,
+                                Termination::IterationCap => 2,
+                            }] += 1;
                         }
                     }
                 }
@@ -418,7 +427,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                     p95_us: percentile(&times_us, 0.95),
                     tip_vector_error_mm: err_sum / hands.len() as f64 * 1e3,
                     mean_iterations: iters as f64 / hands.len() as f64,
-                    converged_fraction: converged as f64 / hands.len() as f64,
+                    converged_fraction: ends[0] as f64 / hands.len() as f64,
+                    stalled_fraction: ends[1] as f64 / hands.len() as f64,
+                    capped_fraction: ends[2] as f64 / hands.len() as f64,
                 });
             }
             if json {
@@ -431,18 +442,27 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                     repeat
                 );
                 println!(
-                    "{:<9} {:>10} {:>10} {:>14} {:>8} {:>10}",
-                    "method", "median us", "p95 us", "tip err (mm)", "iters", "converged"
+                    "{:<9} {:>10} {:>10} {:>14} {:>8} {:>10} {:>8} {:>8}",
+                    "method",
+                    "median us",
+                    "p95 us",
+                    "tip err (mm)",
+                    "iters",
+                    "converged",
+                    "stalled",
+                    "capped"
                 );
                 for b in &results {
                     println!(
-                        "{:<9} {:>10.1} {:>10.1} {:>14.2} {:>8.1} {:>9.1}%",
+                        "{:<9} {:>10.1} {:>10.1} {:>14.2} {:>8.1} {:>9.1}% {:>7.1}% {:>7.1}%",
                         b.method,
                         b.median_us,
                         b.p95_us,
                         b.tip_vector_error_mm,
                         b.mean_iterations,
-                        100.0 * b.converged_fraction
+                        100.0 * b.converged_fraction,
+                        100.0 * b.stalled_fraction,
+                        100.0 * b.capped_fraction
                     );
                 }
                 println!("reference (dex-retargeting 0.5.0, same data, ../shared/data/README.md): vector 4.7 ms / 16.6 mm, DexPilot 9.4 ms / 15.3 mm");

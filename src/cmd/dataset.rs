@@ -166,7 +166,16 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
                 }
             }
             if !report.valid {
-                std::process::exit(1);
+                bail!(
+                    "{} is not a valid dataset ({} problem(s) above){}",
+                    dir.display(),
+                    report.problems.len(),
+                    if fix {
+                        ""
+                    } else {
+                        "; `dexlfd dataset validate --repair` fixes it"
+                    }
+                );
             }
         }
         DatasetCommand::Stats {

@@ -107,6 +107,9 @@ pub struct TeleopArgs {
     /// Write the live view to a recording file (.rrd) instead.
     #[arg(long, group = "live_view")]
     view_save: Option<PathBuf>,
+    /// The address the viewer started by --view listens on (default: this machine only).
+    #[arg(long, default_value = super::view::DEFAULT_BIND)]
+    bind: String,
     /// lmc (the Leap Motion service on 127.0.0.1:6437), lmc:ws://HOST:PORT/v6.json, or
     /// webcam:N.
     #[arg(long, default_value = "lmc")]
@@ -453,10 +456,9 @@ fn live_view(a: &TeleopArgs) -> anyhow::Result<Option<dexlfd_viewer::rerun::Reco
         return Ok(Some(builder.connect_grpc_opts(url.as_str()).map_err(rerr)?));
     }
     if a.view {
-        let bin = super::view::rerun_binary()?;
-        std::process::Command::new(&bin)
+        super::view::rerun_command(&a.bind)?
             .spawn()
-            .with_context(|| format!("starting {}", bin.display()))?;
+            .context("starting the rerun viewer")?;
         // Give the viewer a moment to listen; the stream buffers until it connects.
         std::thread::sleep(std::time::Duration::from_secs(2));
         return Ok(Some(builder.connect_grpc().map_err(rerr)?));

@@ -67,7 +67,10 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         let parallel = a.parallel.unwrap_or(cores).max(1);
         let unfinished = runs
             .iter()
-            .filter(|r| dexlfd_imitation::experiment::sweep::finished_epochs(&r.dir) < f.epochs)
+            .filter(|r| {
+                dexlfd_imitation::experiment::sweep::finished_epochs(&r.dir)
+                    .is_ok_and(|n| n < f.epochs)
+            })
             .count();
         eprintln!(
             "sweep: {} runs, {} finished (skipped), {unfinished} to run, {parallel} at a time; logs in each run's train.log",
@@ -82,11 +85,20 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
             c
         };
         let s = run_pool(&runs, f.epochs, parallel, &trainer, &mut Bar::new())?;
+        for u in &s.unreadable {
+            eprintln!("skipped: {u}");
+        }
         if !s.failures.is_empty() {
             bail!(
                 "{} runs failed (the finished ones are kept; run the sweep again to retry):\n  {}",
                 s.failures.len(),
                 s.failures.join("\n  ")
+            );
+        }
+        if !s.unreadable.is_empty() {
+            bail!(
+                "{} runs have a metrics.csv that cannot be read and were skipped (nothing in them was changed): repair or move them, then run the sweep again",
+                s.unreadable.len()
             );
         }
     }

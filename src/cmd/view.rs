@@ -31,6 +31,22 @@ pub struct ViewArgs {
     /// Screenshot size, logical points.
     #[arg(long, default_value = "1280x720")]
     window_size: String,
+    /// The address every viewer started here listens on (its web server and the gRPC port
+    /// that accepts recordings). The default keeps them to this machine; 0.0.0.0 opens them
+    /// to every network it is on.
+    #[arg(long, default_value = DEFAULT_BIND)]
+    bind: String,
+}
+
+/// Where the viewers dexlfd starts listen unless told otherwise: this machine only (rerun's
+/// own default, 0.0.0.0, would accept connections and incoming recordings from any network).
+pub const DEFAULT_BIND: &str = "127.0.0.1";
+
+/// The rerun viewer of the project's virtual environment, listening on `bind`.
+pub fn rerun_command(bind: &str) -> anyhow::Result<Command> {
+    let mut c = Command::new(rerun_binary()?);
+    c.args(["--bind", bind]);
+    Ok(c)
 }
 
 /// The rerun viewer binary of the project's virtual environment.
@@ -47,10 +63,10 @@ pub fn rerun_binary() -> anyhow::Result<PathBuf> {
 }
 
 /// Screenshots `rrd` with the native viewer, headless (software Vulkan: Mesa lavapipe).
-pub fn screenshot(rrd: &Path, png: &Path, window_size: &str) -> anyhow::Result<()> {
+pub fn screenshot(rrd: &Path, png: &Path, window_size: &str, bind: &str) -> anyhow::Result<()> {
     let bin = rerun_binary()?;
     let _ = std::fs::remove_file(png);
-    let mut child = Command::new(&bin)
+    let mut child = rerun_command(bind)?
         .args([
             "--headless",
             "--port",
@@ -132,23 +148,25 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
         )
     };
     if let Some(png) = &a.screenshot {
-        screenshot(&out, png, &a.window_size)?;
+        screenshot(&out, png, &a.window_size, &a.bind)?;
         println!("screenshot -> {}", png.display());
     }
     if spawn {
-        let bin = rerun_binary()?;
-        Command::new(&bin)
+        rerun_command(&a.bind)?
             .arg(&out)
             .spawn()
-            .with_context(|| format!("starting {}", bin.display()))?;
+            .context("starting the rerun viewer")?;
         println!("{}: {what}; opened in the rerun viewer", a.path.display());
     } else if a.web {
-        let bin = rerun_binary()?;
         println!(
-            "{}: {what}; serving the web viewer (Ctrl-C stops)",
-            a.path.display()
+            "{}: {what}; serving the web viewer on {} (Ctrl-C stops)",
+            a.path.display(),
+            a.bind
         );
-        let status = Command::new(&bin).arg("--serve-web").arg(&out).status()?;
+        let status = rerun_command(&a.bind)?
+            .arg("--serve-web")
+            .arg(&out)
+            .status()?;
         if !status.success() {
             bail!("rerun --serve-web exited with {status}");
         }

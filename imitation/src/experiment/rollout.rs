@@ -78,8 +78,9 @@ pub fn rollout(
     let explore = o.noise > 0.0 || o.random_eps > 0.0;
     let task_config = task_config_value(&cfg.task_config)?;
     let mut envs = make_envs(&cfg.task, &task_config, o.workers)?;
-    check_sizes(&agent, &envs.spec(), &cfg.task)?;
-    let mut writer = DemoWriter::create_or_append(out, &envs.spec(), &task_config)?;
+    let spec = envs.spec()?;
+    check_sizes(&agent, &spec, &cfg.task)?;
+    let mut writer = DemoWriter::create_or_append(out, &spec, &task_config)?;
     let source = run_dir_of(policy).display().to_string();
     progress.start(o.episodes as u64, 0, "successes");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed);
@@ -146,10 +147,11 @@ pub fn evaluate(
     let (agent, cfg) = policy_and_config(run_dir)?;
     let task_config = task_config_value(&cfg.task_config)?;
     let mut envs = make_envs(&cfg.task, &task_config, workers)?;
-    check_sizes(&agent, &envs.spec(), &cfg.task)?;
+    let spec = envs.spec()?;
+    check_sizes(&agent, &spec, &cfg.task)?;
     // The trainer's test seeds, continued past its test count.
     let seeds = crate::trainer::test_seeds(cfg.train.seed, episodes);
-    let mut writer = DemoWriter::create_or_append(out, &envs.spec(), &task_config)?;
+    let mut writer = DemoWriter::create_or_append(out, &spec, &task_config)?;
     let source = run_dir_of(run_dir).display().to_string();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.train.seed);
     progress.start(episodes as u64, 0, "episodes");

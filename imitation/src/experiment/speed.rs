@@ -38,7 +38,7 @@ pub fn train_speed(task: &str, cycles: usize, updates: usize) -> Result<TrainBen
     config.ddpg.hidden = vec![256, 256, 256];
     config.ddpg.batch_size = 256;
     config.ddpg.replay_k = 4;
-    let mut state = TrainState::new(config.clone(), envs.spec(), Vec::new())?;
+    let mut state = TrainState::new(config.clone(), envs.spec()?, Vec::new())?;
     // End to end: collection, normaliser updates, HER sampling, updates, target updates (and
     // one test episode, counted in the time but not in the steps).
     let m = state.run_epoch(&mut envs, &mut |_, _| {})?;

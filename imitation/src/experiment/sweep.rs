@@ -179,9 +179,13 @@ pub fn train_command(r: &PlannedRun) -> Vec<String> {
     args
 }
 
-/// Epochs a run directory has finished (0 without one).
-pub fn finished_epochs(dir: &Path) -> usize {
-    run::read_metrics(dir).map(|m| m.len()).unwrap_or(0)
+/// Epochs a run directory has finished (0 without a `metrics.csv`); a `metrics.csv` that
+/// cannot be read is an error naming the file and line, never "0 epochs".
+pub fn finished_epochs(dir: &Path) -> Result<usize, TrainError> {
+    if !dir.join("metrics.csv").exists() {
+        return Ok(0);
+    }
+    run::read_metrics(dir).map(|m| m.len())
 }
 
 /// How a pool went.
@@ -193,6 +197,9 @@ pub struct PoolSummary {
     pub ran: usize,
     /// `dir (why; see its train.log)` for each run that failed.
     pub failures: Vec<String>,
+    /// Runs left alone because their `metrics.csv` cannot be read (the error, naming the file
+    /// and line); nothing in them is touched.
+    pub unreadable: Vec<String>,
 }
 
 /// Runs the unfinished runs of `runs`, `parallel` at a time. `trainer` is the command that
@@ -205,15 +212,21 @@ pub fn run_pool(
     trainer: &(dyn Fn(&Path) -> Command + Sync),
     progress: &mut dyn Progress,
 ) -> Result<PoolSummary, TrainError> {
-    let todo: Vec<&PlannedRun> = runs
-        .iter()
-        .filter(|r| finished_epochs(&r.dir) < epochs)
-        .collect();
+    let mut todo: Vec<&PlannedRun> = Vec::new();
+    let mut unreadable = Vec::new();
+    for r in runs {
+        match finished_epochs(&r.dir) {
+            Ok(n) if n < epochs => todo.push(r),
+            Ok(_) => {}
+            Err(e) => unreadable.push(format!("{e} (run left as it is)")),
+        }
+    }
     let mut summary = PoolSummary {
         planned: runs.len(),
-        skipped: runs.len() - todo.len(),
+        skipped: runs.len() - todo.len() - unreadable.len(),
         ran: todo.len(),
         failures: Vec::new(),
+        unreadable,
     };
     // Prepare every run directory first: a run that never trained gets the planned config.
     for r in &todo {
@@ -298,7 +311,7 @@ pub fn compare_tasks(
     for task in tasks {
         let done: Vec<PathBuf> = runs
             .iter()
-            .filter(|r| &r.task == task && finished_epochs(&r.dir) > 0)
+            .filter(|r| &r.task == task && finished_epochs(&r.dir).is_ok_and(|n| n > 0))
             .map(|r| r.dir.clone())
             .collect();
         if done.is_empty() {

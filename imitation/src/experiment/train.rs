@@ -43,10 +43,13 @@ pub fn default_dir(task: &str, method: &str, seed: u64) -> PathBuf {
     ))
 }
 
-/// Whether `dir` holds a run that has trained (a checkpoint or a finished epoch).
+/// Whether `dir` holds a run that has trained: a checkpoint, or a `metrics.csv` with more
+/// than its header line (readable or not: a file that does not parse is still a user's run,
+/// never one to take over).
 pub fn has_started(dir: &Path) -> bool {
     dir.join("checkpoint").join("state.json").is_file()
-        || run::read_metrics(dir).is_ok_and(|m| !m.is_empty())
+        || std::fs::read_to_string(dir.join("metrics.csv"))
+            .is_ok_and(|t| t.lines().filter(|l| !l.trim().is_empty()).count() > 1)
 }
 
 /// Creates the run directory `dir` with its `config.toml` (method and settings checked first).
@@ -172,7 +175,7 @@ pub fn train(
         run::rewrite_metrics(dir, &state.history)?;
         state
     } else {
-        let spec = envs.spec();
+        let spec = envs.spec()?;
         let needs = cfg.train.builtin().map_err(TrainError::Run)?.needs_demos();
         let demos = match (&cfg.demos, needs) {
             (Some(d), true) => {
@@ -195,7 +198,7 @@ pub fn train(
         run::rewrite_metrics(dir, &[])?;
         state
     };
-    if envs.spec() != state.spec {
+    if envs.spec()? != state.spec {
         return Err(TrainError::Run("the task's spec changed since the run started (dimensions, horizon or goal rule); start a new run".into()));
     }
     let (epochs, cycles) = (state.config.epochs, state.config.cycles);
