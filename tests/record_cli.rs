@@ -320,3 +320,63 @@ fn bad_inputs_fail_clearly() {
         "no hand detected in any of its 15 frames",
     );
 }
+
+/// The shared real-hand keypoints with frames 10-400 made NaN: a tracking loss of 13 s in the
+/// middle of the recording.
+#[test]
+fn a_tracking_loss_ends_one_episode_and_the_recording_goes_on() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shared = root.join("../shared/data/human_hand_video.mediapipe.npz");
+    if !shared.is_file() {
+        eprintln!("skipped: {} not found", shared.display());
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let status = std::process::Command::new(root.join(".venv/bin/python"))
+        .arg("-c")
+        .arg(
+            "import numpy as np, sys\n\
+             d = dict(np.load(sys.argv[1]))\n\
+             for k in ['world_landmarks', 'image_landmarks', 'joint_pos_mano']:\n\
+             \x20   a = d[k].copy(); a[10:401] = np.nan; d[k] = a\n\
+             np.savez(sys.argv[2], **d)",
+        )
+        .arg(&shared)
+        .arg(d.join("lost.npz"))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let o = ok(dexlfd_in(
+        d,
+        &[
+            "record",
+            "--keypoints",
+            "lost.npz",
+            "--task",
+            "shadow-block-rotate-z",
+            "--out",
+            "ds",
+        ],
+    ));
+    let out = String::from_utf8_lossy(&o.stdout);
+    // 230 of the 621 frames have finite keypoints.
+    assert!(
+        out.contains("621 frames") && out.contains("hand in 37.0%"),
+        "{out}"
+    );
+    // "...; N episodes (...)"
+    let episodes: usize = out
+        .split("; ")
+        .find_map(|s| {
+            s.split_once(" episodes (")
+                .map(|(n, _)| n.trim().to_string())
+        })
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no episode count in: {out}"));
+    assert!(out.contains("1 tracking lost"), "{out}");
+    assert!(
+        episodes >= 2,
+        "the 220 good frames after the loss start new episodes: {out}"
+    );
+}

@@ -28,6 +28,13 @@ impl RetargetPipeline {
             self.filter.reset();
             return self.retargeter.on_missing();
         };
+        if hand.validate().is_err() {
+            // Non-finite or out-of-range keypoints are a lost frame: kept out of the filter,
+            // whose state they would poison for every frame after, and handed to the
+            // retargeter's invalid-frame policy (hold the last pose, or an error).
+            self.filter.reset();
+            return self.retargeter.retarget(hand);
+        }
         self.flat.clear();
         self.flat.extend(hand.to_flat());
         self.filter.apply(frame.t_secs, &mut self.flat);

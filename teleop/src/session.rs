@@ -390,7 +390,7 @@ impl<'a> Session<'a> {
                     break;
                 }
                 // This frame through the filter and the retargeter.
-                if frame.hand.is_some() {
+                if frame.hand.as_ref().is_some_and(|h| h.validate().is_ok()) {
                     stats.frames_with_hand += 1;
                 }
                 if !calibrated {
