@@ -22,6 +22,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod check;
 pub mod env;
 pub mod gym;
 pub mod paths;
@@ -34,5 +35,6 @@ pub mod shadow;
 pub mod tracking;
 pub mod worker;
 
+pub use check::{check_env, EnvReport};
 pub use env::{EnvSpec, GoalDistance, GoalEnv, Image, Obs, SimError, Step, StepInfo};
 pub use registry::{make, TASKS};

@@ -1,13 +1,10 @@
 //! `dexlfd env`: check, render and serve environments.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::Context as _;
 use clap::{Args, Subcommand};
-use dexlfd_sim::{make, GoalEnv, TASKS};
-use rand::{Rng, SeedableRng};
-use serde::Serialize;
+use dexlfd_sim::{make, TASKS};
 
 #[derive(Debug, Args)]
 pub struct EnvArgs {
@@ -52,46 +49,11 @@ enum EnvCommand {
     List,
 }
 
-#[derive(Serialize)]
-struct Check {
-    task: String,
-    steps_per_sec: f64,
-    deterministic: bool,
-    spec: dexlfd_sim::EnvSpec,
-    checks: Vec<(String, bool)>,
-    success_rate_random: f64,
-    success_rate_zero: f64,
-}
-
 pub fn config_value(config: Option<&str>) -> anyhow::Result<serde_json::Value> {
     match config {
         None => Ok(serde_json::Value::Null),
         Some(t) => serde_json::from_str(t).with_context(|| format!("--config is not JSON: {t}")),
     }
-}
-
-fn episode(
-    env: &mut dyn GoalEnv,
-    seed: u64,
-    zero: bool,
-) -> anyhow::Result<(Vec<dexlfd_sim::Step>, dexlfd_sim::Obs)> {
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(31) + 7);
-    let obs = env.reset(seed)?;
-    let (dim, max) = (env.spec().action_dim, env.spec().max_action);
-    let mut steps = Vec::new();
-    for _ in 0..env.spec().horizon {
-        let a: Vec<f64> = (0..dim)
-            .map(|_| {
-                if zero {
-                    0.0
-                } else {
-                    rng.random_range(-max..=max)
-                }
-            })
-            .collect();
-        steps.push(env.step(&a)?);
-    }
-    Ok((steps, obs))
 }
 
 pub fn run(args: EnvArgs) -> anyhow::Result<()> {
@@ -123,72 +85,9 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
         } => {
             let cfg = config_value(config.as_deref())?;
             let mut env = make(&task, &cfg)?;
-            let spec = env.spec().clone();
-            let mut checks: Vec<(String, bool)> = Vec::new();
-            let t0 = Instant::now();
-            let mut n = 0usize;
-            let mut succ = 0usize;
-            let mut first: Option<Vec<dexlfd_sim::Step>> = None;
-            for e in 0..episodes.max(1) {
-                let (steps, obs) = episode(env.as_mut(), e as u64, false)?;
-                n += steps.len();
-                succ += steps
-                    .last()
-                    .map(|s| s.info.is_success as usize)
-                    .unwrap_or(0);
-                if e == 0 {
-                    checks.push((
-                        "observation_dim".into(),
-                        obs.observation.len() == spec.observation_dim,
-                    ));
-                    checks.push((
-                        "goal_dim".into(),
-                        obs.achieved_goal.len() == spec.goal_dim
-                            && obs.desired_goal.len() == spec.goal_dim,
-                    ));
-                    checks.push((
-                        "rewards_are_compute_reward".into(),
-                        steps.iter().all(|s| {
-                            s.reward
-                                == env.compute_reward(&s.obs.achieved_goal, &s.obs.desired_goal)
-                        }),
-                    ));
-                    checks.push((
-                        "sparse_rewards".into(),
-                        steps.iter().all(|s| s.reward == 0.0 || s.reward == -1.0),
-                    ));
-                    checks.push((
-                        "truncated_at_horizon".into(),
-                        steps.len() == spec.horizon
-                            && steps.last().is_some_and(|s| s.info.truncated),
-                    ));
-                    checks.push((
-                        "finite_observations".into(),
-                        steps
-                            .iter()
-                            .all(|s| s.obs.observation.iter().all(|v| v.is_finite())),
-                    ));
-                    first = Some(steps);
-                }
-            }
-            let rate = n as f64 / t0.elapsed().as_secs_f64();
-            let (again, _) = episode(env.as_mut(), 0, false)?;
-            let deterministic = first.as_ref() == Some(&again);
-            let (zero, _) = episode(env.as_mut(), 100, true)?;
-            let zero_success = zero
-                .last()
-                .map(|s| s.info.is_success as usize as f64)
-                .unwrap_or(0.0);
-            let c = Check {
-                task: task.clone(),
-                steps_per_sec: rate,
-                deterministic,
-                spec,
-                checks,
-                success_rate_random: succ as f64 / episodes.max(1) as f64,
-                success_rate_zero: zero_success,
-            };
-            let ok = c.deterministic && c.checks.iter().all(|(_, v)| *v);
+            let c = dexlfd_sim::check_env(env.as_mut(), episodes)?;
+            let n = episodes.max(1) * c.spec.horizon;
+            let ok = c.ok();
             if json {
                 println!("{}", serde_json::to_string_pretty(&c)?);
             } else {
@@ -220,7 +119,10 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
                 );
             }
             if !ok {
-                anyhow::bail!("{task}: the environment check failed");
+                anyhow::bail!(
+                    "{task}: the environment check failed: {}",
+                    c.failed().join(", ")
+                );
             }
         }
     }
