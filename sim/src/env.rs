@@ -170,6 +170,72 @@ impl EnvSpec {
     }
 }
 
+/// The step protocol every [`GoalEnv`] follows, in one place: `step` before `reset` is
+/// [`SimError::NotReset`], `step` after the horizon [`SimError::EpisodeOver`], an action is
+/// checked against the spec ([`EnvSpec::check_action`]), and the step's reward is the task's
+/// pure [`EnvSpec::compute_reward`] of its goals (success: reward 0), truncated at the horizon.
+/// `sim::check_env` checks it from outside.
+#[derive(Debug, Clone, Default)]
+pub struct EpisodeClock {
+    started: bool,
+    t: usize,
+}
+
+impl EpisodeClock {
+    /// A new episode begins (after the env's own reset).
+    pub fn start(&mut self) {
+        self.started = true;
+        self.t = 0;
+    }
+
+    /// No episode is running any more (the env's state was changed under it).
+    pub fn stop(&mut self) {
+        self.started = false;
+    }
+
+    /// Steps taken in this episode.
+    pub fn t(&self) -> usize {
+        self.t
+    }
+
+    /// The guards before a step: a running episode with steps left.
+    pub fn guard(&self, spec: &EnvSpec) -> Result<(), SimError> {
+        if !self.started {
+            return Err(SimError::NotReset {
+                task: spec.name.clone(),
+            });
+        }
+        if self.t >= spec.horizon {
+            return Err(SimError::EpisodeOver {
+                task: spec.name.clone(),
+                horizon: spec.horizon,
+            });
+        }
+        Ok(())
+    }
+
+    /// [`EpisodeClock::guard`] and the action check.
+    pub fn guard_action(&self, spec: &EnvSpec, action: &[f64]) -> Result<(), SimError> {
+        self.guard(spec)?;
+        spec.check_action(action)
+    }
+
+    /// Counts the step and makes it from the observation after it.
+    pub fn finish(&mut self, spec: &EnvSpec, obs: Obs, terminated: bool) -> Step {
+        self.t += 1;
+        let reward = spec.compute_reward(&obs.achieved_goal, &obs.desired_goal);
+        Step {
+            info: StepInfo {
+                is_success: reward == 0.0,
+                terminated,
+                truncated: self.t >= spec.horizon,
+            },
+            obs,
+            reward,
+        }
+    }
+}
+
 /// One observation.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Obs {

@@ -9,15 +9,14 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::env::{EnvSpec, GoalDistance, GoalEnv, Obs, SimError, Step, StepInfo};
+use crate::env::{EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Obs, SimError, Step};
 use crate::python::{embedded_module, with_python};
 
 /// A Gymnasium-Robotics environment.
 pub struct GymEnv {
     spec: EnvSpec,
     env: Py<PyAny>,
-    t: usize,
-    started: bool,
+    clock: EpisodeClock,
 }
 
 impl GymEnv {
@@ -94,8 +93,7 @@ impl GymEnv {
         Ok(GymEnv {
             spec,
             env,
-            t: 0,
-            started: false,
+            clock: EpisodeClock::default(),
         })
     }
 
@@ -107,7 +105,7 @@ impl GymEnv {
                 .call_method1("bench", (steps, 0u64))?
                 .extract()
         })?;
-        self.started = false;
+        self.clock.stop();
         Ok(steps as f64 / secs.max(1e-12))
     }
 
@@ -163,24 +161,12 @@ impl GoalEnv for GymEnv {
         let v: Vec<Vec<f64>> = with_python(&format!("{} reset", self.spec.name), |py| {
             self.env.bind(py).call_method1("reset", (seed,))?.extract()
         })?;
-        self.t = 0;
-        self.started = true;
+        self.clock.start();
         Ok(obs_from(&v))
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {
-        if !self.started {
-            return Err(SimError::NotReset {
-                task: self.spec.name.clone(),
-            });
-        }
-        if self.t >= self.spec.horizon {
-            return Err(SimError::EpisodeOver {
-                task: self.spec.name.clone(),
-                horizon: self.spec.horizon,
-            });
-        }
-        self.spec.check_action(action)?;
+        self.clock.guard_action(&self.spec, action)?;
         let a = crate::env::clip_action(action, self.spec.max_action);
         let (o, r, success, terminated, truncated) =
             with_python(&format!("{} step", self.spec.name), |py| {
@@ -198,16 +184,11 @@ impl GoalEnv for GymEnv {
                     out.get_item(6)?.extract::<bool>()?,
                 ))
             })?;
-        self.t += 1;
-        Ok(Step {
-            obs: obs_from(&o),
-            reward: r,
-            info: StepInfo {
-                is_success: success,
-                terminated,
-                truncated: truncated || self.t >= self.spec.horizon,
-            },
-        })
+        // The reward and success are the protocol's (compute_reward, with the spec facts read
+        // from the env); the env's own are the same function (tests/envs.rs checks it on
+        // relabelled goals) and are not used. Its time limit is the horizon.
+        let _ = (r, success, truncated);
+        Ok(self.clock.finish(&self.spec, obs_from(&o), terminated))
     }
 }
 

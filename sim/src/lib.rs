@@ -36,5 +36,5 @@ pub mod tracking;
 pub mod worker;
 
 pub use check::{check_env, EnvReport};
-pub use env::{EnvSpec, GoalDistance, GoalEnv, Image, Obs, SimError, Step, StepInfo};
+pub use env::{EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, Obs, SimError, Step, StepInfo};
 pub use registry::{make, TASKS};

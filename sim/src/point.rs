@@ -14,7 +14,7 @@
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::env::{clip_action, EnvSpec, GoalDistance, GoalEnv, Obs, SimError, Step, StepInfo};
+use crate::env::{clip_action, EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Obs, SimError, Step};
 
 /// Settings of the point tasks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -69,8 +69,7 @@ pub struct PointEnv {
     goal: [f64; 2],
     last_action: [f64; 2],
     gripped: bool,
-    t: usize,
-    started: bool,
+    clock: EpisodeClock,
 }
 
 impl PointEnv {
@@ -134,8 +133,7 @@ impl PointEnv {
             goal: [0.0; 2],
             last_action: [0.0; 2],
             gripped: false,
-            t: 0,
-            started: false,
+            clock: EpisodeClock::default(),
         })
     }
 
@@ -186,8 +184,7 @@ impl GoalEnv for PointEnv {
         self.agent = [0.0; 2];
         self.last_action = [0.0; 2];
         self.gripped = false;
-        self.t = 0;
-        self.started = true;
+        self.clock.start();
         match self.task {
             PointTask::Reach => loop {
                 self.goal = [rng.random_range(-r..r), rng.random_range(-r..r)];
@@ -212,18 +209,7 @@ impl GoalEnv for PointEnv {
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {
-        if !self.started {
-            return Err(SimError::NotReset {
-                task: self.spec.name.clone(),
-            });
-        }
-        if self.t >= self.spec.horizon {
-            return Err(SimError::EpisodeOver {
-                task: self.spec.name.clone(),
-                horizon: self.spec.horizon,
-            });
-        }
-        self.spec.check_action(action)?;
+        self.clock.guard_action(&self.spec, action)?;
         let a = clip_action(action, 1.0);
         let s = self.cfg.step_size;
         let new_agent = [
@@ -272,20 +258,7 @@ impl GoalEnv for PointEnv {
             self.agent = new_agent;
         }
         self.last_action = [a[0], a[1]];
-        self.t += 1;
-        let obs = self.obs();
-        let reward = self
-            .spec
-            .compute_reward(&obs.achieved_goal, &obs.desired_goal);
-        Ok(Step {
-            info: StepInfo {
-                is_success: reward == 0.0,
-                terminated: false,
-                truncated: self.t >= self.spec.horizon,
-            },
-            obs,
-            reward,
-        })
+        Ok(self.clock.finish(&self.spec, self.obs(), false))
     }
 }
 

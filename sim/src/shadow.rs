@@ -34,7 +34,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::env::{
-    clip_action, EnvSpec, GoalDistance, GoalEnv, Image, Obs, SimError, Step, StepInfo,
+    clip_action, EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, Obs, SimError, Step,
 };
 use crate::python::{embedded_module, with_python};
 use crate::robot::{shadow_model, ModelSource, ShadowModel};
@@ -151,8 +151,7 @@ pub struct ShadowEnv {
     state: Vec<f64>,
     targets: Vec<f64>,
     desired: Vec<f64>,
-    t: usize,
-    started: bool,
+    clock: EpisodeClock,
 }
 
 fn config_err(task: ShadowTask, field: &str, message: &str) -> SimError {
@@ -244,8 +243,7 @@ impl ShadowEnv {
             state: Vec::new(),
             targets,
             desired: Vec::new(),
-            t: 0,
-            started: false,
+            clock: EpisodeClock::default(),
         })
     }
 
@@ -419,17 +417,7 @@ impl ShadowEnv {
     }
 
     fn advance(&mut self, targets: Vec<f64>) -> Result<Step, SimError> {
-        if !self.started {
-            return Err(SimError::NotReset {
-                task: self.spec.name.clone(),
-            });
-        }
-        if self.t >= self.spec.horizon {
-            return Err(SimError::EpisodeOver {
-                task: self.spec.name.clone(),
-                horizon: self.spec.horizon,
-            });
-        }
+        self.clock.guard(&self.spec)?;
         let substeps = self.cfg.substeps;
         let t2 = targets.clone();
         self.state = self.call_scene("step", move |s| {
@@ -437,20 +425,7 @@ impl ShadowEnv {
             s.call_method0("state")
         })?;
         self.targets = targets;
-        self.t += 1;
-        let obs = self.obs();
-        let reward = self
-            .spec
-            .compute_reward(&obs.achieved_goal, &obs.desired_goal);
-        Ok(Step {
-            info: StepInfo {
-                is_success: reward == 0.0,
-                terminated: false,
-                truncated: self.t >= self.spec.horizon,
-            },
-            obs,
-            reward,
-        })
+        Ok(self.clock.finish(&self.spec, self.obs(), false))
     }
 
     fn fingertips_world(&self, q: &[f64]) -> Vec<f64> {
@@ -652,13 +627,12 @@ impl GoalEnv for ShadowEnv {
                 self.fingertips_world(&q)
             }
         };
-        self.t = 0;
-        self.started = true;
+        self.clock.start();
         Ok(self.obs())
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {
-        self.spec.check_action(action)?;
+        self.clock.guard_action(&self.spec, action)?;
         let targets = self.action_to_targets(action);
         self.advance(targets)
     }
