@@ -22,6 +22,7 @@
 //! # Ok(()) }
 //! ```
 
+pub mod bench;
 pub mod check;
 pub mod env;
 pub mod gym;

@@ -1,12 +1,9 @@
 //! `dexlfd bench`: benchmarks that need real data or the whole stack.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::bail;
 use clap::{Args, Subcommand};
-use dexlfd_retarget::solver::Termination;
-use dexlfd_retarget::{Method, RetargetConfig, Retargeter};
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use dexlfd_teleop::keypoints::{read_keypoints, HandednessRule};
 use serde::Serialize;
@@ -159,125 +156,6 @@ fn bench_record(seconds: f64, extra: Option<PathBuf>) -> anyhow::Result<Vec<Reco
 /// The shared real-hand recording, relative to the project root.
 pub const SHARED_KEYPOINTS: &str = "../shared/data/human_hand_video.mediapipe.npz";
 
-#[derive(Debug, Serialize)]
-struct RetargetBench {
-    method: String,
-    frames: usize,
-    median_us: f64,
-    p95_us: f64,
-    tip_vector_error_mm: f64,
-    mean_iterations: f64,
-    /// How the solves ended: a convergence test met, no step accepted, the iteration cap.
-    converged_fraction: f64,
-    stalled_fraction: f64,
-    capped_fraction: f64,
-}
-
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[i]
-}
-
-#[derive(Debug, Serialize)]
-struct EnvBench {
-    task: String,
-    steps: usize,
-    dexlfd_steps_per_sec: f64,
-    python_loop_steps_per_sec: Option<f64>,
-    overhead_pct: Option<f64>,
-    workers_1_steps_per_sec: f64,
-    workers_2_steps_per_sec: f64,
-    speedup_2_workers: f64,
-}
-
-/// Zero-action steps/s of an env, resetting at the horizon.
-fn env_rate(env: &mut dyn dexlfd_sim::GoalEnv, steps: usize) -> anyhow::Result<f64> {
-    env.reset(0)?;
-    let a = vec![0.0; env.spec().action_dim];
-    let t0 = Instant::now();
-    let mut t = 0;
-    for _ in 0..steps {
-        if t == env.spec().horizon {
-            env.reset(0)?;
-            t = 0;
-        }
-        env.step(&a)?;
-        t += 1;
-    }
-    Ok(steps as f64 / t0.elapsed().as_secs_f64())
-}
-
-fn pool_rate(task: &str, workers: usize, steps: usize) -> anyhow::Result<f64> {
-    let cmd = dexlfd_sim::worker::WorkerCommand::locate()?;
-    let mut pool =
-        dexlfd_sim::worker::WorkerPool::spawn(cmd, task, &serde_json::Value::Null, workers)?;
-    let seeds: Vec<u64> = (0..workers as u64).collect();
-    pool.reset(&seeds)?;
-    let a = vec![vec![0.0; pool.spec().action_dim]; workers];
-    let horizon = pool.spec().horizon;
-    let rounds = steps / workers;
-    let t0 = Instant::now();
-    let mut t = 0;
-    for _ in 0..rounds {
-        if t == horizon {
-            pool.reset(&seeds)?;
-            t = 0;
-        }
-        pool.step(&a)?;
-        t += 1;
-    }
-    Ok((rounds * workers) as f64 / t0.elapsed().as_secs_f64())
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-/// Each rate is the median of three measurements, the in-process and plain-Python ones
-/// interleaved so that a slow moment of the machine does not favour either.
-fn bench_env(task: &str, steps: usize) -> anyhow::Result<EnvBench> {
-    let (mut d, mut p) = (Vec::new(), Vec::new());
-    if let Some(t) = dexlfd_sim::registry::shadow_task(task) {
-        let mut env = dexlfd_sim::shadow::ShadowEnv::new(t, Default::default())?;
-        for _ in 0..3 {
-            p.push(env.python_loop_rate(steps)?);
-            d.push(env_rate(&mut env, steps)?);
-        }
-    } else if let Some(id) = task.strip_prefix("gym:") {
-        let mut env = dexlfd_sim::gym::GymEnv::new(id)?;
-        for _ in 0..3 {
-            p.push(env.python_loop_rate(steps)?);
-            d.push(env_rate(&mut env, steps)?);
-        }
-    } else {
-        let mut env = dexlfd_sim::make(task, &serde_json::Value::Null)?;
-        for _ in 0..3 {
-            d.push(env_rate(env.as_mut(), steps)?);
-        }
-    }
-    let (mut w1, mut w2) = (Vec::new(), Vec::new());
-    for _ in 0..3 {
-        w1.push(pool_rate(task, 1, steps)?);
-        w2.push(pool_rate(task, 2, steps)?);
-    }
-    let (dexlfd, w1, w2) = (median(d), median(w1), median(w2));
-    let python = (!p.is_empty()).then(|| median(p));
-    Ok(EnvBench {
-        task: task.into(),
-        steps,
-        dexlfd_steps_per_sec: dexlfd,
-        python_loop_steps_per_sec: python,
-        overhead_pct: python.map(|p| 100.0 * (p / dexlfd - 1.0)),
-        workers_1_steps_per_sec: w1,
-        workers_2_steps_per_sec: w2,
-        speedup_2_workers: w2 / w1,
-    })
-}
-
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     if cfg!(debug_assertions) && !args.debug_build {
         anyhow::bail!(
@@ -339,7 +217,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             Ok(())
         }
         BenchCommand::Env { task, steps, json } => {
-            let b = bench_env(&task, steps)?;
+            let b = dexlfd_sim::bench::env_speed(&task, steps)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
@@ -390,48 +268,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 bail!("{}: no frame has a hand", path.display());
             }
             let model = shadow_model(&ModelSource::default())?;
-            let mut results = Vec::new();
-            for method in [Method::Vector, Method::DexPilot] {
-                let config = RetargetConfig {
-                    method,
-                    scale: 1.2,
-                    ..Default::default()
-                };
-                let mut r = Retargeter::new(&model.model, config)?;
-                let mut times_us = Vec::with_capacity(hands.len() * repeat);
-                let mut err_sum = 0.0;
-                let mut iters = 0usize;
-                let mut ends = [0usize; 3];
-                for pass in 0..repeat.max(1) {
-                    r.reset();
-                    for h in &hands {
-                        let t0 = Instant::now();
-                        let out = r.retarget(h)?;
-                        times_us.push(t0.elapsed().as_secs_f64() * 1e6);
-                        if pass == 0 {
-                            err_sum += r.tip_vector_error(h, &out.joints, 1.2)?;
-                            iters += out.iterations;
-                            ends[match out.termination {
-                                Termination::Converged => 0,
-                                Termination::Stalled => 1,
-                                Termination::IterationCap => 2,
-                            }] += 1;
-                        }
-                    }
-                }
-                times_us.sort_by(f64::total_cmp);
-                results.push(RetargetBench {
-                    method: method.to_string(),
-                    frames: hands.len(),
-                    median_us: percentile(&times_us, 0.5),
-                    p95_us: percentile(&times_us, 0.95),
-                    tip_vector_error_mm: err_sum / hands.len() as f64 * 1e3,
-                    mean_iterations: iters as f64 / hands.len() as f64,
-                    converged_fraction: ends[0] as f64 / hands.len() as f64,
-                    stalled_fraction: ends[1] as f64 / hands.len() as f64,
-                    capped_fraction: ends[2] as f64 / hands.len() as f64,
-                });
-            }
+            let results = dexlfd_retarget::bench::retarget_speed(&model.model, &hands, repeat)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&results)?);
             } else {

@@ -15,4 +15,5 @@ pub mod lmc;
 pub mod pipeline;
 pub mod session;
 pub mod source;
+pub mod synth_dataset;
 pub mod synthetic;
