@@ -434,7 +434,8 @@ impl Figure for DemoSets<'_> {
             .map(|&(_, m, s)| m - s)
             .fold(0.0, f64::min)
             .min(-1e-9)
-            * 1.1;
+            // Room below the deepest error bar for the legend (a line per set).
+            * (1.15 + 0.09 * n as f64);
         let high = self
             .returns
             .iter()
