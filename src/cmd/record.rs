@@ -6,17 +6,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _};
 use clap::{Args, Subcommand};
-use dexlfd_retarget::retargeter::{InvalidFramePolicy, WristMode};
 use dexlfd_retarget::{RetargetConfig, Retargeter};
-use dexlfd_sim::registry::shadow_task;
 use dexlfd_sim::robot::{shadow_model, ModelSource};
-use dexlfd_sim::shadow::{ShadowConfig, ShadowEnv};
+
 use dexlfd_sim::tracking::{render_hand_video, RenderConfig, TrackerConfig};
 use dexlfd_teleop::lmc::{read_lmc_log_lines, HandChoice, Reconnect, ReplayConfig, ReplayServer};
-use dexlfd_teleop::pipeline::RetargetPipeline;
-use dexlfd_teleop::session::{
-    open_dataset, Boundaries, Event, Session, SessionConfig, SessionStats,
-};
+use dexlfd_teleop::recording::{Recording, RecordingSettings};
+use dexlfd_teleop::session::{Boundaries, Event, SessionConfig, SessionStats};
 use dexlfd_teleop::source::{HandSource, LmcSource, Replay, Tee, VideoSource};
 use dexlfd_teleop::synthetic::{hand_motion, human_keypoints, lmc_log_lines, truth_path};
 
@@ -165,28 +161,32 @@ enum LmcCommand {
     },
 }
 
-fn make_env(o: &SessionOptions) -> anyhow::Result<(ShadowEnv, serde_json::Value)> {
-    let Some(task) = shadow_task(&o.task) else {
-        bail!(
-            "--task {}: teleop drives the Shadow hand; use one of shadow-block-rotate-z, \
-             shadow-block-rotate-parallel, shadow-block-rotate-xyz, shadow-reach",
-            o.task
-        );
-    };
-    let value: serde_json::Value = match &o.task_config {
+/// The recording's settings from the command line.
+fn recording_settings(o: &SessionOptions) -> anyhow::Result<RecordingSettings> {
+    let task_config: serde_json::Value = match &o.task_config {
         Some(t) if !t.trim().is_empty() => {
             serde_json::from_str(t).with_context(|| format!("--task-config is not JSON: {t}"))?
         }
         _ => serde_json::Value::Null,
     };
-    let cfg: ShadowConfig = if value.is_null() {
-        ShadowConfig::default()
-    } else {
-        serde_json::from_value(value.clone())
-            .with_context(|| format!("--task-config for {}", o.task))?
-    };
-    let env = ShadowEnv::new(task, cfg.clone())?;
-    Ok((env, serde_json::to_value(&cfg)?))
+    Ok(RecordingSettings {
+        task: o.task.clone(),
+        task_config,
+        method: o.retarget.method,
+        scale: o.retarget.scale,
+        filter: filter_config(&o.filter)?,
+        session: SessionConfig {
+            seed: o.seed,
+            episodes: o.episodes,
+            boundaries: o.boundaries,
+            keep_failures: o.keep_failures,
+            hindsight_goals: o.hindsight_goals,
+            hold_steps: o.hold_steps,
+            calibrate_frames: o.calibrate,
+            operator: o.operator.clone(),
+        },
+        out: o.out.clone(),
+    })
 }
 
 fn tracker_config(o: &SessionOptions) -> TrackerConfig {
@@ -226,32 +226,7 @@ fn run_session_inner(
     view: Option<&dexlfd_viewer::rerun::RecordingStream>,
 ) -> anyhow::Result<SessionStats> {
     let live = output == Output::Live;
-    let (mut env, env_config) = make_env(o)?;
-    let hand = shadow_model(&ModelSource::default())?;
-    let config = RetargetConfig {
-        method: o.retarget.method,
-        scale: o.retarget.scale,
-        wrist: WristMode::Neutral,
-        invalid_frames: InvalidFramePolicy::HoldLast,
-        ..Default::default()
-    };
-    let pipeline = RetargetPipeline::new(
-        Retargeter::new(&hand.model, config)?,
-        filter_config(&o.filter)?,
-    );
-    let mut ds = open_dataset(&o.out, &env, &env_config)
-        .with_context(|| format!("dataset {}", o.out.display()))?;
-    let before = ds.index().episodes.len();
-    let cfg = SessionConfig {
-        seed: o.seed,
-        episodes: o.episodes,
-        boundaries: o.boundaries,
-        keep_failures: o.keep_failures,
-        hindsight_goals: o.hindsight_goals,
-        hold_steps: o.hold_steps,
-        calibrate_frames: o.calibrate,
-        operator: o.operator.clone(),
-    };
+    let mut recording = Recording::open(recording_settings(o)?)?;
     let what = source.describe();
     let bar = progress(source.len_hint().unwrap_or(0) as u64, "frames");
     if output != Output::Bar {
@@ -273,13 +248,14 @@ fn run_session_inner(
                     dexlfd_viewer::rerun::blueprint::BlueprintActivation::default(),
                 )
                 .map_err(|e| anyhow::anyhow!("rerun: {e}"))?;
-            let urdf = ds.episode_urdf()?;
+            let urdf = recording.dataset().episode_urdf()?;
             let urdf_path = o.out.join("robot").join("shadow_hand.urdf");
             let logger = dexlfd_viewer::StepLogger::new(
                 rec,
                 urdf.as_deref().map(|u| (u, urdf_path.as_path())),
                 true,
-                env_config
+                recording
+                    .env_config()
                     .get("block_half_extent_m")
                     .and_then(|v| v.as_f64())
                     .unwrap_or(0.025),
@@ -289,8 +265,7 @@ fn run_session_inner(
         None => None,
     };
     let mut view_error: Option<String> = None;
-    let mut session = Session::new(&mut env, pipeline, &mut ds, cfg, &env_config)?;
-    let result = session.run(source, &mut |e| match e {
+    let result = recording.run(source, &mut |e| match e {
         Event::Step {
             episode,
             record,
@@ -334,25 +309,7 @@ fn run_session_inner(
     if let Some(e) = view_error {
         eprintln!("note: the live view failed ({e}); the recording itself is unaffected");
     }
-    let stats = match result {
-        Ok(s) => s,
-        Err(e) => {
-            let kept = ds.index().episodes.len() - before;
-            return Err(anyhow::Error::new(e).context(format!(
-                "{what}: stopped; the {kept} episodes finished before the error are in {}",
-                o.out.display()
-            )));
-        }
-    };
-    if stats.frames == 0 {
-        bail!("{what}: the source has no frames");
-    }
-    if stats.frames_with_hand == 0 {
-        bail!(
-            "{what}: no hand detected in any of its {} frames (nothing recorded)",
-            stats.frames
-        );
-    }
+    let stats = result?;
     if output == Output::Quiet {
         return Ok(stats);
     }
@@ -392,23 +349,17 @@ fn run_session_inner(
 }
 
 /// `dexlfd record --video VIDEO --out OUT --hindsight-goals --calibrate 10` with the other
-/// defaults, its output captured (for `dexlfd bench record`).
+/// defaults and no output (for `dexlfd bench record`).
 pub fn record_video_quietly(video: &Path, out: &Path) -> anyhow::Result<SessionStats> {
-    #[derive(clap::Parser)]
-    struct Wrap {
-        #[command(flatten)]
-        o: SessionOptions,
-    }
-    let w = <Wrap as clap::Parser>::try_parse_from([
-        "record".as_ref(),
-        "--out".as_ref(),
-        out.as_os_str(),
-        "--hindsight-goals".as_ref(),
-        "--calibrate".as_ref(),
-        "10".as_ref(),
-    ])?;
-    let mut source = VideoSource::file(video, &tracker_config(&w.o), w.o.retarget.handedness)?;
-    run_session_inner(&mut source, &w.o, Output::Quiet, None)
+    let mut settings = RecordingSettings::new(out);
+    settings.session.hindsight_goals = true;
+    settings.session.calibrate_frames = Some(10);
+    let mut source = VideoSource::file(
+        video,
+        &TrackerConfig::default(),
+        dexlfd_teleop::keypoints::HandednessRule::Flip,
+    )?;
+    Ok(Recording::open(settings)?.run(&mut source, &mut |_| {})?)
 }
 
 pub fn record(a: RecordArgs) -> anyhow::Result<()> {

@@ -13,6 +13,7 @@
 pub mod keypoints;
 pub mod lmc;
 pub mod pipeline;
+pub mod recording;
 pub mod session;
 pub mod source;
 pub mod synth_dataset;

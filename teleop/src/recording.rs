@@ -1,0 +1,194 @@
+//! A recording assembled in one place: task + retargeting settings + keypoint filter + session
+//! rules + dataset, opened by [`Recording::open`] and run on any [`HandSource`] by
+//! [`Recording::run`]. `dexlfd record`, `dexlfd teleop` and `dexlfd bench record` all go through
+//! it; a live view is the caller's (it sees every step through the session's events).
+
+use std::path::{Path, PathBuf};
+
+use dexlfd_datasets::DatasetWriter;
+use dexlfd_retarget::filter::FilterConfig;
+use dexlfd_retarget::retargeter::{InvalidFramePolicy, WristMode};
+use dexlfd_retarget::{Method, RetargetConfig, Retargeter};
+use dexlfd_sim::registry::shadow_task;
+use dexlfd_sim::robot::{shadow_model, ModelSource};
+use dexlfd_sim::shadow::{ShadowConfig, ShadowEnv};
+
+use crate::pipeline::RetargetPipeline;
+use crate::session::{open_dataset, Event, Session, SessionConfig, SessionError, SessionStats};
+use crate::source::HandSource;
+
+/// Everything a recording needs besides its source; the defaults are `dexlfd record`'s.
+#[derive(Debug, Clone)]
+pub struct RecordingSettings {
+    /// A Shadow task (shadow-block-rotate-z|parallel|xyz, shadow-reach).
+    pub task: String,
+    /// The task's configuration (fields of `ShadowConfig`); `Null` for the defaults.
+    pub task_config: serde_json::Value,
+    pub method: Method,
+    /// Hand-to-robot scale.
+    pub scale: f64,
+    pub filter: FilterConfig,
+    pub session: SessionConfig,
+    /// The dataset directory (created, or appended to when it is a dataset of the task).
+    pub out: PathBuf,
+}
+
+impl RecordingSettings {
+    /// `dexlfd record`'s defaults, into `out`.
+    pub fn new(out: impl Into<PathBuf>) -> Self {
+        let r = RetargetConfig::default();
+        RecordingSettings {
+            task: "shadow-block-rotate-z".into(),
+            task_config: serde_json::Value::Null,
+            method: r.method,
+            scale: r.scale,
+            filter: FilterConfig::OneEuro(Default::default()),
+            session: SessionConfig::default(),
+            out: out.into(),
+        }
+    }
+}
+
+/// Why a recording could not be opened or did not record.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    #[error(
+        "--task {0}: teleop drives the Shadow hand; use one of shadow-block-rotate-z, \
+         shadow-block-rotate-parallel, shadow-block-rotate-xyz, shadow-reach"
+    )]
+    NotShadow(String),
+    #[error("--task-config for {task}: {message}")]
+    TaskConfig { task: String, message: String },
+    #[error("the Shadow hand model: {0}")]
+    Model(String),
+    #[error("dataset {}: {source}", out.display())]
+    Dataset {
+        out: PathBuf,
+        source: dexlfd_datasets::DatasetError,
+    },
+    #[error(transparent)]
+    Session(#[from] SessionError),
+    /// The session failed midway; what it finished is in the dataset.
+    #[error("{what}: stopped; the {kept} episodes finished before the error are in {}: {source}", out.display())]
+    Stopped {
+        what: String,
+        kept: usize,
+        out: PathBuf,
+        source: Box<SessionError>,
+    },
+    #[error("{0}: the source has no frames")]
+    NoFrames(String),
+    #[error("{what}: no hand detected in any of its {frames} frames (nothing recorded)")]
+    NoHand { what: String, frames: usize },
+}
+
+/// An opened recording: the env, the pipeline and the dataset, ready to run.
+pub struct Recording {
+    env: ShadowEnv,
+    env_config: serde_json::Value,
+    pipeline: Option<RetargetPipeline>,
+    ds: DatasetWriter,
+    session: SessionConfig,
+    out: PathBuf,
+}
+
+impl Recording {
+    /// Makes the task's env, the retargeting pipeline and opens (or creates) the dataset.
+    pub fn open(s: RecordingSettings) -> Result<Self, RecordingError> {
+        let task = shadow_task(&s.task).ok_or_else(|| RecordingError::NotShadow(s.task.clone()))?;
+        let cfg: ShadowConfig = if s.task_config.is_null() {
+            ShadowConfig::default()
+        } else {
+            serde_json::from_value(s.task_config.clone()).map_err(|e| {
+                RecordingError::TaskConfig {
+                    task: s.task.clone(),
+                    message: e.to_string(),
+                }
+            })?
+        };
+        let env = ShadowEnv::new(task, cfg.clone()).map_err(SessionError::from)?;
+        let env_config = serde_json::to_value(&cfg).map_err(|e| RecordingError::TaskConfig {
+            task: s.task.clone(),
+            message: e.to_string(),
+        })?;
+        let hand = shadow_model(&ModelSource::default())
+            .map_err(|e| RecordingError::Model(e.to_string()))?;
+        let config = RetargetConfig {
+            method: s.method,
+            scale: s.scale,
+            wrist: WristMode::Neutral,
+            invalid_frames: InvalidFramePolicy::HoldLast,
+            ..Default::default()
+        };
+        let retargeter = Retargeter::new(&hand.model, config).map_err(SessionError::from)?;
+        let pipeline = RetargetPipeline::new(retargeter, s.filter);
+        let ds =
+            open_dataset(&s.out, &env, &env_config).map_err(|source| RecordingError::Dataset {
+                out: s.out.clone(),
+                source,
+            })?;
+        Ok(Recording {
+            env,
+            env_config,
+            pipeline: Some(pipeline),
+            ds,
+            session: s.session,
+            out: s.out,
+        })
+    }
+
+    /// The task configuration in force (all fields), as the dataset records it.
+    pub fn env_config(&self) -> &serde_json::Value {
+        &self.env_config
+    }
+
+    /// The dataset being written (its robot files, for a live view).
+    pub fn dataset(&self) -> &DatasetWriter {
+        &self.ds
+    }
+
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// Runs the source through the session until it ends (or the episode count is reached).
+    /// A recording that fails midway keeps every finished episode and says how many; a source
+    /// without frames or without a hand in any frame is an error. Runs once.
+    pub fn run(
+        &mut self,
+        source: &mut dyn HandSource,
+        on_event: &mut dyn FnMut(Event<'_>),
+    ) -> Result<SessionStats, RecordingError> {
+        let pipeline = self
+            .pipeline
+            .take()
+            .ok_or_else(|| SessionError::Other("a recording runs once".into()))?;
+        let before = self.ds.index().episodes.len();
+        let what = source.describe();
+        let mut session = Session::new(
+            &mut self.env,
+            pipeline,
+            &mut self.ds,
+            self.session.clone(),
+            &self.env_config,
+        )?;
+        let result = session.run(source, on_event);
+        drop(session);
+        let stats = result.map_err(|source| RecordingError::Stopped {
+            what: what.clone(),
+            kept: self.ds.index().episodes.len() - before,
+            out: self.out.clone(),
+            source: Box::new(source),
+        })?;
+        if stats.frames == 0 {
+            return Err(RecordingError::NoFrames(what));
+        }
+        if stats.frames_with_hand == 0 {
+            return Err(RecordingError::NoHand {
+                what,
+                frames: stats.frames,
+            });
+        }
+        Ok(stats)
+    }
+}
