@@ -153,9 +153,7 @@ impl GoalGail {
             epoch_disc: (DiscStep::default(), 0),
         }
     }
-}
 
-impl GoalGail {
     /// `disc_batches` discriminator steps, each on `disc_batch_size / 2` expert and as many
     /// agent transitions.
     pub fn train_discriminator(&mut self, ctx: &mut Ctx) {

@@ -632,7 +632,8 @@ impl GoalEnv for ShadowEnv {
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {
-        self.clock.guard_action(&self.spec, action)?;
+        // `advance` holds the episode guards (shared with `step_joint_targets`).
+        self.spec.check_action(action)?;
         let targets = self.action_to_targets(action);
         self.advance(targets)
     }
