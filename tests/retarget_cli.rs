@@ -4,7 +4,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use dexlfd_retarget::hand::{HandKeypoints, Handedness, LITTLE_MCP};
-use dexlfd_retarget::{shadow, RetargetConfig, Retargeter};
+use dexlfd_retarget::{RetargetConfig, Retargeter};
+use dexlfd_robot::shadow;
 use dexlfd_teleop::keypoints::{HandFrame, LogWriter};
 use npyz::WriterBuilder as _;
 

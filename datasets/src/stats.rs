@@ -64,6 +64,26 @@ pub struct DatasetInfo {
     pub sources: BTreeMap<String, usize>,
 }
 
+impl DatasetInfo {
+    /// The summary `dexlfd dataset info` prints for the dataset at `dir`.
+    pub fn to_text(&self, dir: &Path) -> String {
+        let mut s = format!(
+            "{}: task {}, schema v{}\n  {} episodes, {} steps, success rate {:.1}%, mean return {:.2}\n",
+            dir.display(),
+            self.task,
+            self.schema_version,
+            self.episodes,
+            self.total_steps,
+            100.0 * self.success_rate,
+            self.mean_return
+        );
+        for (k, n) in &self.sources {
+            s += &format!("  source {k}: {n} episodes\n");
+        }
+        s
+    }
+}
+
 fn source_kind(s: &str) -> String {
     s.split(':').next().unwrap_or("").to_string()
 }
@@ -123,6 +143,28 @@ pub struct DatasetStats {
     pub mean_goal_distance: f64,
     pub goal_distance_histogram: Histogram,
     pub return_histogram: Histogram,
+}
+
+impl DatasetStats {
+    /// The summary `dexlfd dataset stats` prints for the dataset at `dir` (goal distances
+    /// measured as `distance`), with a text histogram of the goal distances.
+    pub fn to_text(&self, dir: &Path, distance: &impl std::fmt::Debug) -> String {
+        format!(
+            "{}: task {}, {} episodes\n  success rate {:.1}%\n  return {:.2} +- {:.2}\n  steps {:.1} (min {}, max {})\n  goal distance d(g_init, g_o): mean {:.3} ({:?})\n{}",
+            dir.display(),
+            self.task,
+            self.episodes,
+            100.0 * self.success_rate,
+            self.mean_return,
+            self.std_return,
+            self.mean_steps,
+            self.min_steps,
+            self.max_steps,
+            self.mean_goal_distance,
+            distance,
+            self.goal_distance_histogram.to_text(40)
+        )
+    }
 }
 
 /// Reads every episode and computes [`DatasetStats`] (`bins` histogram bins).

@@ -170,7 +170,7 @@ pub fn point_push_episodes(
         Quality::Coverage | Quality::Teleop => Some(easy_distance(&mut env, seed)?),
         Quality::Optimal | Quality::Suboptimal => None,
     };
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5EED);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::seeds::expert_rng(seed));
     let mut out = Vec::new();
     let mut s = seed;
     let tries = if easy.is_some() { 60 } else { 20 };
@@ -221,4 +221,55 @@ pub fn point_push_episodes(
         }
     }
     Ok(out)
+}
+
+/// What [`record_point_push`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExpertRecording {
+    /// Episodes written this time (fewer than asked when the expert failed too often).
+    pub episodes: usize,
+    pub mean_return: f64,
+    /// Episodes in the dataset now.
+    pub dataset_episodes: usize,
+}
+
+/// Records `count` successful scripted point-push episodes of `quality` (seeds from `seed`)
+/// into the dataset `out` (created, or appended to when it holds point-push), with the task
+/// configuration `config` (JSON; `Null` for the defaults). `on_episode` is called after each
+/// episode is written.
+pub fn record_point_push(
+    out: &std::path::Path,
+    count: usize,
+    quality: Quality,
+    config: &serde_json::Value,
+    seed: u64,
+    on_episode: &mut dyn FnMut(),
+) -> Result<ExpertRecording, crate::TrainError> {
+    let point: PointConfig = if config.is_null() {
+        PointConfig::default()
+    } else {
+        serde_json::from_value(config.clone()).map_err(|e| {
+            crate::TrainError::Run(format!(
+                "the task configuration does not fit point-push: {e}"
+            ))
+        })?
+    };
+    let spec = PointEnv::new(PointTask::Push, point.clone())?
+        .spec()
+        .clone();
+    let eps = point_push_episodes(count, quality, &point, seed)?;
+    let mut writer = crate::demos::DemoWriter::create_or_append(out, &spec, config)?;
+    let name = serde_json::to_value(quality)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    for (s, e) in &eps {
+        writer.write(e, *s, "scripted", &format!("point-push expert ({name})"))?;
+        on_episode();
+    }
+    Ok(ExpertRecording {
+        episodes: eps.len(),
+        mean_return: eps.iter().map(|(_, e)| e.return_).sum::<f64>() / eps.len().max(1) as f64,
+        dataset_episodes: writer.len(),
+    })
 }

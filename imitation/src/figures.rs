@@ -491,6 +491,31 @@ pub fn histograms(path: &Path, panels: &[Panel]) -> Result<(), FigureError> {
     )
 }
 
+/// `dexlfd dataset stats --png`: the dataset's goal distances `d(g_init, g_o)` and episode
+/// returns, side by side.
+pub fn dataset_histograms(
+    path: &Path,
+    s: &dexlfd_datasets::stats::DatasetStats,
+) -> Result<(), FigureError> {
+    let panel = |title: &str, x: &str, h: &dexlfd_datasets::stats::Histogram| Panel {
+        title: title.into(),
+        x_label: x.into(),
+        edges: h.edges.clone(),
+        counts: h.counts.clone(),
+    };
+    histograms(
+        path,
+        &[
+            panel(
+                "goal distance per episode",
+                "d(g_init, g_o)",
+                &s.goal_distance_histogram,
+            ),
+            panel("episode return", "return", &s.return_histogram),
+        ],
+    )
+}
+
 /// Demo sets side by side (thesis Fig. 4.6): per set, the share of episodes per goal-distance
 /// bin (`edges`), and the mean return ± std; 1000 x 420.
 pub fn demo_sets(

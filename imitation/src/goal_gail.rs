@@ -284,7 +284,7 @@ pub struct Discriminator {
 impl Discriminator {
     /// A discriminator of `d_in = obs + goal + action` inputs.
     pub fn new(d_in: usize, cfg: &Config, seed: u64) -> Self {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xD15C);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::seeds::discriminator_rng(seed));
         let sizes: Vec<usize> = std::iter::once(d_in)
             .chain(cfg.disc_hidden.iter().copied())
             .chain(std::iter::once(1))

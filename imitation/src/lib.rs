@@ -26,6 +26,7 @@ pub mod normalizer;
 pub mod replay;
 pub mod run;
 pub mod sampler;
+pub mod seeds;
 pub mod trainer;
 
 pub use method::{Builtin, Ctx, Method};

@@ -31,6 +31,7 @@ use crate::method::{Builtin, Ctx, Method};
 pub use crate::metrics::EpochMetrics;
 use crate::replay::{EpisodeData, HerSampler, ReplayBuffer};
 use crate::sampler::GoalSampler;
+use crate::seeds;
 use crate::{ddpgfd, goal_gail, goal_sgail};
 
 /// The run's settings: the schedule (thesis protocol defaults), one set of DDPG settings, and
@@ -214,11 +215,6 @@ pub fn collect(
     collect_with(agent, envs, seeds, explore, rng, None).map(|(e, _)| e)
 }
 
-/// A seed for the `k`-th reset after a goal pair from `seed` was turned down.
-fn reseed(seed: u64, k: usize) -> u64 {
-    seed ^ ((k as u64) << 48) ^ 0x00C0_FFEE
-}
-
 /// [`collect`] with resets through a goal curriculum: a rejected (initial, target) pair is
 /// reset again with another seed, at most [`MAX_RESETS`] times. Also returns the number of
 /// rejections.
@@ -238,7 +234,7 @@ pub fn collect_with(
         // Every environment runs each round (so worker batches stay whole); extra ones are
         // dropped.
         let mut round: Vec<u64> = (0..k)
-            .map(|i| chunk.get(i).copied().unwrap_or(chunk[0] ^ 0xFFFF_0000))
+            .map(|i| chunk.get(i).copied().unwrap_or(seeds::padding(chunk[0])))
             .collect();
         let mut obs0 = envs.reset(&round)?;
         if let Some(c) = curriculum.as_deref_mut() {
@@ -252,7 +248,7 @@ pub fn collect_with(
                 }
                 rejected += pending.len();
                 for &i in &pending {
-                    round[i] = reseed(chunk[i], attempt);
+                    round[i] = seeds::redraw(chunk[i], attempt);
                 }
                 // Environments reset with their unchanged seeds come back as they were.
                 obs0 = envs.reset(&round)?;
@@ -287,7 +283,7 @@ pub fn collect_with(
 /// The first `n` test-episode seeds of a run with seed `seed` (`dexlfd eval` continues them).
 pub fn test_seeds(seed: u64, n: usize) -> Vec<u64> {
     (0..n as u64)
-        .map(|i| 0xC0FF_EE00_0000 + (seed << 20) + i)
+        .map(|i| seeds::test_episode(seed, i))
         .collect()
 }
 
@@ -361,7 +357,7 @@ impl TrainState {
                 )));
             }
         }
-        let rng_seed = config.seed.wrapping_mul(0x9E37_79B9).wrapping_add(1);
+        let rng_seed = seeds::trainer_rng(config.seed);
         let mut state = Self::new_empty(config, spec, parts);
         state.rng = rand_chacha::ChaCha8Rng::seed_from_u64(rng_seed);
         let demos = if state.method.needs_demos() {
@@ -411,10 +407,10 @@ impl TrainState {
 
     /// Seeds of the training episodes of a cycle (distinct across the run).
     fn train_seeds(&self, cycle: usize) -> Vec<u64> {
-        let base =
-            (self.config.seed << 32) ^ ((self.epoch * self.config.cycles + cycle) as u64 * 1000);
-        (0..self.config.episodes_per_cycle as u64)
-            .map(|i| base + i)
+        let c = (self.epoch * self.config.cycles + cycle) as u64;
+        let n = self.config.episodes_per_cycle as u64;
+        (0..n)
+            .map(|i| seeds::train_episode(self.config.seed, c, i, n))
             .collect()
     }
 

@@ -7,7 +7,8 @@ use std::time::Instant;
 use serde::Serialize;
 
 use crate::solver::Termination;
-use crate::{HandKeypoints, Method, RetargetConfig, RetargetError, Retargeter, RobotModel};
+use crate::{HandKeypoints, Method, RetargetConfig, RetargetError, Retargeter};
+use dexlfd_robot::RobotModel;
 
 /// One objective's measurement.
 #[derive(Debug, Clone, Serialize)]

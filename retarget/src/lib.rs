@@ -1,41 +1,33 @@
 //! # dexlfd-retarget
 //!
-//! The robot side of dexlfd, in pure Rust: a robot description (a kinematic tree in index
-//! arenas), loaders for MJCF and URDF, forward kinematics and analytic Jacobians, and the
-//! Shadow hand's canonical layout. Retargeting optimisers and filters build on these.
+//! Hand retargeting in pure Rust, on the robot of `dexlfd-robot`: 21 human hand keypoints
+//! (MediaPipe order, metres) become 24 Shadow joint targets within the joint limits
+//! ([`retargeter`]; vector, DexPilot and position objectives solved by projected
+//! Levenberg–Marquardt in [`solver`]), with keypoint and joint filters ([`filter`]), the human
+//! hand's frames and the Leap Motion conversion ([`hand`]), and the retargeting benchmark
+//! ([`bench`]).
 //!
 //! ```no_run
-//! use dexlfd_retarget::{shadow, Kinematics};
+//! use dexlfd_retarget::{HandKeypoints, Handedness, RetargetConfig, Retargeter};
+//! use dexlfd_robot::shadow;
 //! # fn main() -> Result<(), Box<dyn std::error::Error>> {
-//! let venv = std::path::Path::new(".venv");
-//! let mjcf = shadow::mjcf_in_venv(venv).expect("run `make setup` first");
+//! let mjcf = shadow::mjcf_in_venv(std::path::Path::new(".venv")).expect("make setup");
 //! let hand = shadow::load_shadow_mjcf(&mjcf)?.model;
-//! let kin = Kinematics::new(&hand);
-//! let poses = kin.forward(&vec![0.0; kin.dof_count()])?;
-//! let tip = kin.link_id("fftip")?;
-//! println!("index fingertip in the hand-mount frame: {}", poses[tip].translation.vector);
+//! let mut r = Retargeter::new(&hand, RetargetConfig::default())?;
+//! let keypoints = HandKeypoints { points: [nalgebra::Vector3::zeros(); 21], handedness: Handedness::Right };
+//! match r.retarget(&keypoints) {
+//!     Ok(out) => println!("joints {:?}, action {:?}", out.joints, out.action),
+//!     Err(e) => eprintln!("{e}"), // an all-zero hand is degenerate: a clear error, no NaN
+//! }
 //! # Ok(()) }
 //! ```
 
 pub mod bench;
-pub mod error;
 pub mod filter;
-pub mod geometry;
 pub mod hand;
-pub mod kinematics;
-pub mod mjcf;
-pub mod model;
 mod objective;
 pub mod retargeter;
-pub mod shadow;
 pub mod solver;
-pub mod urdf;
-mod xml;
 
-pub use error::{KinematicsError, ModelError};
 pub use hand::{HandKeypoints, Handedness};
-pub use kinematics::{Coupling, Kinematics};
-pub use model::{
-    Geometry, Inertial, Joint, JointKind, JointLimits, Link, Mimic, RobotModel, Shape,
-};
 pub use retargeter::{Method, RetargetConfig, RetargetError, RetargetResult, Retargeter};

@@ -7,9 +7,9 @@
 
 use nalgebra::{Isometry3, Vector3};
 
-use crate::kinematics::{Coupling, Kinematics};
-use crate::model::{JointKind, LinkId};
 use crate::solver::Residuals;
+use dexlfd_robot::kinematics::{Coupling, Kinematics};
+use dexlfd_robot::model::{JointKind, LinkId};
 
 /// `sqrt_weight * (palm_R^T (p_to - p_from) - target)`, with `from = None` the palm origin.
 #[derive(Debug, Clone, Copy, PartialEq)]

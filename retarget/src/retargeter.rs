@@ -23,11 +23,11 @@ use nalgebra::{Isometry3, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use crate::hand::{wrist_frame_of, HandError, HandKeypoints, KEYPOINT_COUNT, MIDDLE_JOINTS, TIPS};
-use crate::kinematics::{Coupling, Kinematics};
-use crate::model::{LinkId, RobotModel};
 use crate::objective::{HandObjective, VectorTerm};
 use crate::solver::{self, SolverConfig, Workspace};
-use crate::{shadow, KinematicsError};
+use dexlfd_robot::kinematics::{Coupling, Kinematics};
+use dexlfd_robot::model::{LinkId, RobotModel};
+use dexlfd_robot::{shadow, KinematicsError};
 
 /// Regulariser weight of a cold solve (no previous solution).
 const COLD_REGULARIZATION: f64 = 1e-9;
@@ -122,6 +122,10 @@ impl Default for DexPilotConfig {
     }
 }
 
+/// The default human -> robot length scale: the scaling dex-retargeting uses for the Shadow
+/// hand, and the one of the reference measurements in `../shared/data/README.md`.
+pub const DEFAULT_SCALE: f64 = 1.2;
+
 /// Retargeter settings; every field has a documented default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -151,7 +155,7 @@ impl Default for RetargetConfig {
     fn default() -> Self {
         RetargetConfig {
             method: Method::Vector,
-            scale: 1.2,
+            scale: DEFAULT_SCALE,
             middle_joint_weight: 0.5,
             wrist_offset_m: [0.0; 3],
             solver: SolverConfig::default(),

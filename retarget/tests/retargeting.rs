@@ -78,7 +78,7 @@ fn assert_valid(r: &Retargeter, joints: &[f64]) {
             "joint {i} = {q} outside limits"
         );
     }
-    for (j, leader) in dexlfd_retarget::shadow::COUPLED {
+    for (j, leader) in dexlfd_robot::shadow::COUPLED {
         assert_eq!(
             joints[kin.dof_index(j).unwrap()],
             joints[kin.dof_index(leader).unwrap()]

@@ -7,8 +7,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::python::PythonError;
 use crate::robot::RobotError;
+use dexlfd_python::PythonError;
 
 /// How the achieved and desired goals are compared.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -10,7 +10,14 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::env::{EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Obs, SimError, Step};
-use crate::python::{embedded_module, with_python};
+use dexlfd_python::{import_module, with_python, Module};
+
+/// `python/dexlfd_py/gym_env.py`.
+const GYM: Module = Module {
+    name: "dexlfd_gym",
+    file: "python/dexlfd_py/gym_env.py",
+    code: include_str!("../../python/dexlfd_py/gym_env.py"),
+};
 
 /// A Gymnasium-Robotics environment.
 pub struct GymEnv {
@@ -24,7 +31,7 @@ impl GymEnv {
     pub fn new(id: &str) -> Result<Self, SimError> {
         let name = format!("gym:{id}");
         let (env, facts) = with_python(&format!("creating {name}"), |py| {
-            let m = embedded_module(py, "dexlfd_gym")?;
+            let m = import_module(py, &GYM)?;
             let env = m.getattr("GymEnv")?.call1((id,))?;
             let facts = env.call_method0("spec")?.cast_into::<PyDict>()?;
             let get_f = |k: &str| -> PyResult<f64> {

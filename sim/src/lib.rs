@@ -7,10 +7,11 @@
 //!   `shadow-reach`) with joint-target control for teleop;
 //! - [`gym`]: `gym:<id>` Gymnasium-Robotics tasks (MuJoCo);
 //! - [`worker`]: environments in worker processes (`--workers N`);
-//! - [`tracking`]: MediaPipe Hands on video files and cameras, and the synthetic hand video;
-//! - [`python`]: the embedded Python runtime, the project's only Python boundary;
-//! - [`robot`], [`robot_check`]: the Shadow hand URDF generated from gymnasium-robotics'
-//!   MJCF and checks of our kinematics against PyBullet and MuJoCo.
+//! - [`robot`], [`robot_check`]: the installed Shadow hand model (the URDF cache of
+//!   `dexlfd-robot`, fed from gymnasium-robotics' MJCF) and checks of our kinematics against
+//!   PyBullet and MuJoCo.
+//!
+//! Python (PyBullet, MuJoCo, Gymnasium) runs in the embedded interpreter of `dexlfd-python`.
 //!
 //! ```no_run
 //! use dexlfd_sim::{make, GoalEnv};
@@ -26,14 +27,11 @@ pub mod bench;
 pub mod check;
 pub mod env;
 pub mod gym;
-pub mod paths;
 pub mod point;
-pub mod python;
 pub mod registry;
 pub mod robot;
 pub mod robot_check;
 pub mod shadow;
-pub mod tracking;
 pub mod worker;
 
 pub use check::{check_env, EnvReport};

@@ -1,7 +1,7 @@
 //! Checks dexlfd's forward kinematics of the generated Shadow hand against PyBullet (on the
 //! same URDF) and MuJoCo (on the original MJCF), over random joint configurations.
 
-use dexlfd_retarget::{shadow, Kinematics};
+use dexlfd_robot::{shadow, Kinematics};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
@@ -61,7 +61,7 @@ pub fn check_kinematics(
         .map(|q| kin.forward(q))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| {
-            RobotError::Model(dexlfd_retarget::ModelError::Model {
+            RobotError::Model(dexlfd_robot::ModelError::Model {
                 path: hand.urdf.clone(),
                 message: e.to_string(),
             })

@@ -27,7 +27,7 @@
 
 use std::path::PathBuf;
 
-use dexlfd_retarget::{shadow, Coupling, Kinematics, RobotModel};
+use dexlfd_robot::{shadow, Coupling, Kinematics, RobotModel};
 use nalgebra::{Isometry3, Quaternion, UnitQuaternion, Vector3};
 use pyo3::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -36,7 +36,14 @@ use serde::{Deserialize, Serialize};
 use crate::env::{
     clip_action, EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, Obs, SimError, Step,
 };
-use crate::python::{embedded_module, with_python};
+use dexlfd_python::{import_module, with_python, Module};
+
+/// `python/dexlfd_py/shadow_scene.py`.
+const SHADOW_SCENE: Module = Module {
+    name: "dexlfd_shadow_scene",
+    file: "python/dexlfd_py/shadow_scene.py",
+    code: include_str!("../../python/dexlfd_py/shadow_scene.py"),
+};
 use crate::robot::{shadow_model, ModelSource, ShadowModel};
 
 /// Which orientations the block task samples.
@@ -70,7 +77,8 @@ impl ShadowTask {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ShadowConfig {
-    /// Half the block's edge, metres (the MJCF block: 0.025).
+    /// Half the block's edge, metres (default: the MJCF block,
+    /// [`shadow::BLOCK_HALF_EXTENT_M`]).
     pub block_half_extent_m: f64,
     /// Block mass, kg (567 kg/m^3 x 0.05^3, the MJCF's density).
     pub block_mass_kg: f64,
@@ -110,7 +118,7 @@ pub struct ShadowConfig {
 impl Default for ShadowConfig {
     fn default() -> Self {
         ShadowConfig {
-            block_half_extent_m: 0.025,
+            block_half_extent_m: shadow::BLOCK_HALF_EXTENT_M,
             block_mass_kg: 567.0 * 0.05 * 0.05 * 0.05,
             block_friction: 1.0,
             hand_friction: 1.0,
@@ -535,7 +543,7 @@ fn make_scene(
     let urdf = model.urdf.to_string_lossy().into_owned();
     let block = matches!(task, ShadowTask::BlockRotate(_));
     let scene = with_python(&format!("{} scene", task.name()), |py| {
-        let m = embedded_module(py, "dexlfd_shadow_scene")?;
+        let m = import_module(py, &SHADOW_SCENE)?;
         let c = pyo3::types::PyDict::new(py);
         c.set_item("timestep", cfg.timestep_secs)?;
         c.set_item("solver_iterations", cfg.solver_iterations)?;

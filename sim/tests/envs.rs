@@ -198,9 +198,9 @@ fn coupled_joints_get_their_leaders_targets() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let a: Vec<f64> = (0..20).map(|_| rng.random_range(-1.0..1.0)).collect();
     env.step(&a).unwrap();
-    let names = dexlfd_retarget::shadow::JOINT_NAMES;
+    let names = dexlfd_robot::shadow::JOINT_NAMES;
     let t = env.joint_targets();
-    for (j, leader) in dexlfd_retarget::shadow::COUPLED {
+    for (j, leader) in dexlfd_robot::shadow::COUPLED {
         let (ij, il) = (
             names.iter().position(|n| *n == j).unwrap(),
             names.iter().position(|n| *n == leader).unwrap(),

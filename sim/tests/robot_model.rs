@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use dexlfd_sim::python::{self, PythonError};
+use dexlfd_python::{self as python, PythonError};
 use dexlfd_sim::robot::{pybullet_link_frames, shadow_model, ModelSource, RobotError};
 use dexlfd_sim::robot_check::check_kinematics;
 

@@ -2,11 +2,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::bail;
 use clap::{Args, Subcommand};
-use dexlfd_sim::robot::{shadow_model, ModelSource};
-use dexlfd_teleop::keypoints::{read_keypoints, HandednessRule};
-use serde::Serialize;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -92,67 +88,6 @@ enum BenchCommand {
 /// The shared real-hand video, relative to the project root.
 pub const SHARED_VIDEO: &str = "../shared/data/human_hand_video.mp4";
 
-#[derive(Debug, Serialize)]
-struct RecordBench {
-    video: String,
-    frames: usize,
-    video_secs: f64,
-    wall_secs: f64,
-    real_time_factor: f64,
-    frames_per_sec: f64,
-    detection_rate: f64,
-    episodes: usize,
-    written: usize,
-    tracker_ms_per_frame: f64,
-    physics_secs: f64,
-    overhead_pct: f64,
-}
-
-fn bench_record(seconds: f64, extra: Option<PathBuf>) -> anyhow::Result<Vec<RecordBench>> {
-    let tmp = std::env::temp_dir().join(format!("dexlfd-bench-record-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp)?;
-    let synthetic = tmp.join("synthetic_hand.mp4");
-    super::record::hand_video(super::record::HandVideoArgs {
-        out: synthetic.clone(),
-        seconds,
-        fps: 30.0,
-    })?;
-    let mut videos = vec![synthetic];
-    let shared = PathBuf::from(SHARED_VIDEO);
-    if shared.is_file() {
-        videos.push(shared);
-    } else {
-        eprintln!("skipping the real video: {SHARED_VIDEO} not found (run from the project root with ../shared beside it)");
-    }
-    videos.extend(extra);
-    let mut out = Vec::new();
-    for (i, v) in videos.iter().enumerate() {
-        let ds = tmp.join(format!("ds{i}"));
-        let s = super::record::record_video_quietly(v, &ds)?;
-        let t = &s.timing;
-        out.push(RecordBench {
-            video: v
-                .file_name()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .into_owned(),
-            frames: s.frames,
-            video_secs: s.source_secs,
-            wall_secs: t.total,
-            real_time_factor: s.source_secs / t.total.max(1e-9),
-            frames_per_sec: s.frames as f64 / t.total.max(1e-9),
-            detection_rate: s.detection_rate(),
-            episodes: s.episodes_complete,
-            written: s.written,
-            tracker_ms_per_frame: 1e3 * t.tracker / s.frames.max(1) as f64,
-            physics_secs: t.env,
-            overhead_pct: 100.0 * t.overhead_fraction(),
-        });
-    }
-    let _ = std::fs::remove_dir_all(&tmp);
-    Ok(out)
-}
-
 /// The shared real-hand recording, relative to the project root.
 pub const SHARED_KEYPOINTS: &str = "../shared/data/human_hand_video.mediapipe.npz";
 
@@ -171,7 +106,15 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             video,
             json,
         } => {
-            let rows = bench_record(seconds, video)?;
+            let mut videos = Vec::new();
+            let shared = PathBuf::from(SHARED_VIDEO);
+            if shared.is_file() {
+                videos.push(shared);
+            } else {
+                eprintln!("skipping the real video: {SHARED_VIDEO} not found (run from the project root with ../shared beside it)");
+            }
+            videos.extend(video);
+            let rows = dexlfd_teleop::bench::record_speed(seconds, &videos)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&rows)?);
             } else {
@@ -262,20 +205,14 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                     p
                 }
             };
-            let frames = read_keypoints(&path, HandednessRule::Flip)?;
-            let hands: Vec<_> = frames.iter().filter_map(|f| f.hand.clone()).collect();
-            if hands.is_empty() {
-                bail!("{}: no frame has a hand", path.display());
-            }
-            let model = shadow_model(&ModelSource::default())?;
-            let results = dexlfd_retarget::bench::retarget_speed(&model.model, &hands, repeat)?;
+            let (hands, results) = dexlfd_teleop::bench::retarget_speed_on(&path, repeat)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&results)?);
             } else {
                 println!(
                     "{} ({} frames with a hand, {} passes)",
                     path.display(),
-                    hands.len(),
+                    hands,
                     repeat
                 );
                 println!(

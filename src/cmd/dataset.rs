@@ -99,22 +99,7 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
             if json {
                 println!("{}", serde_json::to_string_pretty(&i)?);
             } else {
-                println!(
-                    "{}: task {}, schema v{}",
-                    dir.display(),
-                    i.task,
-                    i.schema_version
-                );
-                println!(
-                    "  {} episodes, {} steps, success rate {:.1}%, mean return {:.2}",
-                    i.episodes,
-                    i.total_steps,
-                    100.0 * i.success_rate,
-                    i.mean_return
-                );
-                for (k, n) in &i.sources {
-                    println!("  source {k}: {n} episodes");
-                }
+                print!("{}", i.to_text(&dir));
             }
         }
         DatasetCommand::Validate {
@@ -183,46 +168,12 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
             let r = DatasetReader::open(&dir)?;
             let s = stats::stats(&r, bins)?;
             if let Some(p) = &png {
-                use dexlfd_imitation::figures::{histograms, Panel};
-                let panel = |title: &str, x: &str, h: &stats::Histogram| Panel {
-                    title: title.into(),
-                    x_label: x.into(),
-                    edges: h.edges.clone(),
-                    counts: h.counts.clone(),
-                };
-                histograms(
-                    p,
-                    &[
-                        panel(
-                            "goal distance per episode",
-                            "d(g_init, g_o)",
-                            &s.goal_distance_histogram,
-                        ),
-                        panel("episode return", "return", &s.return_histogram),
-                    ],
-                )?;
+                dexlfd_imitation::figures::dataset_histograms(p, &s)?;
             }
             if json {
                 println!("{}", serde_json::to_string_pretty(&s)?);
             } else {
-                println!(
-                    "{}: task {}, {} episodes",
-                    dir.display(),
-                    s.task,
-                    s.episodes
-                );
-                println!("  success rate {:.1}%", 100.0 * s.success_rate);
-                println!("  return {:.2} +- {:.2}", s.mean_return, s.std_return);
-                println!(
-                    "  steps {:.1} (min {}, max {})",
-                    s.mean_steps, s.min_steps, s.max_steps
-                );
-                println!(
-                    "  goal distance d(g_init, g_o): mean {:.3} ({:?})",
-                    s.mean_goal_distance,
-                    r.index().goal_distance
-                );
-                print!("{}", s.goal_distance_histogram.to_text(40));
+                print!("{}", s.to_text(&dir, &r.index().goal_distance));
                 if let Some(p) = &png {
                     println!("histograms: {}", p.display());
                 }

@@ -2,7 +2,7 @@
 
 use anyhow::Context as _;
 use clap::Args;
-use dexlfd_sim::python;
+use dexlfd_python as python;
 
 /// Modules every part of dexlfd imports, by import name.
 const MODULES: &[&str] = &[

@@ -6,10 +6,12 @@ mod dataset;
 mod demos;
 mod doctor;
 mod env;
+mod fixtures;
 mod record;
 mod retarget;
 mod robot;
 mod sweep;
+mod teleop;
 mod train;
 mod view;
 
@@ -57,12 +59,12 @@ enum Command {
     /// driving the Shadow hand in a task, and keeps the successful episodes as a dataset.
     Record(record::RecordArgs),
     /// Live teleoperation from the Leap Motion service or a webcam, recorded as a dataset.
-    Teleop(record::TeleopArgs),
+    Teleop(teleop::TeleopArgs),
     /// Renders the synthetic hand video (the Shadow hand at known joint angles) with its
     /// ground truth: a test input that needs no camera.
-    HandVideo(record::HandVideoArgs),
+    HandVideo(fixtures::HandVideoArgs),
     /// Leap Motion frame logs: serve one on 127.0.0.1 as the service would, or synthesise one.
-    Lmc(record::LmcArgs),
+    Lmc(fixtures::LmcArgs),
     /// An episode, dataset or run as a rerun recording: --save FILE.rrd, --spawn, --web,
     /// --screenshot PNG (headless).
     View(view::ViewArgs),
@@ -88,9 +90,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Demos(a) => demos::run(a),
         Command::Record(a) => record::record(a),
         Command::View(a) => view::run(a),
-        Command::Teleop(a) => record::teleop(a),
-        Command::HandVideo(a) => record::hand_video(a),
-        Command::Lmc(a) => record::lmc(a),
+        Command::Teleop(a) => teleop::teleop(a),
+        Command::HandVideo(a) => fixtures::hand_video(a),
+        Command::Lmc(a) => fixtures::lmc(a),
     }
 }
 

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
-use dexlfd_retarget::shadow;
+use dexlfd_robot::shadow;
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use dexlfd_sim::robot_check::check_kinematics;
 use serde::Serialize;

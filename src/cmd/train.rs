@@ -6,12 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context as _};
 use clap::Args;
-use dexlfd_imitation::demos::DemoWriter;
 use dexlfd_imitation::experiment::rollout::{self, RolloutOptions};
 use dexlfd_imitation::experiment::train::{self as exp, task_config_value, Continue};
 use dexlfd_imitation::run::{self, RunConfig};
 use dexlfd_imitation::{expert, Builtin, TrainConfig};
-use dexlfd_sim::make;
 
 use super::Bar;
 
@@ -237,37 +235,23 @@ pub fn expert(a: ExpertArgs) -> anyhow::Result<()> {
     }
     let quality: expert::Quality = a.quality.parse().map_err(anyhow::Error::msg)?;
     let config = task_config_value(a.task_config.as_deref().unwrap_or(""))?;
-    let point: dexlfd_sim::point::PointConfig = if config.is_null() {
-        Default::default()
-    } else {
-        serde_json::from_value(config.clone()).context("--task-config does not fit point-push")?
-    };
-    let spec = make(&a.task, &config)?.spec().clone();
-    let eps = expert::point_push_episodes(a.episodes, quality, &point, a.seed)?;
-    let mut out = DemoWriter::create_or_append(&a.out, &spec, &config)?;
-    let bar = super::progress(eps.len() as u64, "episodes");
-    for (seed, e) in &eps {
-        out.write(
-            e,
-            *seed,
-            "scripted",
-            &format!("point-push expert ({})", a.quality),
-        )?;
-        bar.inc(1);
-    }
+    let bar = super::progress(a.episodes as u64, "episodes");
+    let r = expert::record_point_push(&a.out, a.episodes, quality, &config, a.seed, &mut || {
+        bar.inc(1)
+    })?;
     bar.finish_and_clear();
-    let mean = eps.iter().map(|(_, e)| e.return_).sum::<f64>() / eps.len().max(1) as f64;
     println!(
-        "{}: {} scripted {} episodes (mean return {mean:.1}); the dataset has {} episodes",
+        "{}: {} scripted {} episodes (mean return {:.1}); the dataset has {} episodes",
         a.out.display(),
-        eps.len(),
+        r.episodes,
         a.quality,
-        out.len()
+        r.mean_return,
+        r.dataset_episodes
     );
-    if eps.len() < a.episodes {
+    if r.episodes < a.episodes {
         bail!(
             "the expert succeeded in only {} of {} episodes",
-            eps.len(),
+            r.episodes,
             a.episodes
         );
     }

@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use anyhow::{bail, Context as _};
 use clap::Args;
-use dexlfd_sim::paths::find_venv;
+use dexlfd_python::paths::find_venv;
 
 #[derive(Debug, Args)]
 pub struct ViewArgs {

@@ -24,7 +24,16 @@
 //!
 //! When the hand is lost (no hand, or keypoints that are not finite), the last joint targets
 //! are held for up to `hold_steps` control steps; one more and the episode ends as failed
-//! (`end_reason = tracking-lost`). The source running out mid-episode ends it as incomplete.
+//! (`end_reason = tracking-lost`); the next frame with a tracked hand starts the next
+//! episode. The source running out mid-episode ends it as incomplete.
+//!
+//! ## Phases
+//!
+//! [`Session::run`] moves through explicit phases, one source item at a time: calibrating
+//! (with `calibrate_frames`) -> waiting (for a tracked hand; with markers, for a marker
+//! first) -> running (an episode on a tracked hand) <-> holding (the same episode on the last
+//! targets while the hand is lost) -> waiting again when the episode ends, until finished
+//! (the requested episodes are complete) or the source ends.
 //!
 //! ## What is written
 //!
@@ -43,7 +52,7 @@ use dexlfd_datasets::{
     DatasetError, DatasetIndex, DatasetWriter, Dims, EpisodeHeader, EpisodeMeta, Pose, RobotFiles,
     StepRecord, Transform, VizFrame,
 };
-use dexlfd_retarget::{RetargetError, RetargetResult};
+use dexlfd_retarget::{HandKeypoints, RetargetError, RetargetResult};
 use dexlfd_sim::robot::ShadowModel;
 use dexlfd_sim::shadow::ShadowEnv;
 use dexlfd_sim::{GoalDistance, GoalEnv, Obs, SimError};
@@ -164,6 +173,8 @@ pub struct SessionStats {
     pub block_dropped: usize,
     pub incomplete: usize,
     pub control_steps: usize,
+    /// Control steps run on held targets, while the hand was lost.
+    pub held_steps: usize,
     pub notices: Vec<String>,
     pub timing: Timing,
     /// Scale from calibration, if calibrated.
@@ -173,6 +184,41 @@ pub struct SessionStats {
 impl SessionStats {
     pub fn detection_rate(&self) -> f64 {
         self.frames_with_hand as f64 / self.frames.max(1) as f64
+    }
+
+    /// What a session of source `what` into the dataset `out` did, and where its time went,
+    /// as the lines `dexlfd record` and `dexlfd teleop` print.
+    pub fn summary(&self, what: &str, out: &Path) -> String {
+        let t = &self.timing;
+        let mut s = format!(
+            "{what}: {} frames ({:.1} s), hand in {:.1}%; {} episodes ({} complete, {} successful, {} tracking lost, {} block dropped, {} incomplete) -> {} written to {}\n",
+            self.frames,
+            self.source_secs,
+            100.0 * self.detection_rate(),
+            self.episodes_started,
+            self.episodes_complete,
+            self.successes,
+            self.tracking_lost,
+            self.block_dropped,
+            self.incomplete,
+            self.written,
+            out.display()
+        );
+        s += &format!(
+            "{:.1} frames/s, {:.2}x real time; tracker {:.1} s, physics {:.1} s, retarget {:.2} s, recording {:.2} s of {:.1} s (loop overhead {:.1}%)",
+            self.frames as f64 / t.total.max(1e-9),
+            self.source_secs / t.total.max(1e-9),
+            t.tracker,
+            t.env,
+            t.retarget,
+            t.record,
+            t.total,
+            100.0 * t.overhead_fraction()
+        );
+        if let Some(scale) = self.calibrated_scale {
+            s += &format!("\ncalibrated scale {scale:.3}");
+        }
+        s
     }
 }
 
@@ -229,6 +275,40 @@ struct Running {
     t0: f64,
     k: usize,
     steps: Vec<(StepRecord, VizFrame)>,
+}
+
+/// Where a session is between source items.
+enum Phase {
+    /// Gathering frames with a hand to calibrate the scale on (with `calibrate_frames`);
+    /// `armed` as in `Waiting`.
+    Calibrating {
+        frames: Vec<HandKeypoints>,
+        armed: bool,
+    },
+    /// No episode is running. When `armed`, the next frame with a tracked hand starts one:
+    /// always with horizon boundaries, after a marker with marker boundaries.
+    Waiting { armed: bool },
+    /// An episode is running on a tracked hand.
+    Running(Running),
+    /// An episode is running on the last tracked targets: the latest frame had no usable hand.
+    /// A control step more than `hold_steps` steps after the last tracked frame ends it.
+    Holding(Running),
+    /// The requested episodes are complete.
+    Finished,
+}
+
+/// What the session loop carries from one source item to the next, besides its phase.
+struct Loop {
+    stats: SessionStats,
+    /// The latest retargeted targets (held through tracking losses).
+    latest: Option<Latest>,
+    /// Source time of the last frame with a tracked hand.
+    last_detected: Option<f64>,
+    first_t: Option<f64>,
+    next_index: usize,
+    source_kind: &'static str,
+    source_path: String,
+    source_hash: String,
 }
 
 /// Progress callback argument.
@@ -310,153 +390,230 @@ impl<'a> Session<'a> {
         })
     }
 
-    /// Runs until the source ends or `episodes` episodes are complete.
+    /// Runs until the source ends or `episodes` episodes are complete: each source item moves
+    /// the session through its [`Phase`]s (see [`Session::on_item`]).
     pub fn run(
         &mut self,
         source: &mut dyn HandSource,
         on_event: &mut dyn FnMut(Event<'_>),
     ) -> Result<SessionStats, SessionError> {
         let t_start = Instant::now();
-        let mut stats = SessionStats::default();
-        let dt = self.env.spec().dt_secs;
-        let horizon = self.env.spec().horizon;
-        let (source_kind, source_path) = (source.kind(), source.describe());
-        let source_hash = source.path().map(file_sha256).unwrap_or_default();
-        let mut latest: Option<Latest> = None;
-        let mut last_detected: Option<f64> = None;
-        let mut running: Option<Running> = None;
-        let mut armed = self.cfg.boundaries == Boundaries::Horizon;
-        let mut calibration: Vec<dexlfd_retarget::HandKeypoints> = Vec::new();
-        let mut calibrated = self.cfg.calibrate_frames.is_none();
-        let mut first_t: Option<f64> = None;
-        let mut next_index = 0usize;
+        let mut lp = Loop {
+            stats: SessionStats::default(),
+            latest: None,
+            last_detected: None,
+            first_t: None,
+            next_index: 0,
+            source_kind: source.kind(),
+            source_path: source.describe(),
+            source_hash: source.path().map(file_sha256).unwrap_or_default(),
+        };
+        let armed = self.cfg.boundaries == Boundaries::Horizon;
+        let mut phase = match self.cfg.calibrate_frames {
+            Some(_) => Phase::Calibrating {
+                frames: Vec::new(),
+                armed,
+            },
+            None => Phase::Waiting { armed },
+        };
         let result = (|| -> Result<(), SessionError> {
-            loop {
+            while !matches!(phase, Phase::Finished) {
                 let t_src = Instant::now();
                 let item = source.next_item()?;
-                stats.timing.source += t_src.elapsed().as_secs_f64();
+                lp.stats.timing.source += t_src.elapsed().as_secs_f64();
                 let Some(item) = item else { break };
-                let frame = match item {
-                    SourceItem::Notice(n) => {
-                        on_event(Event::Notice(&n));
-                        stats.notices.push(n);
-                        continue;
-                    }
-                    SourceItem::Marker { .. } => {
-                        if let Some(r) = running.take() {
-                            drop_incomplete(&r, "marker-before-horizon", &mut stats, on_event);
-                        }
-                        armed = true;
-                        continue;
-                    }
-                    SourceItem::Frame(f) => f,
-                };
-                stats.frames += 1;
-                let t = frame.t_secs;
-                let t0 = *first_t.get_or_insert(t);
-                stats.source_secs = t - t0;
-                // Ticks strictly before this frame use the frames before it.
-                if let Some(r) = running.as_mut() {
-                    let mut ended = None;
-                    while r.t0 + r.k as f64 * dt < t - 1e-9 {
-                        let tau = r.t0 + r.k as f64 * dt;
-                        let lost = last_detected
-                            .is_none_or(|ld| tau - ld > (self.cfg.hold_steps as f64 + 0.5) * dt);
-                        if lost {
-                            stats.tracking_lost += 1;
-                            ended = Some("tracking-lost");
-                            break;
-                        }
-                        let l = latest.as_ref().expect("a frame before the first tick");
-                        self.tick(r, l, &mut stats)?;
-                        emit_last_step(r, on_event);
-                        if r.k > horizon {
-                            stats.episodes_complete += 1;
-                            ended = Some("horizon");
-                            break;
-                        }
-                    }
-                    if let Some(reason) = ended {
-                        let r = running.take().expect("running");
-                        let source = (source_kind, source_path.as_str(), source_hash.as_str());
-                        self.end_episode(r, reason, &mut stats, on_event, source)?;
-                    }
-                }
-                if self
-                    .cfg
-                    .episodes
-                    .is_some_and(|n| stats.episodes_complete >= n)
-                {
-                    break;
-                }
-                // This frame through the filter and the retargeter.
-                if frame.hand.as_ref().is_some_and(|h| h.validate().is_ok()) {
-                    stats.frames_with_hand += 1;
-                }
-                if !calibrated {
-                    if let Some(h) = frame.hand.as_ref().filter(|h| h.validate().is_ok()) {
-                        calibration.push(h.clone());
-                    }
-                    if calibration.len() >= self.cfg.calibrate_frames.unwrap_or(0) {
-                        let cal = self.pipeline.retargeter.calibrate(&calibration)?;
-                        stats.calibrated_scale = Some(cal.scale);
-                        calibrated = true;
-                    }
-                    on_event(Event::Frame(&stats));
-                    continue;
-                }
-                let t_rt = Instant::now();
-                let r = self.pipeline.process(&frame);
-                stats.timing.retarget += t_rt.elapsed().as_secs_f64();
-                match r {
-                    Ok(result) => {
-                        let fresh = !result.held;
-                        if frame.hand.is_some() && !fresh {
-                            stats.frames_invalid += 1;
-                        }
-                        if fresh {
-                            last_detected = Some(t);
-                            let hand = frame.hand.as_ref().expect("fresh result has a hand");
-                            let scale = self.pipeline.retargeter.config().scale;
-                            let palm_points = self
-                                .pipeline
-                                .retargeter
-                                .human_in_palm(hand)
-                                .ok()
-                                .map(|pts| pts.iter().map(|p| (p * scale).into()).collect());
-                            latest = Some(Latest {
-                                result,
-                                keypoints: Some(hand.to_flat()),
-                                palm_points,
-                            });
-                        } else if let Some(l) = latest.as_mut() {
-                            l.result = result;
-                        }
-                    }
-                    Err(_) => {
-                        if frame.hand.is_some() {
-                            stats.frames_invalid += 1;
-                        }
-                    }
-                }
-                if running.is_none() && armed && last_detected == Some(t) {
-                    let index = next_index;
-                    next_index += 1;
-                    armed = self.cfg.boundaries == Boundaries::Horizon;
-                    let r = self.begin_episode(index, t, latest.as_ref(), &mut stats)?;
-                    emit_last_step(&r, on_event);
-                    running = Some(r);
-                }
-                on_event(Event::Frame(&stats));
+                self.on_item(&mut phase, item, &mut lp, on_event)?;
             }
             Ok(())
         })();
-        if let Some(r) = running.take() {
-            drop_incomplete(&r, "source-ended", &mut stats, on_event);
+        if let Phase::Running(r) | Phase::Holding(r) = &phase {
+            drop_incomplete(r, "source-ended", &mut lp.stats, on_event);
         }
+        let mut stats = lp.stats;
         stats.timing.tracker = source.tracker_ms() * 1e-3;
         stats.timing.total = t_start.elapsed().as_secs_f64();
         result.map(|_| stats)
+    }
+
+    /// One source item: a notice is passed on; a marker ends a running episode as incomplete
+    /// and arms the next; a frame first runs the control steps due before it (ending the
+    /// episode at its horizon or after too long a tracking loss), then goes through the
+    /// filter and the retargeter (or into the calibration), and may start an episode.
+    fn on_item(
+        &mut self,
+        phase: &mut Phase,
+        item: SourceItem,
+        lp: &mut Loop,
+        on_event: &mut dyn FnMut(Event<'_>),
+    ) -> Result<(), SessionError> {
+        let frame = match item {
+            SourceItem::Notice(n) => {
+                on_event(Event::Notice(&n));
+                lp.stats.notices.push(n);
+                return Ok(());
+            }
+            SourceItem::Marker { .. } => {
+                *phase = match std::mem::replace(phase, Phase::Finished) {
+                    Phase::Running(r) | Phase::Holding(r) => {
+                        drop_incomplete(&r, "marker-before-horizon", &mut lp.stats, on_event);
+                        Phase::Waiting { armed: true }
+                    }
+                    Phase::Calibrating { frames, .. } => Phase::Calibrating {
+                        frames,
+                        armed: true,
+                    },
+                    Phase::Waiting { .. } => Phase::Waiting { armed: true },
+                    Phase::Finished => Phase::Finished,
+                };
+                return Ok(());
+            }
+            SourceItem::Frame(f) => f,
+        };
+        lp.stats.frames += 1;
+        let t = frame.t_secs;
+        let t0 = *lp.first_t.get_or_insert(t);
+        lp.stats.source_secs = t - t0;
+        let holding = matches!(phase, Phase::Holding(_));
+        if let Phase::Running(r) | Phase::Holding(r) = phase {
+            if let Some(reason) = self.steps_before(r, t, holding, lp, on_event)? {
+                let waiting = Phase::Waiting {
+                    armed: self.cfg.boundaries == Boundaries::Horizon,
+                };
+                let (Phase::Running(r) | Phase::Holding(r)) = std::mem::replace(phase, waiting)
+                else {
+                    unreachable!("the phase was an episode")
+                };
+                let source = (
+                    lp.source_kind,
+                    lp.source_path.as_str(),
+                    lp.source_hash.as_str(),
+                );
+                self.end_episode(r, reason, &mut lp.stats, on_event, source)?;
+            }
+        }
+        if self
+            .cfg
+            .episodes
+            .is_some_and(|n| lp.stats.episodes_complete >= n)
+        {
+            if let Phase::Running(r) | Phase::Holding(r) = &*phase {
+                drop_incomplete(r, "source-ended", &mut lp.stats, on_event);
+            }
+            *phase = Phase::Finished;
+            return Ok(());
+        }
+        // This frame through the filter and the retargeter.
+        let valid_hand = frame.hand.as_ref().filter(|h| h.validate().is_ok());
+        if valid_hand.is_some() {
+            lp.stats.frames_with_hand += 1;
+        }
+        if let Phase::Calibrating { frames, armed } = phase {
+            if let Some(h) = valid_hand {
+                frames.push(h.clone());
+            }
+            if frames.len() >= self.cfg.calibrate_frames.unwrap_or(0) {
+                let cal = self.pipeline.retargeter.calibrate(frames)?;
+                lp.stats.calibrated_scale = Some(cal.scale);
+                *phase = Phase::Waiting { armed: *armed };
+            }
+            on_event(Event::Frame(&lp.stats));
+            return Ok(());
+        }
+        let fresh = self.retarget(&frame, lp);
+        *phase = match std::mem::replace(phase, Phase::Finished) {
+            Phase::Waiting { armed: true } if lp.last_detected == Some(t) => {
+                let index = lp.next_index;
+                lp.next_index += 1;
+                let r = self.begin_episode(index, t, lp.latest.as_ref(), &mut lp.stats)?;
+                emit_last_step(&r, on_event);
+                Phase::Running(r)
+            }
+            Phase::Running(r) | Phase::Holding(r) if fresh => Phase::Running(r),
+            Phase::Running(r) | Phase::Holding(r) => Phase::Holding(r),
+            other => other,
+        };
+        on_event(Event::Frame(&lp.stats));
+        Ok(())
+    }
+
+    /// Retargets one frame; a fresh result (a tracked hand) becomes the latest targets, a held
+    /// one (no hand, or keypoints the retargeter refuses) keeps them. Returns whether it was
+    /// fresh.
+    fn retarget(&mut self, frame: &HandFrame, lp: &mut Loop) -> bool {
+        let t_rt = Instant::now();
+        let r = self.pipeline.process(frame);
+        lp.stats.timing.retarget += t_rt.elapsed().as_secs_f64();
+        let result = match r {
+            Ok(result) => result,
+            Err(_) => {
+                if frame.hand.is_some() {
+                    lp.stats.frames_invalid += 1;
+                }
+                return false;
+            }
+        };
+        let fresh = !result.held;
+        if !fresh {
+            if frame.hand.is_some() {
+                lp.stats.frames_invalid += 1;
+            }
+            if let Some(l) = lp.latest.as_mut() {
+                l.result = result;
+            }
+            return false;
+        }
+        lp.last_detected = Some(frame.t_secs);
+        let hand = frame.hand.as_ref().expect("a fresh result has a hand");
+        let scale = self.pipeline.retargeter.config().scale;
+        let palm_points = self
+            .pipeline
+            .retargeter
+            .human_in_palm(hand)
+            .ok()
+            .map(|pts| pts.iter().map(|p| (p * scale).into()).collect());
+        lp.latest = Some(Latest {
+            result,
+            keypoints: Some(hand.to_flat()),
+            palm_points,
+        });
+        true
+    }
+
+    /// Runs the episode's control steps due strictly before source time `t` (on the latest
+    /// targets; counted as held while `holding`). Returns why the episode ended, if it did:
+    /// `horizon`, or `tracking-lost` when a step comes more than `hold_steps` steps after the
+    /// last tracked frame.
+    fn steps_before(
+        &mut self,
+        r: &mut Running,
+        t: f64,
+        holding: bool,
+        lp: &mut Loop,
+        on_event: &mut dyn FnMut(Event<'_>),
+    ) -> Result<Option<&'static str>, SessionError> {
+        let dt = self.env.spec().dt_secs;
+        let horizon = self.env.spec().horizon;
+        while r.t0 + r.k as f64 * dt < t - 1e-9 {
+            let tau = r.t0 + r.k as f64 * dt;
+            let lost = lp
+                .last_detected
+                .is_none_or(|ld| tau - ld > (self.cfg.hold_steps as f64 + 0.5) * dt);
+            if lost {
+                lp.stats.tracking_lost += 1;
+                return Ok(Some("tracking-lost"));
+            }
+            let l = lp.latest.as_ref().expect("a frame before the first step");
+            self.tick(r, l, &mut lp.stats)?;
+            if holding {
+                lp.stats.held_steps += 1;
+            }
+            emit_last_step(r, on_event);
+            if r.k > horizon {
+                lp.stats.episodes_complete += 1;
+                return Ok(Some("horizon"));
+            }
+        }
+        Ok(None)
     }
 
     fn viz(&self, latest: Option<&Latest>) -> VizFrame {

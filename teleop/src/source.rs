@@ -15,8 +15,8 @@
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
+use crate::tracking::{TrackerConfig, TrackingError, VideoTracker};
 use dexlfd_retarget::HandKeypoints;
-use dexlfd_sim::tracking::{TrackerConfig, TrackingError, VideoTracker};
 
 use crate::keypoints::{
     read_log_items, read_npz, HandFrame, HandednessRule, KeypointFileError, LogWriter,
@@ -70,6 +70,31 @@ pub trait HandSource {
     /// Milliseconds spent inside the tracker (decoding and detection) so far.
     fn tracker_ms(&self) -> f64 {
         0.0
+    }
+}
+
+/// A borrowed source is a source (so a [`Tee`] can wrap a `&mut dyn HandSource`).
+impl<S: HandSource + ?Sized> HandSource for &mut S {
+    fn next_item(&mut self) -> Result<Option<SourceItem>, SourceError> {
+        (**self).next_item()
+    }
+    fn describe(&self) -> String {
+        (**self).describe()
+    }
+    fn kind(&self) -> &'static str {
+        (**self).kind()
+    }
+    fn path(&self) -> Option<&Path> {
+        (**self).path()
+    }
+    fn fps(&self) -> Option<f64> {
+        (**self).fps()
+    }
+    fn len_hint(&self) -> Option<usize> {
+        (**self).len_hint()
+    }
+    fn tracker_ms(&self) -> f64 {
+        (**self).tracker_ms()
     }
 }
 

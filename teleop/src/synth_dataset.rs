@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use dexlfd_datasets::*;
-use dexlfd_retarget::Kinematics;
+use dexlfd_robot::Kinematics;
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use nalgebra::Isometry3;
 use rand::{Rng, SeedableRng};

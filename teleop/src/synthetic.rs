@@ -1,5 +1,5 @@
 //! Test fixtures the project makes itself: a hand motion with known joint angles, rendered as
-//! a video of the Shadow hand (see `dexlfd_sim::tracking::render_hand_video`), and Leap Motion
+//! a video of the Shadow hand (see `crate::tracking::render_hand_video`), and Leap Motion
 //! frames of the same poses.
 //!
 //! The motion was chosen where MediaPipe detects the rendered hand in every frame (measured
@@ -9,7 +9,8 @@
 
 use std::path::Path;
 
-use dexlfd_retarget::{Coupling, HandKeypoints, Handedness, Kinematics, Retargeter};
+use dexlfd_retarget::{HandKeypoints, Handedness, Retargeter};
+use dexlfd_robot::{Coupling, Kinematics};
 use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
@@ -152,4 +153,103 @@ pub fn lmc_log_lines(hands: &[Option<HandKeypoints>], fps: f64) -> Vec<String> {
             frame_json(i as i64 + 1, ts, h.as_ref().map(|h| (h, 0.99)))
         })
         .collect()
+}
+
+/// Errors of writing a fixture.
+#[derive(Debug, thiserror::Error)]
+pub enum FixtureError {
+    #[error("the fixture's length and rate must be positive (got {seconds} s at {fps} fps)")]
+    Length { seconds: f64, fps: f64 },
+    #[error(transparent)]
+    Robot(#[from] dexlfd_sim::robot::RobotError),
+    #[error(transparent)]
+    Tracking(#[from] crate::tracking::TrackingError),
+    #[error(transparent)]
+    Retarget(#[from] dexlfd_retarget::RetargetError),
+    #[error("writing {}: {source}", path.display())]
+    Io {
+        path: std::path::PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// A fixture on disk.
+#[derive(Debug, Clone)]
+pub struct Fixture {
+    /// Frames written.
+    pub frames: usize,
+    /// The ground truth beside it ([`truth_path`]).
+    pub truth: std::path::PathBuf,
+}
+
+fn fixture_motion(
+    seconds: f64,
+    fps: f64,
+) -> Result<(dexlfd_robot::ShadowModel, HandMotion), FixtureError> {
+    if !(seconds > 0.0 && fps > 0.0) {
+        return Err(FixtureError::Length { seconds, fps });
+    }
+    let hand = dexlfd_sim::robot::shadow_model(&dexlfd_sim::robot::ModelSource::default())?;
+    let kin = Kinematics::new(&hand.model);
+    let coupling = Coupling::new(&hand.model);
+    let motion = hand_motion(&kin, &coupling, seconds, fps);
+    Ok((hand, motion))
+}
+
+fn write_truth(motion: &HandMotion, of: &Path) -> Result<std::path::PathBuf, FixtureError> {
+    let truth = truth_path(of);
+    motion.write(&truth).map_err(|source| FixtureError::Io {
+        path: truth.clone(),
+        source,
+    })?;
+    Ok(truth)
+}
+
+/// Renders the fixture motion ([`hand_motion`], `seconds` at `cfg.fps`) as a video of the
+/// installed Shadow hand to `out` (an .mp4; its folder is created), with the ground truth
+/// beside it.
+pub fn write_hand_video(
+    out: &Path,
+    seconds: f64,
+    cfg: &crate::tracking::RenderConfig,
+) -> Result<Fixture, FixtureError> {
+    let (hand, motion) = fixture_motion(seconds, cfg.fps)?;
+    if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|source| FixtureError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+    }
+    let frames = crate::tracking::render_hand_video(
+        &hand.urdf,
+        &motion.joint_names,
+        &motion.joints,
+        out,
+        cfg,
+    )?;
+    let truth = write_truth(&motion, out)?;
+    Ok(Fixture { frames, truth })
+}
+
+/// Writes the fixture motion as a Leap Motion frame log (the human keypoints that the default
+/// retargeting maps back onto the poses), with the ground truth beside it.
+pub fn write_lmc_log(out: &Path, seconds: f64, fps: f64) -> Result<Fixture, FixtureError> {
+    let (hand, motion) = fixture_motion(seconds, fps)?;
+    let mut rt = Retargeter::new(&hand.model, dexlfd_retarget::RetargetConfig::default())?;
+    let scale = rt.config().scale;
+    let hands: Vec<_> = human_keypoints(&mut rt, &motion, scale)
+        .into_iter()
+        .map(Some)
+        .collect();
+    let lines = lmc_log_lines(&hands, fps);
+    std::fs::write(out, lines.join("\n") + "\n").map_err(|source| FixtureError::Io {
+        path: out.to_path_buf(),
+        source,
+    })?;
+    let truth = write_truth(&motion, out)?;
+    Ok(Fixture {
+        frames: lines.len(),
+        truth,
+    })
 }

@@ -7,7 +7,8 @@ use std::path::Path;
 use dexlfd_datasets::DatasetReader;
 use dexlfd_retarget::filter::FilterConfig;
 use dexlfd_retarget::retargeter::InvalidFramePolicy;
-use dexlfd_retarget::{Coupling, HandKeypoints, Kinematics, RetargetConfig, Retargeter};
+use dexlfd_retarget::{HandKeypoints, RetargetConfig, Retargeter};
+use dexlfd_robot::{Coupling, Kinematics};
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use dexlfd_sim::shadow::{RotateVariant, ShadowConfig, ShadowEnv, ShadowTask};
 use dexlfd_teleop::keypoints::HandFrame;
@@ -90,6 +91,14 @@ fn a_short_tracking_loss_is_held_over_and_a_long_one_fails_the_episode() {
     assert_eq!(stats.frames, 120);
     assert_eq!(stats.frames_with_hand, 120 - 9 - 30);
     assert_eq!(stats.tracking_lost, 1, "{stats:?}");
+    // Control steps run in the holding phase: the 0.3 s loss holds the 7 steps at 0.32..0.56 s
+    // (25 Hz from the first episode's start at 0 s); the 1 s loss holds those from 2.0 s up to
+    // the end of the hold, about 12 (how many depends on where that episode's steps fall).
+    assert!(
+        (7 + 10..=7 + 13).contains(&stats.held_steps),
+        "held steps {}",
+        stats.held_steps
+    );
     let r = reasons(dir.path());
     assert_ne!(r[0], "tracking-lost", "0.3 s of loss is held over: {r:?}");
     assert_eq!(

@@ -23,8 +23,8 @@ use std::path::{Path, PathBuf};
 use dexlfd_datasets::{
     read_episode, read_episode_with_viz, DatasetError, DatasetIndex, Episode, StepRecord, VizFrame,
 };
-use dexlfd_retarget::model::Shape;
-use dexlfd_retarget::urdf::parse_urdf;
+use dexlfd_robot::model::Shape;
+use dexlfd_robot::urdf::parse_urdf;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 use rerun::blueprint::{BarChartView, ContainerLike};
 use rerun::blueprint::{
@@ -383,7 +383,7 @@ fn log_robot(
     rec: &RecordingStream,
     urdf: &str,
     urdf_path: &Path,
-) -> Result<dexlfd_retarget::RobotModel, ViewerError> {
+) -> Result<dexlfd_robot::RobotModel, ViewerError> {
     let model = parse_urdf(urdf, urdf_path).map_err(|e| ViewerError::Input {
         path: urdf_path.to_path_buf(),
         message: format!("the robot description is not a URDF dexlfd reads: {e}"),
@@ -494,12 +494,64 @@ fn log_robot(
     Ok(model)
 }
 
-/// The block size from an env configuration (JSON), else the default 0.025 m.
+/// The block size from an env configuration (JSON), else the Shadow tasks' default
+/// ([`dexlfd_robot::shadow::BLOCK_HALF_EXTENT_M`]).
 pub fn block_half_extent(env_config: Option<&str>) -> f64 {
     env_config
         .and_then(|c| serde_json::from_str::<serde_json::Value>(c).ok())
         .and_then(|v| v.get("block_half_extent_m").and_then(|x| x.as_f64()))
-        .unwrap_or(0.025)
+        .unwrap_or(dexlfd_robot::shadow::BLOCK_HALF_EXTENT_M)
+}
+
+/// The live view of a teleop session: the dataset's robot once, then every step as it is
+/// recorded, on a `session_step` timeline that runs across episodes (and an `episode` one).
+pub struct LiveView<'a> {
+    rec: &'a RecordingStream,
+    logger: StepLogger,
+    steps: i64,
+    error: Option<String>,
+}
+
+impl<'a> LiveView<'a> {
+    /// Sends the episode blueprint and logs the robot (`urdf`, whose relative meshes resolve
+    /// against `urdf_path`); `env_config` is the task's configuration (for the block size).
+    pub fn start(
+        rec: &'a RecordingStream,
+        urdf: Option<&str>,
+        urdf_path: &Path,
+        env_config: &serde_json::Value,
+    ) -> Result<Self, ViewerError> {
+        episode_blueprint(false)
+            .send(rec, rerun::blueprint::BlueprintActivation::default())
+            .map_err(rr)?;
+        let half = block_half_extent(Some(&env_config.to_string()));
+        let logger = StepLogger::new(rec, urdf.map(|u| (u, urdf_path)), true, half)?;
+        Ok(LiveView {
+            rec,
+            logger,
+            steps: 0,
+            error: None,
+        })
+    }
+
+    /// Logs one recorded step of `episode`. A failure is kept (the first one, see
+    /// [`LiveView::error`]) rather than returned: the view must not stop the recording.
+    pub fn log(&mut self, episode: usize, record: &StepRecord, viz: &VizFrame) {
+        self.rec.set_time_sequence("session_step", self.steps);
+        self.rec.set_time_sequence("episode", episode as i64);
+        self.steps += 1;
+        if let Err(e) = self
+            .logger
+            .log_step(self.rec, record.step as usize, record, Some(viz))
+        {
+            self.error.get_or_insert(e.to_string());
+        }
+    }
+
+    /// The first logging failure, if any.
+    pub fn error(&self) -> Option<&str> {
+        self.error.as_deref()
+    }
 }
 
 /// Logs the steps of one episode: the robot's visuals once, then per step the link
@@ -527,9 +579,7 @@ impl StepLogger {
         if let Some((urdf, urdf_path)) = robot {
             let model = log_robot(rec, urdf, urdf_path)?;
             links = model.links.iter().map(|l| l.name.clone()).collect();
-            joint_names = dexlfd_retarget::Kinematics::new(&model)
-                .dof_names()
-                .to_vec();
+            joint_names = dexlfd_robot::Kinematics::new(&model).dof_names().to_vec();
         }
         // World: z up (the Shadow scene and PyBullet).
         rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())

@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use dexlfd_retarget::{mjcf::MjcfModel, shadow};
+use dexlfd_robot::{mjcf::MjcfModel, shadow};
 
 /// The Shadow hand MJCF of gymnasium-robotics in the checkout's `.venv` (made by `make setup`,
 /// which `make test` runs first).

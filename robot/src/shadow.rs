@@ -40,6 +40,11 @@ pub const PALM: &str = "palm";
 /// The model's top-level MJCF file inside a Python `site-packages` directory.
 pub const MJCF_IN_SITE_PACKAGES: &str = "gymnasium_robotics/envs/assets/hand/reach.xml";
 
+/// Half the edge of the block of the manipulation tasks, metres: the block of
+/// gymnasium-robotics' `hand/manipulate_block.xml` (a 0.025 m half-size box), which the
+/// PyBullet tasks, the recorder and the viewer all use.
+pub const BLOCK_HALF_EXTENT_M: f64 = 0.025;
+
 /// The conversion rules for the Gymnasium Robotics Shadow hand.
 pub fn conversion() -> MjcfConversion {
     let mut joint_names = Vec::new();

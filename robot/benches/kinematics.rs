@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use dexlfd_retarget::{shadow, Kinematics};
+use dexlfd_robot::{shadow, Kinematics};
 use nalgebra::Isometry3;
 
 fn shadow_kinematics() -> Option<Kinematics> {

@@ -2,7 +2,7 @@
 
 mod common;
 
-use dexlfd_retarget::{shadow, urdf, Coupling, Kinematics};
+use dexlfd_robot::{shadow, urdf, Coupling, Kinematics};
 use nalgebra::DMatrix;
 use rand::{Rng, SeedableRng};
 
@@ -37,7 +37,7 @@ fn shadow_model_has_the_canonical_layout() {
     // Meshes are scaled to metres except the forearm, which is authored in metres.
     let palm = &m.links[m.link_id("palm").unwrap()];
     match &palm.visuals[0].shape {
-        dexlfd_retarget::Shape::Mesh { scale, .. } => assert_eq!(scale.x, 0.001),
+        dexlfd_robot::Shape::Mesh { scale, .. } => assert_eq!(scale.x, 0.001),
         other => panic!("palm visual is {other:?}"),
     }
     // Site links get a small mass, not PyBullet's 1 kg default.

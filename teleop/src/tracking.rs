@@ -11,7 +11,14 @@ use std::path::{Path, PathBuf};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::python::{embedded_module, with_python, PythonError};
+use dexlfd_python::{import_module, with_python, Module, PythonError};
+
+/// `python/dexlfd_py/hand_video.py`: MediaPipe and OpenCV on video, and the PyBullet renderer.
+const HAND_VIDEO: Module = Module {
+    name: "dexlfd_hand_video",
+    file: "python/dexlfd_py/hand_video.py",
+    code: include_str!("../../python/dexlfd_py/hand_video.py"),
+};
 
 /// MediaPipe Hands settings (its own defaults except `max_num_hands`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -133,7 +140,7 @@ impl VideoTracker {
         let cfg = cfg.clone();
         let src = source.to_string();
         let (obj, info) = with_python("opening the video with MediaPipe Hands", move |py| {
-            let m = embedded_module(py, "dexlfd_hand_video")?;
+            let m = import_module(py, &HAND_VIDEO)?;
             let obj = m.getattr("VideoTracker")?.call1((
                 src,
                 camera,
@@ -257,7 +264,7 @@ pub fn render_hand_video(
     let frames = frames.to_vec();
     let cfg = cfg.clone();
     let n: usize = with_python("rendering the synthetic hand video", move |py| {
-        let m = embedded_module(py, "dexlfd_hand_video")?;
+        let m = import_module(py, &HAND_VIDEO)?;
         m.getattr("render_hand_video")?
             .call1((
                 urdf,

@@ -2,8 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use dexlfd_retarget::mjcf::{load_mjcf, MjcfConversion};
-use dexlfd_retarget::{urdf, Kinematics, Shape};
+use dexlfd_robot::mjcf::{load_mjcf, MjcfConversion};
+use dexlfd_robot::{urdf, Kinematics, Shape};
 use nalgebra::Vector3;
 
 fn conv(root: &str) -> MjcfConversion {

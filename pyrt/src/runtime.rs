@@ -7,10 +7,11 @@
 //! against through an rpath (see `build/python_rpath.rs`), and the venv's Python version is
 //! checked against it before start.
 //!
-//! Bridge functions take the GIL once, convert everything to plain Rust values, and turn a
-//! Python exception into [`PythonError`] with the traceback attached. No Python type appears
-//! in a public signature. The small Python modules dexlfd needs (in `python/dexlfd_py/`) are
-//! compiled into the binary and loaded by name.
+//! Bridge functions (in `sim` and `teleop`) run through [`with_python`]: it takes the GIL once
+//! and turns a Python exception into [`PythonError`] with the traceback attached; they convert
+//! everything to plain Rust values, so no Python type appears in their public signatures. The
+//! small Python modules dexlfd needs (in `python/dexlfd_py/`) are compiled into the binary by
+//! the crate that uses them and imported with [`import_module`].
 
 use std::ffi::{CStr, CString};
 use std::path::{Path, PathBuf};
@@ -188,7 +189,7 @@ fn status_message(status: &pyo3::ffi::PyStatus) -> String {
 
 /// Runs `f` with the GIL held, after making sure the runtime is up; a Python exception
 /// becomes [`PythonError`] labelled with `context`.
-pub(crate) fn with_python<R>(
+pub fn with_python<R>(
     context: &str,
     f: impl for<'py> FnOnce(Python<'py>) -> PyResult<R>,
 ) -> Result<R, PythonError> {
@@ -224,53 +225,48 @@ fn convert_error(py: Python<'_>, err: PyErr, context: &str, venv: &Path) -> Pyth
     }
 }
 
-/// dexlfd's own Python modules, compiled into the binary.
-/// Listed before the modules that import them (`dexlfd_common` first).
-const MODULES: &[(&str, &str)] = &[
-    (
-        "dexlfd_common",
-        include_str!("../../python/dexlfd_py/common.py"),
-    ),
-    (
-        "dexlfd_robot_check",
-        include_str!("../../python/dexlfd_py/robot_check.py"),
-    ),
-    (
-        "dexlfd_shadow_scene",
-        include_str!("../../python/dexlfd_py/shadow_scene.py"),
-    ),
-    (
-        "dexlfd_gym",
-        include_str!("../../python/dexlfd_py/gym_env.py"),
-    ),
-    (
-        "dexlfd_hand_video",
-        include_str!("../../python/dexlfd_py/hand_video.py"),
-    ),
-];
+/// One of dexlfd's own Python modules (in `python/dexlfd_py/`), compiled into the binary by the
+/// crate that uses it (`include_str!`) and imported on first use.
+#[derive(Debug, Clone, Copy)]
+pub struct Module {
+    /// The import name (`dexlfd_*`), under which other embedded modules can import it.
+    pub name: &'static str,
+    /// The source file, relative to the repository (shown in tracebacks).
+    pub file: &'static str,
+    /// The source.
+    pub code: &'static str,
+}
 
-/// Imports one of dexlfd's embedded modules (once per process).
-pub(crate) fn embedded_module<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyModule>> {
+/// The helpers every embedded module may import (`from dexlfd_common import ...`); imported
+/// before any other.
+pub const COMMON: Module = Module {
+    name: "dexlfd_common",
+    file: "python/dexlfd_py/common.py",
+    code: include_str!("../../python/dexlfd_py/common.py"),
+};
+
+/// Imports one of dexlfd's embedded modules (once per process; later calls return the same
+/// module object).
+pub fn import_module<'py>(py: Python<'py>, module: &Module) -> PyResult<Bound<'py, PyModule>> {
     let modules = py
         .import("sys")?
         .getattr("modules")?
         .cast_into::<PyDict>()?;
-    if let Some(m) = modules.get_item(name)? {
+    if let Some(m) = modules.get_item(module.name)? {
         return Ok(m.cast_into::<PyModule>()?);
     }
-    let Some((_, code)) = MODULES.iter().find(|(n, _)| *n == name) else {
-        return Err(PyImportError::new_err(format!(
-            "dexlfd has no embedded module '{name}'"
-        )));
-    };
-    if name != "dexlfd_common" {
-        embedded_module(py, "dexlfd_common")?;
+    if module.name != COMMON.name {
+        import_module(py, &COMMON)?;
     }
     let to_c = |s: &str| CString::new(s).map_err(|e| PyImportError::new_err(e.to_string()));
-    let file = format!("python/dexlfd_py/{}.py", name.trim_start_matches("dexlfd_"));
-    let m = PyModule::from_code(py, &to_c(code)?, &to_c(&file)?, &to_c(name)?)?;
+    let m = PyModule::from_code(
+        py,
+        &to_c(module.code)?,
+        &to_c(module.file)?,
+        &to_c(module.name)?,
+    )?;
     // Registered so that the other embedded modules can `import` it.
-    modules.set_item(name, &m)?;
+    modules.set_item(module.name, &m)?;
     Ok(m)
 }
 
