@@ -1,5 +1,7 @@
 //! Retargeting on the Shadow hand: ground-truth round trips, continuity, robustness.
 
+// The Shadow hand MJCF helpers are the robot crate's test helpers.
+#[path = "../../robot/tests/common/mod.rs"]
 mod common;
 
 use dexlfd_retarget::hand::{
