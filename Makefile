@@ -18,7 +18,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan fonts build build-dev test test-rust test-doc demo bench bench-sb3 reproduce-point-push check-deps clean
+.PHONY: setup vulkan fonts build build-dev test test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan fonts
 
@@ -92,6 +92,10 @@ test: setup check-deps
 # The point-push study (REPRODUCTION.md): demo sets, two sweeps, stage tables; resumable.
 reproduce-point-push: build
 	bash scripts/reproduce-point-push.sh
+
+# The chapter 3 study (REPRODUCTION.md): GDP, MEP, PSES, PL-CGS against HER; resumable.
+reproduce-chapter3: build
+	bash scripts/reproduce-chapter3.sh
 
 # make demo VIDEO=path/to/hand.mp4 records demos from your video instead of the synthetic one.
 demo: build

@@ -166,3 +166,46 @@ fn a_run_with_an_unreadable_metrics_file_is_reported_and_left_alone() {
     let other = std::fs::read_to_string(dir.join("sw/point-push/her-s1/metrics.csv")).unwrap();
     assert_eq!(other.lines().count(), 2, "{other}");
 }
+
+#[test]
+fn sweep_methods_name_samplers_curricula_and_pses() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    std::fs::write(
+        dir.join("sweep.toml"),
+        "out = \"sw\"\ntasks = [\"point-reach\"]\n\
+         methods = [\"her\", \"her+gdp\", \"her+mep\", \"her+pl-cgs-gmm\", \"pses\"]\n\
+         seeds = [0]\nepochs = 2\n",
+    )
+    .unwrap();
+    let list = ok_stdout(dexlfd(&["sweep", "--config", "sweep.toml", "--list"], dir));
+    let lines: Vec<&str> = list.lines().collect();
+    assert_eq!(lines.len(), 5, "{list}");
+    for (line, (dir_name, flags)) in lines.iter().zip([
+        ("her-s0", ""),
+        ("her+gdp-s0", "--goal-sampler gdp"),
+        ("her+mep-s0", "--goal-sampler mep"),
+        ("her+pl-cgs-gmm-s0", "--curriculum pl-cgs-gmm"),
+        ("pses-s0", "--method pses"),
+    ]) {
+        assert!(line.contains(&format!("point-reach/{dir_name}")), "{line}");
+        assert!(line.contains(flags), "{line}");
+    }
+    // A part that is neither a sampler nor a curriculum is named.
+    std::fs::write(
+        dir.join("bad.toml"),
+        "out = \"x\"\ntasks = [\"point-reach\"]\nmethods = [\"her+gpd\"]\nseeds = [0]\nepochs = 1\n",
+    )
+    .unwrap();
+    let o = dexlfd(&["sweep", "--config", "bad.toml", "--list"], dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("'gpd'") && err.contains("future, gdp, mep"),
+        "{err}"
+    );
+}
+
+fn ok_stdout(o: Output) -> String {
+    ok(o.clone());
+    String::from_utf8_lossy(&o.stdout).to_string()
+}

@@ -204,3 +204,35 @@ fn training_in_a_worker_process_equals_training_in_process() {
     assert_eq!(local.len(), 3);
     assert_eq!(local, pool);
 }
+
+#[test]
+fn unknown_samplers_curricula_and_stray_pses_flags_are_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| common::dexlfd_in(tmp.path(), args);
+    fails_with(
+        run(&["train", "--task", "point-reach", "--goal-sampler", "per"]),
+        "goal_sampler must be one of future, gdp, mep",
+    );
+    fails_with(
+        run(&["train", "--task", "point-reach", "--curriculum", "goid"]),
+        "curriculum must be one of none, pl-cgs-gmm, pl-cgs-mlp",
+    );
+    fails_with(
+        run(&["train", "--task", "point-reach", "--window", "3"]),
+        "--variants and --window belong to --method pses",
+    );
+    fails_with(
+        run(&[
+            "train",
+            "--task",
+            "point-reach",
+            "--method",
+            "pses",
+            "--variants",
+            "future,per",
+        ]),
+        "pses variant 'per' is not a goal sampler",
+    );
+    // Nothing was left behind by the refusals.
+    assert!(!tmp.path().join("runs").exists());
+}

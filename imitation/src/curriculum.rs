@@ -3,8 +3,9 @@
 //!
 //! When the curriculum turns a pair down, the trainer resets that environment again with
 //! another seed, up to [`MAX_RESETS`] times, after which the last pair is kept (and counted).
-//! Test episodes never go through the curriculum: they measure the task as it is. Today's one
-//! implementation is [`AcceptAll`], which draws nothing and so changes nothing.
+//! Test episodes never go through the curriculum: they measure the task as it is. The
+//! implementations: [`AcceptAll`] here, which draws nothing and so changes nothing, and PL-CGS
+//! in [`crate::pl_cgs`].
 
 use rand::RngCore;
 
@@ -20,8 +21,20 @@ pub trait GoalCurriculum: Send {
     /// Whether an episode may start from `initial_achieved` with `desired` as its goal.
     fn accept(&mut self, initial_achieved: &[f64], desired: &[f64], rng: &mut dyn RngCore) -> bool;
 
+    /// Whether this training episode goes through the curriculum at all (asked once per
+    /// episode, before its first reset; PL-CGS leaves a share of episodes unfiltered).
+    fn filters(&mut self, _rng: &mut dyn RngCore) -> bool {
+        true
+    }
+
     /// Sees every collected training episode (e.g. to track where the agent succeeds).
     fn on_episode(&mut self, _episode: &EpisodeData) {}
+
+    /// Called at the end of each cycle, after the updates (refit a model of goal pairs here).
+    fn end_cycle(&mut self, _rng: &mut dyn RngCore) {}
+
+    /// Fills the curriculum's columns of the epoch's row.
+    fn metrics(&self, _row: &mut crate::metrics::EpochMetrics) {}
 
     /// Called at the end of each epoch with the agent's replay and the epoch's test success.
     fn end_epoch(&mut self, _replay: &ReplayBuffer, _test_success: f64) {}

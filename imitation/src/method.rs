@@ -45,10 +45,17 @@ pub struct Ctx<'a> {
 
 impl Ctx<'_> {
     /// `n` transitions from `buffer` through the run's goal sampler.
+    /// Batches from the agent's own replay go to [`GoalSampler::sample_replay`] (where a
+    /// prioritised sampler uses its ranks), others to [`GoalSampler::sample`].
     pub fn sample(&mut self, buffer: &ReplayBuffer, n: usize) -> Batch {
         let spec = self.spec;
-        self.sampler
-            .sample(buffer, n, &|a, d| spec.compute_reward(a, d), &mut *self.rng)
+        let reward = |a: &[f64], d: &[f64]| spec.compute_reward(a, d);
+        if std::ptr::eq(buffer, self.replay) {
+            self.sampler
+                .sample_replay(buffer, n, &reward, &mut *self.rng)
+        } else {
+            self.sampler.sample(buffer, n, &reward, &mut *self.rng)
+        }
     }
 
     /// `n` transitions from the agent's replay.

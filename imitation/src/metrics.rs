@@ -61,6 +61,21 @@ pub struct EpochMetrics {
     pub re_mean_return: f64,
     /// Initial/target goal pairs the goal curriculum turned down this epoch.
     pub curriculum_rejected: usize,
+    /// GDP, MEP: the density fit at this epoch's end (seconds, EM iterations, points fitted).
+    pub sampler_fit_secs: f64,
+    pub sampler_fit_iterations: usize,
+    pub sampler_fit_points: usize,
+    /// PL-CGS: positive goal pairs in its buffer at the epoch's end, the share of training
+    /// episodes the curriculum filtered, and the share of proposed pairs it accepted.
+    pub curriculum_positives: usize,
+    pub curriculum_filtered: f64,
+    pub curriculum_accept_rate: f64,
+    /// PSES: the variant whose policy is the output this epoch, the variant with the best test
+    /// success this epoch (indices into the run's `variants`), and the share of epochs so far
+    /// where the two had equal test success (optimality, thesis Table 3.2).
+    pub pses_selected: usize,
+    pub pses_best: usize,
+    pub pses_optimality: f64,
 }
 
 fn err(path: &Path, e: impl std::fmt::Display) -> TrainError {

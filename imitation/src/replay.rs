@@ -112,6 +112,9 @@ pub struct ReplayBuffer {
     pub capacity_transitions: usize,
     episodes: VecDeque<EpisodeData>,
     transitions: usize,
+    /// Episodes dropped from the front so far: the id of the oldest stored episode.
+    #[serde(default)]
+    evicted: u64,
 }
 
 impl ReplayBuffer {
@@ -120,6 +123,7 @@ impl ReplayBuffer {
             capacity_transitions,
             episodes: VecDeque::new(),
             transitions: 0,
+            evicted: 0,
         }
     }
 
@@ -130,12 +134,19 @@ impl ReplayBuffer {
         while self.transitions > self.capacity_transitions && self.episodes.len() > 1 {
             if let Some(old) = self.episodes.pop_front() {
                 self.transitions -= old.len();
+                self.evicted += 1;
             }
         }
     }
 
     pub fn episodes(&self) -> &VecDeque<EpisodeData> {
         &self.episodes
+    }
+
+    /// The id of the oldest stored episode (episodes are numbered in the order pushed, from 0):
+    /// the episode at index `i` has id `first_id() + i`.
+    pub fn first_id(&self) -> u64 {
+        self.evicted
     }
 
     pub fn len_episodes(&self) -> usize {
@@ -154,6 +165,7 @@ impl ReplayBuffer {
     pub fn pop_oldest(&mut self) -> Option<EpisodeData> {
         let e = self.episodes.pop_front()?;
         self.transitions -= e.len();
+        self.evicted += 1;
         Some(e)
     }
 

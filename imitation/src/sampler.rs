@@ -3,12 +3,14 @@
 //! prioritisations GDP and MEP). The trainer holds one sampler per run and every method draws
 //! through it, from the agent's replay and from its demonstration buffer alike.
 //!
-//! Today's one implementation is [`HerSampler`] (`future`, k = 4). A sampler that keeps its own
+//! The implementations: [`HerSampler`] (`future`, k = 4) here, GDP and MEP in
+//! [`crate::prioritised`]. A sampler that keeps its own
 //! statistics (a density model over achieved goals, say) refits them in [`GoalSampler::end_epoch`]
 //! and stores them in checkpoints through [`GoalSampler::state`].
 
 use rand::RngCore;
 
+use crate::metrics::EpochMetrics;
 use crate::replay::{Batch, HerSampler, ReplayBuffer};
 
 /// Draws relabelled transitions from a buffer of episodes.
@@ -26,8 +28,26 @@ pub trait GoalSampler: Send {
         rng: &mut dyn RngCore,
     ) -> Batch;
 
+    /// `n` transitions from the agent's own replay (a prioritised sampler ranks these; the
+    /// default is [`GoalSampler::sample`]).
+    fn sample_replay(
+        &self,
+        replay: &ReplayBuffer,
+        n: usize,
+        compute_reward: &dyn Fn(&[f64], &[f64]) -> f64,
+        rng: &mut dyn RngCore,
+    ) -> Batch {
+        self.sample(replay, n, compute_reward, rng)
+    }
+
+    /// Called after each cycle's episodes are in the replay, before the updates.
+    fn after_collect(&mut self, _replay: &ReplayBuffer) {}
+
     /// Called at the end of each epoch with the agent's replay (refit a density model here).
     fn end_epoch(&mut self, _replay: &ReplayBuffer, _rng: &mut dyn RngCore) {}
+
+    /// Fills the sampler's columns of the epoch's row (after [`GoalSampler::end_epoch`]).
+    fn metrics(&self, _row: &mut EpochMetrics) {}
 
     /// What a checkpoint must keep to resume exactly (nothing for a stateless sampler).
     fn state(&self) -> serde_json::Value {

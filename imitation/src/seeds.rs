@@ -32,6 +32,7 @@ const PADDING_MIX: u64 = 0xFFFF_0000;
 const TRAINER_MUL: u64 = 0x9E37_79B9;
 const DISCRIMINATOR_MIX: u64 = 0xD15C;
 const EXPERT_MIX: u64 = 0x5EED;
+const CURRICULUM_MIX: u64 = 0xC0C5;
 
 /// The seed of training episode `i` of cycle `cycle` (counted over the whole run: `epoch *
 /// cycles + cycle`), when cycles have `per_cycle` episodes.
@@ -65,6 +66,11 @@ pub fn trainer_rng(run: u64) -> u64 {
 /// penalty).
 pub fn discriminator_rng(run: u64) -> u64 {
     run ^ DISCRIMINATOR_MIX
+}
+
+/// The goal curriculum's generator seed (PL-CGS's fits and discriminator batches).
+pub fn curriculum_rng(run: u64) -> u64 {
+    run ^ CURRICULUM_MIX
 }
 
 /// The scripted expert's generator seed (sub-optimal and teleop noise), from its first

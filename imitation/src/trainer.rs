@@ -29,6 +29,9 @@ use crate::curriculum::{AcceptAll, GoalCurriculum, MAX_RESETS};
 use crate::ddpg_her::UpdateStats;
 use crate::method::{Builtin, Ctx, Method};
 pub use crate::metrics::EpochMetrics;
+use crate::pl_cgs::{PlCgs, PlCgsConfig, PlCgsModel};
+use crate::prioritised::{DensitySampler, GdpConfig, MepConfig};
+use crate::pses::PsesConfig;
 use crate::replay::{EpisodeData, HerSampler, ReplayBuffer};
 use crate::sampler::GoalSampler;
 use crate::seeds;
@@ -59,7 +62,23 @@ pub struct TrainConfig {
     pub goal_gail: goal_gail::Config,
     /// Goal-SGAIL's R_E rules.
     pub goal_sgail: goal_sgail::Config,
+    /// How update batches are drawn and relabelled: `future` (HER), `gdp` or `mep` (thesis
+    /// chapter 3; [`crate::prioritised`]).
+    pub goal_sampler: String,
+    /// Which goal pairs start training episodes: `none`, `pl-cgs-gmm` or `pl-cgs-mlp`
+    /// ([`crate::pl_cgs`]).
+    pub curriculum: String,
+    pub gdp: GdpConfig,
+    pub mep: MepConfig,
+    pub pl_cgs: PlCgsConfig,
+    /// `method = "pses"`: the variants and the selection window ([`crate::pses`]).
+    pub pses: PsesConfig,
 }
+
+/// The goal samplers a run may name.
+pub const GOAL_SAMPLERS: [&str; 3] = ["future", "gdp", "mep"];
+/// The goal curricula a run may name.
+pub const CURRICULA: [&str; 3] = ["none", "pl-cgs-gmm", "pl-cgs-mlp"];
 
 impl Default for TrainConfig {
     fn default() -> Self {
@@ -75,6 +94,12 @@ impl Default for TrainConfig {
             ddpgfd: Default::default(),
             goal_gail: Default::default(),
             goal_sgail: Default::default(),
+            goal_sampler: "future".into(),
+            curriculum: "none".into(),
+            gdp: Default::default(),
+            mep: Default::default(),
+            pl_cgs: Default::default(),
+            pses: Default::default(),
         }
     }
 }
@@ -90,7 +115,100 @@ impl TrainConfig {
 
     /// The built-in method named by `method` (aliases like `gail` resolve).
     pub fn builtin(&self) -> Result<Builtin, String> {
+        if self.is_pses() {
+            return Err("pses is not a single method: it trains its [pses] variants (experiment::train runs it)".into());
+        }
         self.method.parse()
+    }
+
+    /// Whether this is a PSES run (several variants, [`crate::pses`]).
+    pub fn is_pses(&self) -> bool {
+        self.method == "pses"
+    }
+
+    /// Sets the method, goal sampler and curriculum from a spec `method[+sampler][+curriculum]`
+    /// (e.g. `her+gdp`, `her+pl-cgs-gmm`, `ddpgfd+mep`, `pses`); parts not named keep their
+    /// values. The method's name is normalised (`gail` -> `goal-gail`).
+    pub fn apply_spec(&mut self, spec: &str) -> Result<(), String> {
+        let mut parts = spec.split('+').map(str::trim);
+        let method = parts.next().unwrap_or_default();
+        self.method = if method == "pses" {
+            method.to_string()
+        } else {
+            method.parse::<Builtin>()?.name().to_string()
+        };
+        for p in parts {
+            if GOAL_SAMPLERS.contains(&p) {
+                self.goal_sampler = p.to_string();
+            } else if CURRICULA.contains(&p) {
+                self.curriculum = p.to_string();
+            } else {
+                return Err(format!(
+                    "'{p}' in '{spec}' is neither a goal sampler ({}) nor a curriculum ({})",
+                    GOAL_SAMPLERS.join(", "),
+                    CURRICULA.join(", ")
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The run's name for comparisons: the method, then the sampler and the curriculum where
+    /// they are not the defaults (`her+gdp`, `her+pl-cgs-gmm`); `pses` for PSES.
+    pub fn label(&self) -> String {
+        if self.is_pses() {
+            return "pses".into();
+        }
+        let mut s = self.method.clone();
+        if self.goal_sampler != "future" {
+            s += &format!("+{}", self.goal_sampler);
+        }
+        if self.curriculum != "none" {
+            s += &format!("+{}", self.curriculum);
+        }
+        s
+    }
+
+    /// The run's goal sampler.
+    pub fn build_sampler(&self) -> Result<Box<dyn GoalSampler>, String> {
+        let her = HerSampler {
+            replay_k: self.ddpg.replay_k,
+        };
+        Ok(match self.goal_sampler.as_str() {
+            "future" => Box::new(her),
+            "gdp" => Box::new(DensitySampler::gdp(&self.gdp, her)),
+            "mep" => Box::new(DensitySampler::mep(&self.mep, her)),
+            other => {
+                return Err(format!(
+                    "unknown goal sampler '{other}' (one of {})",
+                    GOAL_SAMPLERS.join(", ")
+                ))
+            }
+        })
+    }
+
+    /// The run's goal curriculum.
+    pub fn build_curriculum(&self, spec: &EnvSpec) -> Result<Box<dyn GoalCurriculum>, String> {
+        let pl = |kind| {
+            Box::new(PlCgs::new(
+                self.pl_cgs.clone(),
+                kind,
+                spec,
+                self.batches_per_cycle,
+                self.seed,
+            )) as Box<dyn GoalCurriculum>
+        };
+        Ok(match self.curriculum.as_str() {
+            "none" => Box::new(AcceptAll),
+            "pl-cgs-gmm" => pl(PlCgsModel::Gmm),
+            "pl-cgs-mlp" => pl(PlCgsModel::Mlp),
+            other => {
+                return Err(format!(
+                    "unknown curriculum '{other}' (one of {})",
+                    CURRICULA.join(", ")
+                ))
+            }
+        })
     }
 
     /// Refuses settings that cannot run (zero sizes, ratios outside [0, 1]).
@@ -108,6 +226,43 @@ impl TrainConfig {
             if v == 0 {
                 return Err(format!("{name} must be at least 1"));
             }
+        }
+        if !GOAL_SAMPLERS.contains(&self.goal_sampler.as_str()) {
+            return Err(format!(
+                "goal_sampler must be one of {}, not '{}'",
+                GOAL_SAMPLERS.join(", "),
+                self.goal_sampler
+            ));
+        }
+        if !CURRICULA.contains(&self.curriculum.as_str()) {
+            return Err(format!(
+                "curriculum must be one of {}, not '{}'",
+                CURRICULA.join(", "),
+                self.curriculum
+            ));
+        }
+        if self.is_pses() {
+            let p = &self.pses;
+            if p.variants.is_empty() || p.window == 0 {
+                return Err(
+                    "pses needs at least one variant and a window of at least 1 epoch".into(),
+                );
+            }
+            if let Some(v) = p
+                .variants
+                .iter()
+                .find(|v| !GOAL_SAMPLERS.contains(&v.as_str()))
+            {
+                return Err(format!(
+                    "pses variant '{v}' is not a goal sampler ({})",
+                    GOAL_SAMPLERS.join(", ")
+                ));
+            }
+        }
+        let pl = &self.pl_cgs;
+        if !(0.0..=1.0).contains(&pl.unfiltered) || pl.c_min >= pl.c_max || pl.buffer_episodes == 0
+        {
+            return Err("pl_cgs: unfiltered must be within [0, 1], c_min below c_max, buffer_episodes at least 1".into());
         }
         let g = &self.goal_gail;
         for (name, v) in [
@@ -141,7 +296,11 @@ impl Parts {
     /// `[ddpg]`) and no curriculum.
     pub fn builtin(config: &TrainConfig, spec: &EnvSpec) -> Result<Self, TrainError> {
         let m = config.builtin().map_err(TrainError::Run)?;
-        Ok(Self::with_method(m.build(config, spec), config))
+        Ok(Parts {
+            method: m.build(config, spec),
+            sampler: config.build_sampler().map_err(TrainError::Run)?,
+            curriculum: config.build_curriculum(spec).map_err(TrainError::Run)?,
+        })
     }
 
     /// `method` with the default sampler and curriculum.
@@ -238,7 +397,8 @@ pub fn collect_with(
             .collect();
         let mut obs0 = envs.reset(&round)?;
         if let Some(c) = curriculum.as_deref_mut() {
-            let mut pending: Vec<usize> = (0..chunk.len()).collect();
+            let mut pending: Vec<usize> =
+                (0..chunk.len()).filter(|_| c.filters(&mut *rng)).collect();
             for attempt in 1..=MAX_RESETS {
                 pending.retain(|&i| {
                     !c.accept(&obs0[i].achieved_goal, &obs0[i].desired_goal, &mut *rng)
@@ -451,6 +611,7 @@ impl TrainState {
                 fresh.push(e.clone());
                 self.replay.push(e);
             }
+            self.sampler.after_collect(&self.replay);
             // The normalisers see HER-relabelled transitions of the new episodes (baselines).
             let (mut ctx, method) = self.ctx();
             let nb = ctx.sample(&fresh, fresh.len_transitions().max(1));
@@ -461,6 +622,7 @@ impl TrainState {
             self.agent.update_targets();
             let (mut ctx, method) = self.ctx();
             method.end_cycle(&mut ctx);
+            self.curriculum.end_cycle(&mut self.rng);
             on_cycle(self.epoch, cycle);
         }
         // Evaluate (the task's own goals: no curriculum).
@@ -493,6 +655,8 @@ impl TrainState {
         self.method.end_epoch(self.epoch + 1);
         self.sampler.end_epoch(&self.replay, &mut self.rng);
         self.curriculum.end_epoch(&self.replay, test_success);
+        self.sampler.metrics(&mut m);
+        self.curriculum.metrics(&mut m);
         self.wall_secs += t0.elapsed().as_secs_f64();
         self.epoch += 1;
         m.wall_secs = self.wall_secs;

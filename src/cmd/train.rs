@@ -9,7 +9,7 @@ use clap::Args;
 use dexlfd_imitation::experiment::rollout::{self, RolloutOptions};
 use dexlfd_imitation::experiment::train::{self as exp, task_config_value, Continue};
 use dexlfd_imitation::run::{self, RunConfig};
-use dexlfd_imitation::{expert, Builtin, TrainConfig};
+use dexlfd_imitation::{expert, TrainConfig};
 
 use super::Bar;
 
@@ -18,9 +18,24 @@ pub struct TrainArgs {
     /// Task (see `dexlfd env list`), e.g. point-push, shadow-block-rotate-xyz, gym:FetchPush-v4.
     #[arg(long, required_unless_present = "resume")]
     task: Option<String>,
-    /// her, ddpgfd, goal-gail or goal-sgail.
+    /// her, ddpgfd, goal-gail, goal-sgail, or pses (thesis chapter 3: the --variants trained
+    /// side by side, the output switching to the best every --window epochs). A spec like
+    /// her+gdp or her+pl-cgs-gmm also sets the goal sampler and curriculum.
     #[arg(long, default_value = "her")]
     method: String,
+    /// How update batches are relabelled: future (HER), gdp or mep (thesis chapter 3).
+    #[arg(long)]
+    goal_sampler: Option<String>,
+    /// Which goal pairs start training episodes: none, pl-cgs-gmm or pl-cgs-mlp.
+    #[arg(long)]
+    curriculum: Option<String>,
+    /// With --method pses: the variants' goal samplers, comma-separated (default
+    /// future,gdp,mep).
+    #[arg(long, value_delimiter = ',')]
+    variants: Option<Vec<String>>,
+    /// With --method pses: epochs per selection window (default 2).
+    #[arg(long)]
+    window: Option<usize>,
     /// Demonstration dataset (required by ddpgfd, goal-gail, goal-sgail).
     #[arg(long)]
     demos: Option<PathBuf>,
@@ -72,25 +87,44 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         (dir, out)
     } else {
         let task = a.task.clone().context("--task is required")?;
-        let method: Builtin = a.method.parse().map_err(anyhow::Error::msg)?;
         let mut train = match &a.config {
             Some(p) => run::parse_train_config(p)?,
             None => TrainConfig::default(),
         };
-        train.method = method.name().into();
+        train.apply_spec(&a.method).map_err(anyhow::Error::msg)?;
+        if let Some(s) = &a.goal_sampler {
+            train.goal_sampler = s.clone();
+        }
+        if let Some(c) = &a.curriculum {
+            train.curriculum = c.clone();
+        }
+        if let Some(v) = &a.variants {
+            train.pses.variants = v.clone();
+        }
+        if let Some(w) = a.window {
+            train.pses.window = w;
+        }
+        if (a.variants.is_some() || a.window.is_some()) && !train.is_pses() {
+            bail!("--variants and --window belong to --method pses");
+        }
+        let needs_demos =
+            !train.is_pses() && train.builtin().map_err(anyhow::Error::msg)?.needs_demos();
         if let Some(s) = a.seed {
             train.seed = s;
         }
         if let Some(n) = a.epochs {
             train.epochs = n;
         }
-        if a.demos.is_some() && !method.needs_demos() {
-            eprintln!("note: --method her does not use demonstrations; --demos is ignored");
+        if a.demos.is_some() && !needs_demos {
+            eprintln!(
+                "note: --method {} does not use demonstrations; --demos is ignored",
+                train.method
+            );
         }
         let dir = a
             .out
             .clone()
-            .unwrap_or_else(|| exp::default_dir(&task, method.name(), train.seed));
+            .unwrap_or_else(|| exp::default_dir(&task, &train.label(), train.seed));
         let cfg = RunConfig {
             task,
             task_config: a.task_config.clone().unwrap_or_default(),

@@ -74,10 +74,7 @@ fn read_run(dir: &Path) -> Result<Run, TrainError> {
     }
     Ok(Run {
         dir: dir.to_path_buf(),
-        method: cfg
-            .label
-            .clone()
-            .unwrap_or_else(|| cfg.train.method.clone()),
+        method: cfg.label.clone().unwrap_or_else(|| cfg.train.label()),
         task: cfg.task,
         seed: cfg.train.seed,
         metrics,

@@ -19,7 +19,6 @@ use super::report::{compare_runs, Report};
 use super::train::create;
 use super::Progress;
 use crate::compare::Band;
-use crate::method::Builtin;
 use crate::run::{self, RunConfig};
 use crate::TrainError;
 
@@ -106,8 +105,11 @@ pub fn plan(f: &SweepFile, base: &Path) -> Result<Vec<PlannedRun>, TrainError> {
     let mut runs = Vec::new();
     for task in &f.tasks {
         for m in &f.methods {
-            let method: Builtin = m.parse().map_err(fail)?;
-            let demo_sets: Vec<(Option<&String>, Option<&PathBuf>)> = if method.needs_demos() {
+            // `method[+sampler][+curriculum]` or `pses`.
+            let mut spec = settings.clone();
+            spec.apply_spec(m).map_err(fail)?;
+            let needs_demos = !spec.is_pses() && spec.builtin().map_err(fail)?.needs_demos();
+            let demo_sets: Vec<(Option<&String>, Option<&PathBuf>)> = if needs_demos {
                 if f.demos.is_empty() {
                     return Err(fail(format!("method {m} needs demonstrations: add a [demos] table (name = \"dataset dir\")")));
                 }
@@ -117,15 +119,14 @@ pub fn plan(f: &SweepFile, base: &Path) -> Result<Vec<PlannedRun>, TrainError> {
             };
             for (name, path) in demo_sets {
                 let label = match name {
-                    Some(n) if f.demos.len() > 1 => format!("{}-{n}", method.name()),
-                    _ => method.name().to_string(),
+                    Some(n) if f.demos.len() > 1 => format!("{}-{n}", spec.label()),
+                    _ => spec.label(),
                 };
                 for &seed in &f.seeds {
                     let dir = rel(&f.out)
                         .join(task.replace([':', '/'], "_"))
                         .join(format!("{label}-s{seed}"));
-                    let mut train = settings.clone();
-                    train.method = method.name().into();
+                    let mut train = spec.clone();
                     train.seed = seed;
                     train.epochs = f.epochs;
                     runs.push(PlannedRun {
@@ -167,6 +168,12 @@ pub fn train_command(r: &PlannedRun) -> Vec<String> {
         "--out".into(),
         r.dir.display().to_string(),
     ];
+    if c.train.goal_sampler != "future" {
+        args.extend(["--goal-sampler".into(), c.train.goal_sampler.clone()]);
+    }
+    if c.train.curriculum != "none" {
+        args.extend(["--curriculum".into(), c.train.curriculum.clone()]);
+    }
     if let Some(p) = &c.demos {
         args.extend(["--demos".into(), p.display().to_string()]);
     }

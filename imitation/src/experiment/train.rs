@@ -47,7 +47,8 @@ pub fn default_dir(task: &str, method: &str, seed: u64) -> PathBuf {
 /// than its header line (readable or not: a file that does not parse is still a user's run,
 /// never one to take over).
 pub fn has_started(dir: &Path) -> bool {
-    dir.join("checkpoint").join("state.json").is_file()
+    crate::pses::has_started(dir)
+        || dir.join("checkpoint").join("state.json").is_file()
         || std::fs::read_to_string(dir.join("metrics.csv"))
             .is_ok_and(|t| t.lines().filter(|l| !l.trim().is_empty()).count() > 1)
 }
@@ -56,15 +57,20 @@ pub fn has_started(dir: &Path) -> bool {
 /// A directory whose run never finished an epoch is taken over; one that has trained is
 /// refused (resume it instead).
 pub fn create(dir: &Path, mut cfg: RunConfig) -> Result<RunConfig, TrainError> {
-    let m = cfg.train.builtin().map_err(TrainError::Run)?;
-    cfg.train.method = m.name().to_string();
+    let needs_demos = if cfg.train.is_pses() {
+        false
+    } else {
+        let m = cfg.train.builtin().map_err(TrainError::Run)?;
+        cfg.train.method = m.name().to_string();
+        m.needs_demos()
+    };
     cfg.train.validate().map_err(TrainError::Run)?;
     task_config_value(&cfg.task_config)?;
-    match (&cfg.demos, m.needs_demos()) {
+    match (&cfg.demos, needs_demos) {
         (None, true) => {
             return Err(TrainError::Run(format!(
                 "--method {} needs --demos DIR (a demonstration dataset: dexlfd expert, dexlfd rollout or a teleop recording)",
-                m.name()
+                cfg.train.method
             )))
         }
         (Some(_), false) => cfg.demos = None,
@@ -131,6 +137,19 @@ pub fn summary_line(m: &EpochMetrics, method: &str) -> String {
             m.disc_loss, m.disc_expert_acc, m.disc_agent_acc
         );
     }
+    if m.sampler_fit_points > 0 {
+        s += &format!(
+            "  density fit {} pts {:.1} s",
+            m.sampler_fit_points, m.sampler_fit_secs
+        );
+    }
+    if m.curriculum_positives > 0 || m.curriculum_rejected > 0 {
+        s += &format!(
+            "  curriculum: accepted {:.0}% ({} positive pairs)",
+            100.0 * m.curriculum_accept_rate,
+            m.curriculum_positives
+        );
+    }
     if m.expert_buffer_size > 0 {
         // Goal-SGAIL's expert buffer grows; the other methods' demo buffer is fixed.
         let name = if method == "goal-sgail" {
@@ -159,6 +178,9 @@ pub fn train(
             cfg.train.epochs = n;
             run::write_config(dir, &cfg)?;
         }
+    }
+    if cfg.train.is_pses() {
+        return crate::pses::train(dir, &cfg, opts, progress);
     }
     let task_config = task_config_value(&cfg.task_config)?;
     let mut envs = make_envs(&cfg.task, &task_config, opts.workers.unwrap_or(cfg.workers))?;
