@@ -9,4 +9,5 @@ BIN=${DEXLFD_BIN:-target/release/dexlfd}
 PARALLEL=${PARALLEL:-2}
 start=$(date +%s)
 "$BIN" sweep --config experiments/chapter3/point-push.toml --parallel "$PARALLEL"
+python3 scripts/chapter3_summary.py results/chapter3/point-push > results/chapter3/summary.md
 echo "chapter 3 study: done in $(( ($(date +%s) - start) / 60 )) min; tables under results/chapter3"

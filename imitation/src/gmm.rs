@@ -180,7 +180,7 @@ impl BayesGmm {
         let (d, k) = (self.dim, self.components);
         let df = d as f64;
         let lw = self.log_weights();
-        let mut y = vec![0.0; d];
+        let (mut y, mut diff) = (vec![0.0; d], vec![0.0; d]);
         for c in 0..k {
             let u = &self.precision_cholesky[c * d * d..(c + 1) * d * d];
             let mu = &self.means[c * d..(c + 1) * d];
@@ -193,13 +193,17 @@ impl BayesGmm {
                 + 0.5 * (log_lambda - df / self.mean_precision[c])
                 + lw[c];
             for (i, row) in x.chunks_exact(d).enumerate() {
-                // y = (x - mu)^T U (U upper triangular: column j uses rows 0..=j).
-                for j in 0..d {
-                    let mut s = 0.0;
-                    for l in 0..=j {
-                        s += (row[l] - mu[l]) * u[l * d + j];
+                // y = (x - mu)^T U, U upper triangular: row l of U adds to y[l..], in
+                // contiguous passes.
+                for ((t, &v), &m) in diff.iter_mut().zip(row).zip(mu) {
+                    *t = v - m;
+                }
+                y.iter_mut().for_each(|v| *v = 0.0);
+                for l in 0..d {
+                    let a = diff[l];
+                    for (yj, &ulj) in y[l..].iter_mut().zip(&u[l * d + l..(l + 1) * d]) {
+                        *yj += a * ulj;
                     }
-                    y[j] = s;
                 }
                 let q: f64 = y.iter().map(|v| v * v).sum();
                 out[i * k + c] = constant - 0.5 * q;
@@ -241,8 +245,9 @@ impl BayesGmm {
                 }
                 for a in 0..d {
                     let wa = w * diff[a];
-                    for b in a..d {
-                        scatter[a * d + b] += wa * diff[b];
+                    let row = &mut scatter[a * d + a..(a + 1) * d];
+                    for (s, &db) in row.iter_mut().zip(&diff[a..]) {
+                        *s += wa * db;
                     }
                 }
             }

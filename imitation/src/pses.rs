@@ -26,7 +26,7 @@ use crate::{figures, TrainError};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PsesConfig {
-    /// The goal sampler of each variant (`future`, `gdp`, `mep`).
+    /// The goal sampler of each variant (`future`, `gdp`, `mep`; `her` is `future`).
     pub variants: Vec<String>,
     /// Epochs per selection window.
     pub window: usize,
@@ -121,12 +121,17 @@ pub fn train(
     let p = &cfg.train.pses;
     let mut histories = Vec::new();
     let mut trained_now = 0;
-    for (i, sampler) in p.variants.iter().enumerate() {
+    for (i, name) in p.variants.iter().enumerate() {
+        let sampler = if name == "her" {
+            "future"
+        } else {
+            name.as_str()
+        };
         let vdir = variant_dir(dir, sampler);
         let mut vcfg = cfg.clone();
         vcfg.label = None;
         vcfg.train.method = "her".into();
-        vcfg.train.goal_sampler = sampler.clone();
+        vcfg.train.goal_sampler = sampler.to_string();
         if !vdir.join("config.toml").is_file() {
             exp::create(&vdir, vcfg.clone())?;
         } else {

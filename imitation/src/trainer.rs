@@ -251,7 +251,7 @@ impl TrainConfig {
             if let Some(v) = p
                 .variants
                 .iter()
-                .find(|v| !GOAL_SAMPLERS.contains(&v.as_str()))
+                .find(|v| v.as_str() != "her" && !GOAL_SAMPLERS.contains(&v.as_str()))
             {
                 return Err(format!(
                     "pses variant '{v}' is not a goal sampler ({})",

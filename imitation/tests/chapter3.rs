@@ -349,3 +349,27 @@ fn every_new_option_learns_point_reach() {
     assert_eq!(again.trained_now, 0);
     assert_eq!(read_metrics(&dir).unwrap(), rows);
 }
+
+#[test]
+fn specs_labels_and_settings_are_checked() {
+    let mut c = TrainConfig::default();
+    c.apply_spec("her+mep+pl-cgs-mlp").unwrap();
+    assert_eq!(
+        (c.goal_sampler.as_str(), c.curriculum.as_str()),
+        ("mep", "pl-cgs-mlp")
+    );
+    assert_eq!(c.label(), "her+mep+pl-cgs-mlp");
+    assert!(c.validate().is_ok());
+    c.apply_spec("gail").unwrap();
+    assert_eq!(c.label(), "goal-gail+mep+pl-cgs-mlp");
+    assert!(c.apply_spec("her+per").unwrap_err().contains("'per'"));
+    c.apply_spec("pses").unwrap();
+    assert_eq!(c.label(), "pses");
+    c.pses.variants = vec!["her".into(), "gdp".into()];
+    assert!(c.validate().is_ok(), "her stands for the future sampler");
+    c.pses.variants = vec!["per".into()];
+    assert!(c.validate().unwrap_err().contains("'per'"));
+    c.pses.variants = vec!["gdp".into()];
+    c.pses.window = 0;
+    assert!(c.validate().is_err());
+}

@@ -30,7 +30,7 @@ pub struct TrainArgs {
     #[arg(long)]
     curriculum: Option<String>,
     /// With --method pses: the variants' goal samplers, comma-separated (default
-    /// future,gdp,mep).
+    /// future,gdp,mep; her is future).
     #[arg(long, value_delimiter = ',')]
     variants: Option<Vec<String>>,
     /// With --method pses: epochs per selection window (default 2).
