@@ -7,6 +7,7 @@ metrics.csv under the given task directory; prints Markdown. Standard library on
 """
 
 import csv
+import tomllib
 import statistics
 import sys
 from pathlib import Path
@@ -38,13 +39,8 @@ def main(task: Path) -> None:
         for run in pses:
             r = rows(run)
             if variants is None:
-                cfg = (run / "config.toml").read_text()
-                variants = [
-                    v.strip().strip('"')
-                    for line in cfg.splitlines()
-                    if line.strip().startswith("variants")
-                    for v in line.split("=", 1)[1].strip(" []").split(",")
-                ]
+                with open(run / "config.toml", "rb") as f:
+                    variants = tomllib.load(f)["train"]["pses"]["variants"]
             counts = [0] * len(variants)
             for x in r:
                 counts[int(x["pses_selected"])] += 1
