@@ -334,13 +334,7 @@ impl GoalSampler for DensitySampler {
         let Some(front) = episodes.front() else {
             return Batch::default();
         };
-        let mut b = Batch {
-            n,
-            obs_dim: front.obs_dim,
-            goal_dim: front.goal_dim,
-            action_dim: front.action_dim,
-            ..Default::default()
-        };
+        let mut b = Batch::shaped_like(front, n);
         let p = self.her.relabel_probability();
         for _ in 0..n {
             if rng.random::<f64>() >= p {
@@ -363,8 +357,7 @@ impl GoalSampler for DensitySampler {
                 // A step uniformly, then HER future.
                 Unit::Trajectories => {
                     let t = rng.random_range(0..big_t);
-                    let offset = (rng.random::<f64>() * (big_t - t) as f64) as usize;
-                    (t, (t + 1 + offset).min(big_t))
+                    (t, HerSampler::future_step(t, big_t, rng))
                 }
             };
             b.push_transition(e, ei, t, e.achieved_at(g), Some(g), compute_reward);

@@ -198,6 +198,18 @@ pub struct Batch {
 }
 
 impl Batch {
+    /// An empty batch for `n` rows with the sizes of `e`'s transitions (rows are added with
+    /// [`Batch::push_transition`]).
+    pub fn shaped_like(e: &EpisodeData, n: usize) -> Batch {
+        Batch {
+            n,
+            obs_dim: e.obs_dim,
+            goal_dim: e.goal_dim,
+            action_dim: e.action_dim,
+            ..Default::default()
+        }
+    }
+
     /// Appends transition `t` of episode `e` (index `ei` in its buffer) with `goal` as its goal
     /// (`source`: the step of `e` whose achieved goal it is, if relabelled) and the reward
     /// `compute_reward(achieved at t + 1, goal)`. Samplers build their batches with this.
@@ -246,6 +258,13 @@ impl HerSampler {
         1.0 - 1.0 / (1.0 + self.replay_k as f64)
     }
 
+    /// The `future` step for transition `t` of an episode of `big_t` steps:
+    /// `t + 1 + floor(U * (big_t - t))`, capped at `big_t` (one uniform draw).
+    pub fn future_step(t: usize, big_t: usize, rng: &mut (impl Rng + ?Sized)) -> usize {
+        let offset = (rng.random::<f64>() * (big_t - t) as f64) as usize;
+        (t + 1 + offset).min(big_t)
+    }
+
     /// `n` transitions: an episode uniformly, a step `t` uniformly; with the relabel probability
     /// the goal becomes the achieved goal at `t + 1 + floor(U * (T - t))` capped at `T` (a step
     /// at or after the transition's next state, in the same episode).
@@ -259,14 +278,7 @@ impl HerSampler {
         let Some(first) = episodes.front() else {
             return Batch::default();
         };
-        let (od, gd, ad) = (first.obs_dim, first.goal_dim, first.action_dim);
-        let mut b = Batch {
-            n,
-            obs_dim: od,
-            goal_dim: gd,
-            action_dim: ad,
-            ..Default::default()
-        };
+        let mut b = Batch::shaped_like(first, n);
         let p = self.relabel_probability();
         for _ in 0..n {
             let ei = rng.random_range(0..episodes.len());
@@ -275,8 +287,7 @@ impl HerSampler {
             let t = rng.random_range(0..big_t);
             let relabel = rng.random::<f64>() < p;
             let (goal, source) = if relabel {
-                let offset = (rng.random::<f64>() * (big_t - t) as f64) as usize;
-                let ft = (t + 1 + offset).min(big_t);
+                let ft = Self::future_step(t, big_t, rng);
                 (e.achieved_at(ft), Some(ft))
             } else {
                 (e.goal_at(t), None)

@@ -3,6 +3,8 @@
 //! acceptance on known distributions, resume keeps the mixture models, and every new option
 //! still learns point-reach.
 
+mod common;
+
 use dexlfd_imitation::curriculum::GoalCurriculum;
 use dexlfd_imitation::experiment::train::{start, Continue};
 use dexlfd_imitation::experiment::Quiet;
@@ -223,27 +225,12 @@ fn pl_cgs_accepts_the_pairs_of_intermediate_difficulty() {
 }
 
 fn config(epochs: usize) -> TrainConfig {
-    let mut c = TrainConfig {
-        seed: 1,
-        epochs,
-        cycles: 10,
-        episodes_per_cycle: 4,
-        batches_per_cycle: 40,
-        test_episodes: 20,
-        ..Default::default()
-    };
-    c.set_networks(&[64, 64], 128);
+    let mut c = common::point_reach_config(epochs);
     c.pl_cgs.buffer_episodes = 20;
     c
 }
 
-fn envs() -> Envs {
-    Envs::Local(
-        (0..2)
-            .map(|_| make("point-reach", &serde_json::Value::Null).unwrap())
-            .collect(),
-    )
-}
+use common::point_reach_envs as envs;
 
 #[test]
 fn resume_keeps_the_mixture_models() {

@@ -1,6 +1,8 @@
 //! The training parts are open: a method, a goal sampler and a goal curriculum defined here,
 //! outside the crate, train through `TrainState::with_parts` and resume from checkpoints.
 
+mod common;
+
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
@@ -11,7 +13,6 @@ use dexlfd_imitation::replay::{Batch, ReplayBuffer};
 use dexlfd_imitation::run::{load_checkpoint_with, save_checkpoint};
 use dexlfd_imitation::sampler::GoalSampler;
 use dexlfd_imitation::*;
-use dexlfd_sim::make;
 use rand::{Rng, RngCore};
 
 /// DDPG + HER with delayed policy updates (TD3's idea): the critic steps every update, the
@@ -48,31 +49,11 @@ impl Method for DelayedActor {
     }
 }
 
-fn config(epochs: usize) -> TrainConfig {
-    let mut c = TrainConfig {
-        seed: 1,
-        epochs,
-        cycles: 10,
-        episodes_per_cycle: 4,
-        batches_per_cycle: 40,
-        test_episodes: 20,
-        ..Default::default()
-    };
-    c.set_networks(&[64, 64], 128);
-    c
-}
-
-fn envs(task: &str) -> Envs {
-    Envs::Local(
-        (0..2)
-            .map(|_| make(task, &serde_json::Value::Null).unwrap())
-            .collect(),
-    )
-}
+use common::{point_reach_config as config, point_reach_envs as envs};
 
 #[test]
 fn a_method_defined_outside_the_crate_learns_point_reach() {
-    let mut e = envs("point-reach");
+    let mut e = envs();
     let steps = Arc::new(AtomicUsize::new(0));
     let cfg = config(20);
     let method = DelayedActor {
@@ -175,7 +156,7 @@ impl GoalCurriculum for NearGoals {
 
 fn custom_parts(cfg: &TrainConfig, calls: &Arc<AtomicUsize>) -> Parts {
     Parts {
-        method: Builtin::Her.build(cfg, &envs("point-reach").spec().unwrap()),
+        method: Builtin::Her.build(cfg, &envs().spec().unwrap()),
         sampler: Box::new(FinalGoal {
             p: 0.8,
             calls: calls.clone(),
@@ -188,7 +169,7 @@ fn custom_parts(cfg: &TrainConfig, calls: &Arc<AtomicUsize>) -> Parts {
 fn a_sampler_and_a_curriculum_of_our_own_shape_training_and_resume() {
     let calls = Arc::new(AtomicUsize::new(0));
     let cfg = config(2);
-    let mut e = envs("point-reach");
+    let mut e = envs();
     let mut s = TrainState::with_parts(
         cfg.clone(),
         e.spec().unwrap(),
