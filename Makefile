@@ -107,6 +107,7 @@ bench: build
 	target/release/dexlfd bench env --task shadow-block-rotate-xyz
 	target/release/dexlfd bench env --task gym:FetchPush-v4
 	target/release/dexlfd bench train
+	target/release/dexlfd bench train --engine burn
 
 # The Stable-Baselines3 anchor of `dexlfd bench train`, in its own venv (torch is several GB and
 # stays out of .venv). Alternates the two, three times each, one thread each.

@@ -2,13 +2,16 @@
 //! acting with exploration. The *updates* live in the algorithm files (`ddpg_her.rs`, ...),
 //! where each method's Bellman target and losses can be read.
 
-use burn::optim::GradientsParams;
-use burn::prelude::*;
+use std::path::Path;
+
 use dexlfd_sim::EnvSpec;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::nets::{device, tensor2, values, LayerParams, Mlp};
+use crate::engine::{
+    new_actor_critic, ActorCritic, ActorLoss, ActorStats, EngineKind, Role, Shapes,
+};
+use crate::nets::LayerParams;
 use crate::normalizer::Normalizer;
 use crate::replay::Batch;
 
@@ -44,6 +47,9 @@ pub struct DdpgParams {
     pub replay_k: usize,
     /// Clip critic targets to `[-1 / (1 - gamma), 0]`.
     pub clip_return: bool,
+    /// Which implementation trains the networks: `fused` (the default) or `burn` (the
+    /// reference; [`crate::engine`]). Both compute the same updates to float rounding.
+    pub engine: EngineKind,
 }
 
 impl Default for DdpgParams {
@@ -64,18 +70,15 @@ impl Default for DdpgParams {
             buffer_size: 1_000_000,
             replay_k: 4,
             clip_return: true,
+            engine: EngineKind::Fused,
         }
     }
 }
 
 /// The actor-critic with its targets, optimisers and normalisers.
 pub struct Agent {
-    pub actor: Mlp,
-    pub critic: Mlp,
-    pub actor_target: Mlp,
-    pub critic_target: Mlp,
-    actor_opt: burn::optim::ModuleOptimizer,
-    critic_opt: burn::optim::ModuleOptimizer,
+    /// The networks and their Adam states, on the run's engine.
+    nets: Box<dyn ActorCritic>,
     pub o_norm: Normalizer,
     pub g_norm: Normalizer,
     pub obs_dim: usize,
@@ -84,7 +87,6 @@ pub struct Agent {
     pub max_u: f64,
     pub gamma: f64,
     pub params: DdpgParams,
-    pub device: Device,
 }
 
 /// Uniform(-1/sqrt(d_in), 1/sqrt(d_in)) weights and biases, from a seeded generator (so runs
@@ -129,21 +131,19 @@ impl Agent {
                 .chain(std::iter::once(o))
                 .collect()
         };
-        let dev = device();
         let actor_p = init_params(&sizes(od + gd, ad), &mut rng);
         let critic_p = init_params(&sizes(od + gd + ad, 1), &mut rng);
-        let actor = Mlp::from_params(&actor_p, &dev);
-        let critic = Mlp::from_params(&critic_p, &dev);
         let gamma = params
             .gamma
             .unwrap_or(1.0 - 1.0 / spec.horizon.max(1) as f64);
+        let shapes = Shapes {
+            x_dim: od + gd,
+            action_dim: ad,
+            max_u: spec.max_action,
+            action_l2: params.action_l2,
+        };
         Agent {
-            actor_target: actor.copy(),
-            critic_target: critic.copy(),
-            actor,
-            critic,
-            actor_opt: crate::nets::adam(),
-            critic_opt: crate::nets::adam(),
+            nets: new_actor_critic(params.engine, shapes, &actor_p, &critic_p),
             o_norm: Normalizer::new(od, params.norm_eps, params.norm_clip),
             g_norm: Normalizer::new(gd, params.norm_eps, params.norm_clip),
             obs_dim: od,
@@ -152,12 +152,11 @@ impl Agent {
             max_u: spec.max_action,
             gamma,
             params,
-            device: dev,
         }
     }
 
-    /// Normalised `[o, g]` rows as a tensor.
-    pub fn inputs(&self, obs: &[f64], goals: &[f64]) -> Tensor<2> {
+    /// Normalised `[o, g]` rows (observations and goals clipped to `clip_obs` first).
+    pub fn inputs(&self, obs: &[f64], goals: &[f64]) -> Vec<f32> {
         let n = obs.len() / self.obs_dim.max(1);
         let mut v = Vec::with_capacity(n * (self.obs_dim + self.goal_dim));
         let mut o_rows = Vec::with_capacity(self.obs_dim);
@@ -174,52 +173,35 @@ impl Agent {
             self.o_norm.normalize_into(&o_rows, &mut v);
             self.g_norm.normalize_into(&g_rows, &mut v);
         }
-        tensor2(v, n, self.obs_dim + self.goal_dim, &self.device)
+        v
     }
 
-    /// `max_u * tanh(actor(inputs))`.
-    pub fn policy(&self, actor: &Mlp, inputs: Tensor<2>) -> Tensor<2> {
-        actor.forward(inputs).tanh() * self.max_u
+    /// Which engine trains the networks.
+    pub fn engine(&self) -> EngineKind {
+        self.nets.kind()
     }
 
-    /// The critic with its parameters untracked: the actor's loss goes through it without
-    /// computing the critic's weight gradients (which the actor step would drop anyway).
-    pub fn frozen_critic(&self) -> Mlp {
-        self.critic.clone().no_grad()
+    /// `Q'(o', g, pi'(o', g))` of the target networks for rows of normalised inputs.
+    pub fn target_q(&mut self, next_inputs: &[f32]) -> Vec<f32> {
+        self.nets.target_q(next_inputs)
     }
 
-    /// `critic([inputs, actions / max_u])`.
-    pub fn q(&self, critic: &Mlp, inputs: Tensor<2>, actions: Tensor<2>) -> Tensor<2> {
-        critic.forward(Tensor::cat(vec![inputs, actions / self.max_u], 1))
+    /// One Adam step of the critic on `mean((Q(x, a) - y)^2)`; returns the loss and the mean
+    /// Q (both before the step).
+    pub fn step_critic(&mut self, inputs: &[f32], actions: &[f64], y: &[f32]) -> (f64, f64) {
+        let lr = self.params.critic_lr;
+        self.nets.critic_step(inputs, actions, y, lr)
     }
 
-    /// The actions of a batch as a tensor.
-    pub fn action_tensor(&self, actions: &[f64]) -> Tensor<2> {
-        let n = actions.len() / self.action_dim.max(1);
-        tensor2(
-            actions.iter().map(|&a| a as f32).collect(),
-            n,
-            self.action_dim,
-            &self.device,
-        )
-    }
-
-    /// A column of values as a `[n, 1]` tensor.
-    pub fn column(&self, v: &[f64]) -> Tensor<2> {
-        tensor2(
-            v.iter().map(|&x| x as f32).collect(),
-            v.len(),
-            1,
-            &self.device,
-        )
+    /// One Adam step of the actor on `loss` through the critic, held fixed.
+    pub fn step_actor(&mut self, inputs: &[f32], loss: &ActorLoss) -> ActorStats {
+        let lr = self.params.actor_lr;
+        self.nets.actor_step(inputs, loss, lr)
     }
 
     /// Deterministic actions for rows of observations and goals.
     pub fn act_batch(&self, obs: &[f64], goals: &[f64]) -> Vec<Vec<f64>> {
-        let pi = values(
-            self.policy(&self.actor.clone().no_grad(), self.inputs(obs, goals))
-                .detach(),
-        );
+        let pi = self.nets.act(&self.inputs(obs, goals));
         pi.chunks_exact(self.action_dim)
             .map(|r| r.iter().map(|&x| x as f64).collect())
             .collect()
@@ -255,24 +237,19 @@ impl Agent {
         self.g_norm.update(&batch.goals);
     }
 
-    /// One Adam step of the critic on `loss`.
-    pub fn step_critic(&mut self, loss: Tensor<1>) {
-        let grads = GradientsParams::from_grads(loss.backward(), &self.critic);
-        let critic = std::mem::replace(&mut self.critic, Mlp { layers: vec![] });
-        self.critic = self.critic_opt.step(self.params.critic_lr, critic, grads);
-    }
-
-    /// One Adam step of the actor on `loss` (gradients reaching the critic are dropped).
-    pub fn step_actor(&mut self, loss: Tensor<1>) {
-        let grads = GradientsParams::from_grads(loss.backward(), &self.actor);
-        let actor = std::mem::replace(&mut self.actor, Mlp { layers: vec![] });
-        self.actor = self.actor_opt.step(self.params.actor_lr, actor, grads);
-    }
-
     /// Polyak-averages both target networks toward the online ones.
     pub fn update_targets(&mut self) {
-        self.actor_target = self.actor_target.polyak(&self.actor, self.params.polyak);
-        self.critic_target = self.critic_target.polyak(&self.critic, self.params.polyak);
+        self.nets.update_targets(self.params.polyak);
+    }
+
+    /// One network's parameters.
+    pub fn layers(&self, role: Role) -> Vec<LayerParams> {
+        self.nets.layers(role)
+    }
+
+    /// Replaces one network's parameters (its Adam state stays).
+    pub fn set_layers(&mut self, role: Role, layers: &[LayerParams]) {
+        self.nets.set_layers(role, layers);
     }
 
     /// The return clip range of the critic target.
@@ -284,41 +261,34 @@ impl Agent {
         }
     }
 
-    /// The Adam states of the actor and the critic.
-    pub fn optimizer_records(
-        &self,
-    ) -> (burn::optim::OptimizerRecord, burn::optim::OptimizerRecord) {
-        (self.actor_opt.to_record(), self.critic_opt.to_record())
+    /// Writes the Adam states of the actor and the critic into `dir` (files named by
+    /// [`crate::engine::optimizer_files`]).
+    pub fn save_optimizers(&self, dir: &Path) -> Result<(), String> {
+        self.nets.save_optimizers(dir)
     }
 
-    /// Restores Adam states saved by [`Self::optimizer_records`] (the networks must have been
-    /// restored with their parameter ids).
-    pub fn load_optimizer_records(
-        &mut self,
-        actor: burn::optim::OptimizerRecord,
-        critic: burn::optim::OptimizerRecord,
-    ) {
-        self.actor_opt = crate::nets::adam().load_record(actor);
-        self.critic_opt = crate::nets::adam().load_record(critic);
+    /// Restores the Adam states written by [`Self::save_optimizers`].
+    pub fn load_optimizers(&mut self, dir: &Path) -> Result<(), String> {
+        self.nets.load_optimizers(dir)
     }
 
     /// Networks and normalisers (the Adam states come from [`Self::optimizer_records`]).
     pub fn state(&self) -> AgentState {
         AgentState {
-            actor: self.actor.params(),
-            critic: self.critic.params(),
-            actor_target: self.actor_target.params(),
-            critic_target: self.critic_target.params(),
+            actor: self.layers(Role::Actor),
+            critic: self.layers(Role::Critic),
+            actor_target: self.layers(Role::ActorTarget),
+            critic_target: self.layers(Role::CriticTarget),
             o_norm: self.o_norm.clone(),
             g_norm: self.g_norm.clone(),
         }
     }
 
     pub fn load_state(&mut self, s: &AgentState) {
-        self.actor = Mlp::from_params(&s.actor, &self.device);
-        self.critic = Mlp::from_params(&s.critic, &self.device);
-        self.actor_target = Mlp::from_params(&s.actor_target, &self.device).copy();
-        self.critic_target = Mlp::from_params(&s.critic_target, &self.device).copy();
+        self.set_layers(Role::Actor, &s.actor);
+        self.set_layers(Role::Critic, &s.critic);
+        self.set_layers(Role::ActorTarget, &s.actor_target);
+        self.set_layers(Role::CriticTarget, &s.critic_target);
         self.o_norm = s.o_norm.clone();
         self.g_norm = s.g_norm.clone();
     }

@@ -9,14 +9,14 @@
 //! Order within an update: the critic steps first and the actor's loss then goes through the
 //! just-updated critic (as Stable-Baselines3 does; baselines computes both losses before either
 //! step). The critic is frozen for the actor's backward pass, so only the actor's weights get
-//! gradients (`Agent::frozen_critic`); the target networks run untracked.
+//! gradients; the target networks run untracked. The arithmetic itself is the run's engine's
+//! (`crate::engine`: fused or burn).
 
-use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::Agent;
+use crate::engine::ActorLoss;
 use crate::method::{Ctx, Method};
-use crate::nets::{scalar, Mlp};
 use crate::replay::Batch;
 
 /// DDPG + HER: no state of its own beyond the shared actor-critic; its settings are the run's
@@ -49,74 +49,54 @@ pub struct UpdateStats {
 
 /// The Bellman target `y = r + gamma Q'(o', g, pi'(o', g))`, clipped to the return range;
 /// no gradient flows through it.
-pub fn bellman_target(agent: &Agent, batch: &Batch, rewards: Tensor<2>) -> Tensor<2> {
-    bellman_target_within(agent, batch, rewards, agent.clip_range())
+pub fn bellman_target(agent: &mut Agent, batch: &Batch, rewards: &[f64]) -> Vec<f32> {
+    let range = agent.clip_range();
+    bellman_target_within(agent, batch, rewards, range)
 }
 
 /// [`bellman_target`] clipped to `(lo, hi)` (Goal-GAIL's mixed rewards have their own range).
-/// The target networks run untracked.
 pub fn bellman_target_within(
-    agent: &Agent,
+    agent: &mut Agent,
     batch: &Batch,
-    rewards: Tensor<2>,
+    rewards: &[f64],
     (lo, hi): (f32, f32),
-) -> Tensor<2> {
+) -> Vec<f32> {
     let next = agent.inputs(&batch.next_obs, &batch.goals);
-    let next_action = agent.policy(&agent.actor_target.clone().no_grad(), next.clone());
-    let next_q = agent
-        .q(&agent.critic_target.clone().no_grad(), next, next_action)
-        .detach();
-    (rewards + next_q * agent.gamma).clamp(lo, hi).detach()
+    let gamma = agent.gamma as f32;
+    agent
+        .target_q(&next)
+        .iter()
+        .zip(rewards)
+        .map(|(&q, &r)| (r as f32 + q * gamma).clamp(lo, hi))
+        .collect()
 }
 
-/// What a critic step leaves for the actor step: the batch's inputs and actions as tensors.
+/// What a critic step leaves for the actor step: the batch's normalised inputs.
 pub struct CriticStep {
     pub loss: f64,
     pub mean_q: f64,
-    pub inputs: Tensor<2>,
-    pub actions: Tensor<2>,
+    pub inputs: Vec<f32>,
 }
 
 /// One Adam step of the critic on `mean((Q(o, g, a) - y)^2)`.
-pub fn critic_step(agent: &mut Agent, batch: &Batch, y: Tensor<2>) -> CriticStep {
+pub fn critic_step(agent: &mut Agent, batch: &Batch, y: &[f32]) -> CriticStep {
     let inputs = agent.inputs(&batch.obs, &batch.goals);
-    let actions = agent.action_tensor(&batch.actions);
-    let q = agent.q(&agent.critic, inputs.clone(), actions.clone());
-    let critic_loss = (q.clone() - y).powf_scalar(2.0).mean();
-    let loss = scalar(&critic_loss);
-    let mean_q = scalar(&q.detach().mean());
-    agent.step_critic(critic_loss);
+    let (loss, mean_q) = agent.step_critic(&inputs, &batch.actions, y);
     CriticStep {
         loss,
         mean_q,
         inputs,
-        actions,
     }
 }
 
-/// DDPG's actor loss `-mean Q(o, g, pi(o, g)) + action_l2 mean((pi/max_u)^2)` through the
-/// frozen critic; also returns `pi` and `Q(o, g, pi)`.
-pub fn actor_rl_loss(
-    agent: &Agent,
-    critic: &Mlp,
-    inputs: Tensor<2>,
-) -> (Tensor<1>, Tensor<2>, Tensor<2>) {
-    let pi = agent.policy(&agent.actor, inputs.clone());
-    let q_pi = agent.q(critic, inputs, pi.clone());
-    let loss = q_pi.clone().mean().neg()
-        + (pi.clone() / agent.max_u).powf_scalar(2.0).mean() * agent.params.action_l2;
-    (loss, pi, q_pi)
-}
-
-/// A critic step on the target `y`, then the plain DDPG actor step.
-pub fn ddpg_step(agent: &mut Agent, batch: &Batch, y: Tensor<2>) -> UpdateStats {
+/// A critic step on the target `y`, then the plain DDPG actor step
+/// (`-mean Q(o, g, pi(o, g)) + action_l2 mean((pi/max_u)^2)` through the updated critic).
+pub fn ddpg_step(agent: &mut Agent, batch: &Batch, y: &[f32]) -> UpdateStats {
     let c = critic_step(agent, batch, y);
-    let (actor_loss, _, _) = actor_rl_loss(agent, &agent.frozen_critic(), c.inputs);
-    let stats_actor = scalar(&actor_loss);
-    agent.step_actor(actor_loss);
+    let a = agent.step_actor(&c.inputs, &ActorLoss::ddpg());
     UpdateStats {
         critic_loss: c.loss,
-        actor_loss: stats_actor,
+        actor_loss: a.loss,
         mean_q: c.mean_q,
         ..Default::default()
     }
@@ -124,6 +104,6 @@ pub fn ddpg_step(agent: &mut Agent, batch: &Batch, y: Tensor<2>) -> UpdateStats 
 
 /// One DDPG + HER update on a sampled batch.
 pub fn update(agent: &mut Agent, batch: &Batch) -> UpdateStats {
-    let y = bellman_target(agent, batch, agent.column(&batch.rewards));
-    ddpg_step(agent, batch, y)
+    let y = bellman_target(agent, batch, &batch.rewards);
+    ddpg_step(agent, batch, &y)
 }

@@ -14,10 +14,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::agent::Agent;
-use crate::ddpg_her::{actor_rl_loss, bellman_target, critic_step, UpdateStats};
+use crate::ddpg_her::{bellman_target, critic_step, UpdateStats};
+use crate::engine::{ActorLoss, BcTerm};
 use crate::method::{Ctx, Method};
 use crate::metrics::EpochMetrics;
-use crate::nets::{scalar, tensor2, values};
 use crate::replay::{read_episodes, write_episodes, Batch, EpisodeData, ReplayBuffer};
 use crate::trainer::TrainError;
 
@@ -131,48 +131,26 @@ pub fn update(agent: &mut Agent, cfg: &Config, agent_batch: Batch, demo: Batch) 
     let n = batch.n;
 
     // Critic: the DDPG target on the whole batch.
-    let y = bellman_target(agent, &batch, agent.column(&batch.rewards));
-    let c = critic_step(agent, &batch, y);
-    let (inputs, actions) = (c.inputs, c.actions);
+    let y = bellman_target(agent, &batch, &batch.rewards);
+    let c = critic_step(agent, &batch, &y);
 
     // Actor: RL term on every row, behaviour cloning on the demo rows that pass the Q-filter.
-    let critic = agent.frozen_critic();
-    let (rl, pi, q_pi) = actor_rl_loss(agent, &critic, inputs.clone());
     let first = n - n_demo;
-    let pi_demo = pi.slice([first..n, 0..agent.action_dim]);
-    let a_demo = actions.slice([first..n, 0..agent.action_dim]);
-    let mask = if cfg.q_filter && n_demo > 0 {
-        let q_demo = values(
-            agent
-                .q(
-                    &critic,
-                    inputs.clone().slice([first..n, 0..inputs.dims()[1]]),
-                    a_demo.clone(),
-                )
-                .detach(),
-        );
-        let q_pi_demo = values(q_pi.slice([first..n, 0..1]).detach());
-        q_filter_mask(&q_demo, &q_pi_demo)
-    } else {
-        vec![1.0; n_demo]
+    let loss = ActorLoss {
+        rl_weight: cfg.lambda1,
+        bc: Some(BcTerm {
+            first,
+            actions: &batch.actions[first * agent.action_dim..],
+            weight: cfg.lambda2.unwrap_or(1.0 / n_demo.max(1) as f64),
+            q_filter: cfg.q_filter,
+        }),
     };
-    let pass = if n_demo > 0 {
-        mask.iter().sum::<f32>() as f64 / n_demo as f64
-    } else {
-        0.0
-    };
-    let lambda2 = cfg.lambda2.unwrap_or(1.0 / n_demo.max(1) as f64);
-    let mask_t = tensor2(mask, n_demo, 1, &agent.device);
-    let bc = ((pi_demo - a_demo).powf_scalar(2.0) * mask_t).sum();
-    let bc_value = scalar(&bc);
-    let actor_loss = rl * cfg.lambda1 + bc * lambda2;
-    let stats_actor = scalar(&actor_loss);
-    agent.step_actor(actor_loss);
+    let a = agent.step_actor(&c.inputs, &loss);
     UpdateStats {
         critic_loss: c.loss,
-        actor_loss: stats_actor,
+        actor_loss: a.loss,
         mean_q: c.mean_q,
-        bc_loss: bc_value,
-        q_filter_pass: pass,
+        bc_loss: a.bc_loss,
+        q_filter_pass: a.q_filter_pass,
     }
 }

@@ -40,10 +40,12 @@ use serde::{Deserialize, Serialize};
 use crate::agent::{init_params, Agent};
 use crate::ddpg_her::{bellman_target_within, ddpg_step, UpdateStats};
 use crate::ddpgfd::demo_batch_size;
+use crate::engine::EngineKind;
+use crate::fused::{Cache, Net, Trained};
 use crate::goal_sgail::ExpertBuffer;
 use crate::method::{Ctx, Method};
 use crate::metrics::EpochMetrics;
-use crate::nets::{scalar, tensor2, values, Mlp};
+use crate::nets::{scalar, tensor2, values, LayerParams, Mlp};
 use crate::replay::{read_episodes, write_episodes, Batch, EpisodeData};
 use crate::run::{read_json, write_json};
 use crate::trainer::TrainError;
@@ -141,12 +143,13 @@ pub struct GoalGail {
 
 impl GoalGail {
     /// For a task with these sizes; the demos come with [`Method::start`].
-    pub fn new(cfg: Config, spec: &EnvSpec, seed: u64) -> Self {
+    pub fn new(cfg: Config, spec: &EnvSpec, seed: u64, engine: EngineKind) -> Self {
         GoalGail {
-            disc: Discriminator::new(
+            disc: Discriminator::with_engine(
                 spec.observation_dim + spec.goal_dim + spec.action_dim,
                 &cfg,
                 seed,
+                engine,
             ),
             cfg,
             expert: ExpertBuffer::new(Vec::new(), 1, 0.0),
@@ -246,11 +249,7 @@ impl Method for GoalGail {
             },
         )?;
         write_json(&dir.join("disc.json"), &self.disc.state())?;
-        let p = dir.join("disc_opt.bin");
-        self.disc
-            .optimizer_record()
-            .save(p.clone())
-            .map_err(|e| TrainError::Run(format!("{}: {e:?}", p.display())))?;
+        self.disc.save_optimizer(dir).map_err(TrainError::Run)?;
         let p = dir.join("expert.bin");
         write_episodes(&p, self.expert.buffer.episodes().iter())
             .map_err(|e| TrainError::Run(format!("{}: {e}", p.display())))
@@ -260,10 +259,7 @@ impl Method for GoalGail {
         let s: GailState = read_json(&dir.join("gail.json"))?;
         self.cfg = s.cfg;
         self.disc.load_state(&read_json(&dir.join("disc.json"))?);
-        let p = dir.join("disc_opt.bin");
-        let rec = burn::optim::OptimizerRecord::load(p.clone())
-            .map_err(|e| TrainError::Run(format!("{}: {e:?}", p.display())))?;
-        self.disc.load_optimizer_record(rec);
+        self.disc.load_optimizer(dir).map_err(TrainError::Run)?;
         let p = dir.join("expert.bin");
         let eps = read_episodes(&p).map_err(|e| TrainError::Run(e.to_string()))?;
         self.expert = ExpertBuffer::new(eps, 1, 0.0);
@@ -271,10 +267,28 @@ impl Method for GoalGail {
     }
 }
 
+/// The discriminator's network and optimiser on one of the two engines.
+enum DiscNet {
+    Burn {
+        net: Mlp,
+        opt: burn::optim::ModuleOptimizer,
+    },
+    Fused(Box<FusedDisc>),
+}
+
+/// The fused engine's discriminator: the network with its Adam state and its buffers.
+struct FusedDisc {
+    net: Trained,
+    cache: Cache,
+    /// The forward pass at the penalty's interpolates, and the penalty's chain.
+    gp_cache: Cache,
+    gp_scratch: Vec<Vec<f32>>,
+}
+
 /// The discriminator and its optimiser.
 pub struct Discriminator {
-    pub net: Mlp,
-    opt: burn::optim::ModuleOptimizer,
+    net: DiscNet,
+    d_in: usize,
     lr: f64,
     noise: f64,
     grad_penalty: f64,
@@ -282,63 +296,154 @@ pub struct Discriminator {
 }
 
 impl Discriminator {
-    /// A discriminator of `d_in = obs + goal + action` inputs.
+    /// A discriminator of `d_in = obs + goal + action` inputs on the fused engine.
     pub fn new(d_in: usize, cfg: &Config, seed: u64) -> Self {
+        Self::with_engine(d_in, cfg, seed, EngineKind::Fused)
+    }
+
+    /// A discriminator on the given engine (the run's `[ddpg] engine`).
+    pub fn with_engine(d_in: usize, cfg: &Config, seed: u64, engine: EngineKind) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::seeds::discriminator_rng(seed));
         let sizes: Vec<usize> = std::iter::once(d_in)
             .chain(cfg.disc_hidden.iter().copied())
             .chain(std::iter::once(1))
             .collect();
-        let net = Mlp::from_params(&init_params(&sizes, &mut rng), &crate::nets::device());
-        Discriminator {
-            net,
-            opt: crate::nets::adam(),
+        let params = init_params(&sizes, &mut rng);
+        let mut d = Discriminator {
+            net: DiscNet::Burn {
+                net: Mlp { layers: vec![] },
+                opt: crate::nets::adam(),
+            },
+            d_in,
             lr: cfg.disc_lr,
             noise: cfg.disc_input_noise,
             grad_penalty: cfg.grad_penalty,
             rng,
+        };
+        d.net = Self::build(engine, &params);
+        d
+    }
+
+    fn build(engine: EngineKind, params: &[LayerParams]) -> DiscNet {
+        match engine {
+            EngineKind::Burn => DiscNet::Burn {
+                net: Mlp::from_params(params, &crate::nets::device()),
+                opt: crate::nets::adam(),
+            },
+            EngineKind::Fused => DiscNet::Fused(Box::new(FusedDisc {
+                net: Trained::new(Net::from_layers(params)),
+                cache: Cache::default(),
+                gp_cache: Cache::default(),
+                gp_scratch: Vec::new(),
+            })),
+        }
+    }
+
+    pub fn engine(&self) -> EngineKind {
+        match self.net {
+            DiscNet::Burn { .. } => EngineKind::Burn,
+            DiscNet::Fused(_) => EngineKind::Fused,
+        }
+    }
+
+    /// The network's parameters.
+    pub fn params(&self) -> Vec<LayerParams> {
+        match &self.net {
+            DiscNet::Burn { net, .. } => net.params(),
+            DiscNet::Fused(f) => f.net.net.layers(),
+        }
+    }
+
+    /// Replaces the network's parameters (the Adam state stays).
+    pub fn set_params(&mut self, params: &[LayerParams]) {
+        match &mut self.net {
+            DiscNet::Burn { net, .. } => *net = Mlp::from_params(params, &crate::nets::device()),
+            DiscNet::Fused(f) => f.net.net = Net::from_layers(params),
         }
     }
 
     /// Parameters and noise generator (checkpoints).
-    pub fn state(&self) -> (Vec<crate::nets::LayerParams>, rand_chacha::ChaCha8Rng) {
-        (self.net.params(), self.rng.clone())
+    pub fn state(&self) -> (Vec<LayerParams>, rand_chacha::ChaCha8Rng) {
+        (self.params(), self.rng.clone())
     }
 
-    pub fn load_state(&mut self, s: &(Vec<crate::nets::LayerParams>, rand_chacha::ChaCha8Rng)) {
-        let device = crate::nets::device();
-        self.net = Mlp::from_params(&s.0, &device);
+    pub fn load_state(&mut self, s: &(Vec<LayerParams>, rand_chacha::ChaCha8Rng)) {
+        self.set_params(&s.0);
         self.rng = s.1.clone();
     }
 
-    pub fn optimizer_record(&self) -> burn::optim::OptimizerRecord {
-        self.opt.to_record()
+    /// The Adam state's file in a checkpoint, by engine.
+    fn optimizer_file(&self) -> &'static str {
+        match self.net {
+            DiscNet::Burn { .. } => "disc_opt.bin",
+            DiscNet::Fused(_) => "disc_adam.bin",
+        }
     }
 
-    pub fn load_optimizer_record(&mut self, r: burn::optim::OptimizerRecord) {
-        self.opt = crate::nets::adam().load_record(r);
+    /// Writes the Adam state into `dir`.
+    pub fn save_optimizer(&self, dir: &Path) -> Result<(), String> {
+        let p = dir.join(self.optimizer_file());
+        match &self.net {
+            DiscNet::Burn { opt, .. } => opt
+                .to_record()
+                .save(p.clone())
+                .map_err(|e| format!("{e:?}")),
+            DiscNet::Fused(f) => {
+                std::fs::write(&p, f.net.adam.to_bytes()).map_err(|e| e.to_string())
+            }
+        }
+        .map_err(|e| format!("{}: {e}", p.display()))
     }
 
-    /// `[o, g, a / max_u]`, normalised like the actor-critic's inputs.
-    fn inputs(&self, agent: &Agent, b: &Batch) -> Tensor<2> {
-        Tensor::cat(
-            vec![
-                agent.inputs(&b.obs, &b.goals),
-                agent.action_tensor(&b.actions) / agent.max_u,
-            ],
-            1,
-        )
+    /// Reads what [`Self::save_optimizer`] wrote.
+    pub fn load_optimizer(&mut self, dir: &Path) -> Result<(), String> {
+        let p = dir.join(self.optimizer_file());
+        match &mut self.net {
+            DiscNet::Burn { opt, .. } => burn::optim::OptimizerRecord::load(p.clone())
+                .map(|r| *opt = crate::nets::adam().load_record(r))
+                .map_err(|e| format!("{e:?}")),
+            DiscNet::Fused(f) => std::fs::read(&p)
+                .map_err(|e| e.to_string())
+                .and_then(|b| crate::fused::Adam::from_bytes(&b, f.net.net.params.len()))
+                .map(|a| f.net.adam = a),
+        }
+        .map_err(|e| format!("{}: {e}", p.display()))
+    }
+
+    /// `[o, g, a / max_u]` rows, normalised like the actor-critic's inputs.
+    pub fn input_rows(&self, agent: &Agent, b: &Batch) -> Vec<f32> {
+        let x = agent.inputs(&b.obs, &b.goals);
+        let (xd, ad) = (agent.obs_dim + agent.goal_dim, agent.action_dim);
+        let mu = agent.max_u as f32;
+        let mut out = Vec::with_capacity(b.n * (xd + ad));
+        for (xr, ar) in x.chunks_exact(xd).zip(b.actions.chunks_exact(ad)) {
+            out.extend_from_slice(xr);
+            out.extend(ar.iter().map(|&a| a as f32 / mu));
+        }
+        out
+    }
+
+    /// Logits for rows of discriminator inputs (no gradient).
+    pub fn logits_of(&self, x: &[f32]) -> Vec<f32> {
+        let rows = x.len() / self.d_in;
+        match &self.net {
+            DiscNet::Burn { net, .. } => values(
+                net.clone()
+                    .no_grad()
+                    .forward(tensor2(x.to_vec(), rows, self.d_in, &crate::nets::device()))
+                    .detach(),
+            ),
+            DiscNet::Fused(f) => {
+                let mut cache = Cache::default();
+                f.net.net.forward(x, rows, &mut cache);
+                cache.output_of(&f.net.net).to_vec()
+            }
+        }
     }
 
     /// Logits for the rows of a batch (no gradient).
     pub fn logits(&self, agent: &Agent, b: &Batch) -> Vec<f32> {
-        values(
-            self.net
-                .clone()
-                .no_grad()
-                .forward(self.inputs(agent, b))
-                .detach(),
-        )
+        self.logits_of(&self.input_rows(agent, b))
     }
 
     /// One step of the thesis's eq. 4.3: `mean softplus(-D(expert)) + mean softplus(D(agent))`,
@@ -346,71 +451,137 @@ impl Discriminator {
     /// docs). Returns the loss, the penalty and the accuracy on each side before the step
     /// (D > 0 on expert rows, D < 0 on agent rows).
     pub fn train_step(&mut self, agent: &Agent, expert: &Batch, policy: &Batch) -> DiscStep {
-        let mut xe = self.inputs(agent, expert);
-        let mut xa = self.inputs(agent, policy);
+        let mut xe = self.input_rows(agent, expert);
+        let mut xa = self.input_rows(agent, policy);
         if self.noise > 0.0 {
-            xe = xe.clone() + self.gaussian(xe.dims(), &agent.device);
-            xa = xa.clone() + self.gaussian(xa.dims(), &agent.device);
+            self.add_noise(&mut xe);
+            self.add_noise(&mut xa);
         }
-        let de = self.net.forward(xe.clone());
-        let da = self.net.forward(xa.clone());
-        let share = |v: Vec<f32>, expert: bool| {
+        self.train_step_rows(&xe, &xa)
+    }
+
+    /// [`Self::train_step`] on rows of discriminator inputs.
+    pub fn train_step_rows(&mut self, xe: &[f32], xa: &[f32]) -> DiscStep {
+        let (ne, na) = (xe.len() / self.d_in, xa.len() / self.d_in);
+        let rows = ne.min(na);
+        // The interpolation weights come from the generator whichever engine runs.
+        let u: Vec<f32> = if self.grad_penalty > 0.0 {
+            (0..rows).map(|_| self.rng.random::<f32>()).collect()
+        } else {
+            Vec::new()
+        };
+        let share = |v: &[f32], expert: bool| {
             let right = v.iter().filter(|&&x| (x > 0.0) == expert).count();
             right as f64 / v.len().max(1) as f64
         };
-        let expert_acc = share(values(de.clone().detach()), true);
-        let agent_acc = share(values(da.clone().detach()), false);
-        let mut loss = burn::tensor::activation::softplus(de.neg(), 1.0).mean()
-            + burn::tensor::activation::softplus(da, 1.0).mean();
-        let mut penalty = 0.0;
-        if self.grad_penalty > 0.0 {
-            let u = self.uniform_rows(xe.dims()[0].min(xa.dims()[0]), &agent.device);
-            let gp = self.penalty(&xe, &xa, u) * self.grad_penalty;
-            penalty = scalar(&gp);
-            loss = loss + gp;
+        let d_in = self.d_in;
+        let (lr, lambda) = (self.lr, self.grad_penalty);
+        match &mut self.net {
+            DiscNet::Burn { net, opt } => {
+                let device = crate::nets::device();
+                let t = |v: &[f32], r: usize| tensor2(v.to_vec(), r, d_in, &device);
+                let (xe, xa) = (t(xe, ne), t(xa, na));
+                let de = net.forward(xe.clone());
+                let da = net.forward(xa.clone());
+                let expert_acc = share(&values(de.clone().detach()), true);
+                let agent_acc = share(&values(da.clone().detach()), false);
+                let mut loss = burn::tensor::activation::softplus(de.neg(), 1.0).mean()
+                    + burn::tensor::activation::softplus(da, 1.0).mean();
+                let mut penalty = 0.0;
+                if lambda > 0.0 {
+                    let u = tensor2(u, rows, 1, &device);
+                    let gp = burn_penalty(net, &xe, &xa, u) * lambda;
+                    penalty = scalar(&gp);
+                    loss = loss + gp;
+                }
+                let value = scalar(&loss);
+                let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &*net);
+                let taken = std::mem::replace(net, Mlp { layers: vec![] });
+                *net = opt.step(lr, taken, grads);
+                DiscStep {
+                    loss: value,
+                    penalty,
+                    expert_acc,
+                    agent_acc,
+                }
+            }
+            DiscNet::Fused(f) => {
+                let FusedDisc {
+                    net,
+                    cache,
+                    gp_cache,
+                    gp_scratch,
+                } = &mut **f;
+                net.zero_grads();
+                let mut value = 0.0f64;
+                let mut accs = [0.0; 2];
+                for (x, n, expert) in [(xe, ne, true), (xa, na, false)] {
+                    net.net.forward(x, n, cache);
+                    let d = cache.output_of(&net.net);
+                    accs[!expert as usize] = share(d, expert);
+                    // softplus(-d) for expert rows, softplus(d) for agent rows, each a mean.
+                    let sign = if expert { -1.0f32 } else { 1.0 };
+                    let mut grad = Vec::with_capacity(n);
+                    let mut sum = 0.0f32;
+                    for &v in d {
+                        sum += crate::fused::softplus(sign * v);
+                        grad.push(sign * crate::fused::sigmoid(sign * v) / n as f32);
+                    }
+                    value += (sum / n as f32) as f64;
+                    net.net.backward(cache, &grad, Some(&mut net.grads), None);
+                }
+                let mut penalty = 0.0;
+                if lambda > 0.0 && rows > 0 {
+                    let x_hat: Vec<f32> = (0..rows)
+                        .flat_map(|r| {
+                            let (e, a) =
+                                (&xe[r * d_in..(r + 1) * d_in], &xa[r * d_in..(r + 1) * d_in]);
+                            let w = u[r];
+                            e.iter().zip(a).map(move |(&e, &a)| e * w + a * (1.0 - w))
+                        })
+                        .collect();
+                    net.net.forward(&x_hat, rows, gp_cache);
+                    penalty = crate::fused::add_gradient_penalty(
+                        &net.net,
+                        gp_cache,
+                        lambda,
+                        &mut net.grads,
+                        gp_scratch,
+                    );
+                    value += penalty;
+                }
+                net.step(lr);
+                DiscStep {
+                    loss: value,
+                    penalty,
+                    expert_acc: accs[0],
+                    agent_acc: accs[1],
+                }
+            }
         }
-        let value = scalar(&loss);
-        let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &self.net);
-        let net = std::mem::replace(&mut self.net, Mlp { layers: vec![] });
-        self.net = self.opt.step(self.lr, net, grads);
-        DiscStep {
-            loss: value,
-            penalty,
-            expert_acc,
-            agent_acc,
+    }
+
+    /// Gaussian noise of std `disc_input_noise` on every element, from the generator.
+    fn add_noise(&mut self, x: &mut [f32]) {
+        for v in x {
+            let (u1, u2): (f64, f64) = (self.rng.random::<f64>().max(1e-300), self.rng.random());
+            *v +=
+                ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos() * self.noise) as f32;
         }
     }
+}
 
-    /// `mean (||grad_x D(x_hat)|| - 1)^2` on the interpolates `x_hat = u xe + (1 - u) xa` of
-    /// the first `u.len()` rows of each side (`u`: a column of weights), as a differentiable
-    /// function of the discriminator's weights.
-    pub fn penalty(&self, xe: &Tensor<2>, xa: &Tensor<2>, u: Tensor<2>) -> Tensor<1> {
-        let rows = u.dims()[0];
-        let xe = xe.clone().narrow(0, 0, rows).detach();
-        let xa = xa.clone().narrow(0, 0, rows).detach();
-        let x_hat = xe * u.clone() + xa * (u.neg() + 1.0);
-        let g = self.net.input_gradient(x_hat);
-        let norm = (g.clone() * g).sum_dim(1).add_scalar(1e-12).sqrt();
-        (norm - 1.0).powi_scalar(2).mean()
-    }
-
-    /// A column of `rows` uniform [0, 1) weights from the discriminator's generator.
-    fn uniform_rows(&mut self, rows: usize, device: &Device) -> Tensor<2> {
-        let v = (0..rows).map(|_| self.rng.random::<f32>()).collect();
-        tensor2(v, rows, 1, device)
-    }
-
-    fn gaussian(&mut self, dims: [usize; 2], device: &Device) -> Tensor<2> {
-        let n = dims[0] * dims[1];
-        let v = (0..n)
-            .map(|_| {
-                let (u1, u2): (f64, f64) =
-                    (self.rng.random::<f64>().max(1e-300), self.rng.random());
-                ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos() * self.noise) as f32
-            })
-            .collect();
-        tensor2(v, dims[0], dims[1], device)
-    }
+/// `mean (||grad_x D(x_hat)|| - 1)^2` of a burn network on the interpolates
+/// `x_hat = u xe + (1 - u) xa` of the first `u.len()` rows of each side (`u`: a column of
+/// weights), as a differentiable function of the weights (the burn engine's penalty).
+pub fn burn_penalty(net: &Mlp, xe: &Tensor<2>, xa: &Tensor<2>, u: Tensor<2>) -> Tensor<1> {
+    let rows = u.dims()[0];
+    let xe = xe.clone().narrow(0, 0, rows).detach();
+    let xa = xa.clone().narrow(0, 0, rows).detach();
+    let x_hat = xe * u.clone() + xa * (u.neg() + 1.0);
+    let g = net.input_gradient(x_hat);
+    let norm = (g.clone() * g).sum_dim(1).add_scalar(1e-12).sqrt();
+    (norm - 1.0).powi_scalar(2).mean()
 }
 
 fn sigmoid(x: f32) -> f64 {
@@ -453,11 +624,7 @@ pub fn update(
     let rewards = mixed_rewards(cfg, &disc.logits(agent, &batch), &batch.rewards);
 
     // Bellman target with the mixed reward, clipped to its return range.
-    let y = bellman_target_within(
-        agent,
-        &batch,
-        agent.column(&rewards),
-        clip_range(agent, cfg),
-    );
-    ddpg_step(agent, &batch, y)
+    let range = clip_range(agent, cfg);
+    let y = bellman_target_within(agent, &batch, &rewards, range);
+    ddpg_step(agent, &batch, &y)
 }

@@ -68,10 +68,16 @@ pub struct GoalSgail {
 }
 
 impl GoalSgail {
-    pub fn new(cfg: Config, gail: goal_gail::Config, spec: &EnvSpec, seed: u64) -> Self {
+    pub fn new(
+        cfg: Config,
+        gail: goal_gail::Config,
+        spec: &EnvSpec,
+        seed: u64,
+        engine: crate::engine::EngineKind,
+    ) -> Self {
         GoalSgail {
             cfg,
-            gail: GoalGail::new(gail, spec, seed),
+            gail: GoalGail::new(gail, spec, seed, engine),
         }
     }
 }

@@ -8,9 +8,10 @@
 //!   checkpoint/        the latest complete state, enough to resume exactly:
 //!     state.json       progress, history, RNG state, the sampler's and curriculum's state
 //!     agent.json       actor, critic, targets (with parameter ids), normalisers
-//!     actor_opt.bin, critic_opt.bin   Adam states (burn records)
+//!     actor_adam.bin, critic_adam.bin   Adam states (fused engine; the burn engine writes
+//!                      actor_opt.bin, critic_opt.bin, burn records)
 //!     replay.bin       the agent's replay
-//!     (the method's)   e.g. demos.bin (DDPGfD); gail.json, disc.json, disc_opt.bin,
+//!     (the method's)   e.g. demos.bin (DDPGfD); gail.json, disc.json, disc_adam.bin (burn: disc_opt.bin),
 //!                      expert.bin (Goal-GAIL); r_e.json (Goal-SGAIL)
 //!   policy.json        actor + normalisers + spec, for `dexlfd rollout` and `dexlfd eval`
 //! ```
@@ -23,8 +24,9 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, AgentState};
+use crate::engine::{optimizer_files, EngineKind, Role};
 use crate::metrics::{self, EpochMetrics};
-use crate::nets::{device, LayerParams, Mlp};
+use crate::nets::LayerParams;
 use crate::normalizer::Normalizer;
 use crate::replay::{read_episodes, write_episodes, ReplayBuffer};
 use crate::trainer::{Parts, TrainConfig, TrainError, TrainState};
@@ -153,11 +155,10 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
         },
     )?;
     write_json(&tmp.join("agent.json"), &state.agent.state())?;
-    let (a, c) = state.agent.optimizer_records();
-    a.save(tmp.join("actor_opt.bin"))
-        .map_err(|e| err(&tmp, format!("{e:?}")))?;
-    c.save(tmp.join("critic_opt.bin"))
-        .map_err(|e| err(&tmp, format!("{e:?}")))?;
+    state
+        .agent
+        .save_optimizers(&tmp)
+        .map_err(|e| err(&tmp, e))?;
     write_episodes(&tmp.join("replay.bin"), state.replay.episodes().iter())
         .map_err(|e| err(&tmp, e))?;
     state.method.save(&tmp)?;
@@ -181,19 +182,21 @@ pub fn load_checkpoint_with(
     parts: impl FnOnce(&TrainConfig, &EnvSpec) -> Result<Parts, TrainError>,
 ) -> Result<TrainState, TrainError> {
     let ck = dir.join("checkpoint");
-    let p: Progress = read_json(&ck.join("state.json"))?;
+    let mut p: Progress = read_json(&ck.join("state.json"))?;
+    // A run continues on the engine that wrote its checkpoint (runs from before the fused
+    // engine have burn's Adam records and no `engine` setting).
+    for kind in [EngineKind::Fused, EngineKind::Burn] {
+        let own = optimizer_files(p.config.ddpg.engine)[0];
+        if !ck.join(own).exists() && ck.join(optimizer_files(kind)[0]).exists() {
+            p.config.ddpg.engine = kind;
+        }
+    }
     let parts = parts(&p.config, &p.spec)?;
     let mut state = TrainState::new_empty(p.config.clone(), p.spec.clone(), parts);
     state
         .agent
         .load_state(&read_json::<AgentState>(&ck.join("agent.json"))?);
-    let load = |name: &str| {
-        burn::optim::OptimizerRecord::load(ck.join(name))
-            .map_err(|e| err(&ck.join(name), format!("{e:?}")))
-    };
-    state
-        .agent
-        .load_optimizer_records(load("actor_opt.bin")?, load("critic_opt.bin")?);
+    state.agent.load_optimizers(&ck).map_err(|e| err(&ck, e))?;
     let mut replay = ReplayBuffer::new(state.agent.params.buffer_size);
     for e in read_episodes(&ck.join("replay.bin")).map_err(|e| err(&ck, e))? {
         replay.push(e);
@@ -232,7 +235,7 @@ pub fn save_policy(path: &Path, agent: &Agent, spec: &EnvSpec) -> Result<(), Tra
         path,
         &Policy {
             spec: spec.clone(),
-            actor: agent.actor.params(),
+            actor: agent.layers(Role::Actor),
             o_norm: agent.o_norm.clone(),
             g_norm: agent.g_norm.clone(),
             clip_obs: agent.params.clip_obs,
@@ -262,7 +265,7 @@ pub fn load_policy(path: &Path) -> Result<Agent, TrainError> {
         },
         0,
     );
-    agent.actor = Mlp::from_params(&p.actor, &device());
+    agent.set_layers(Role::Actor, &p.actor);
     agent.o_norm = p.o_norm;
     agent.g_norm = p.g_norm;
     Ok(agent)

@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
 use dexlfd_imitation::curriculum::GoalCurriculum;
-use dexlfd_imitation::ddpg_her::{actor_rl_loss, bellman_target, critic_step, UpdateStats};
-use dexlfd_imitation::nets::scalar;
+use dexlfd_imitation::ddpg_her::{bellman_target, critic_step, UpdateStats};
+use dexlfd_imitation::engine::ActorLoss;
 use dexlfd_imitation::replay::{Batch, ReplayBuffer};
 use dexlfd_imitation::run::{load_checkpoint_with, save_checkpoint};
 use dexlfd_imitation::sampler::GoalSampler;
@@ -30,8 +30,8 @@ impl Method for DelayedActor {
 
     fn update(&mut self, ctx: &mut Ctx) -> UpdateStats {
         let batch = ctx.sample_replay(ctx.agent.params.batch_size);
-        let y = bellman_target(ctx.agent, &batch, ctx.agent.column(&batch.rewards));
-        let c = critic_step(ctx.agent, &batch, y);
+        let y = bellman_target(ctx.agent, &batch, &batch.rewards);
+        let c = critic_step(ctx.agent, &batch, &y);
         self.n += 1;
         let mut stats = UpdateStats {
             critic_loss: c.loss,
@@ -39,10 +39,7 @@ impl Method for DelayedActor {
             ..Default::default()
         };
         if self.n % self.delay == 0 {
-            let critic = ctx.agent.frozen_critic();
-            let (loss, _, _) = actor_rl_loss(ctx.agent, &critic, c.inputs);
-            stats.actor_loss = scalar(&loss);
-            ctx.agent.step_actor(loss);
+            stats.actor_loss = ctx.agent.step_actor(&c.inputs, &ActorLoss::ddpg()).loss;
             self.actor_steps.fetch_add(1, Ordering::Relaxed);
         }
         stats

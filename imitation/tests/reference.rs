@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 use dexlfd_imitation::agent::{init_params, Agent, DdpgParams};
 use dexlfd_imitation::ddpg_her;
-use dexlfd_imitation::nets::{LayerParams, Mlp};
+use dexlfd_imitation::engine::{EngineKind, Role};
+use dexlfd_imitation::nets::LayerParams;
 use dexlfd_imitation::replay::Batch;
 use dexlfd_sim::make;
 use rand::{Rng, SeedableRng};
@@ -74,7 +75,16 @@ fn max_diff(ours: &[LayerParams], theirs: &serde_json::Value) -> f64 {
 }
 
 #[test]
-fn three_ddpg_updates_equal_an_independent_numpy_computation() {
+fn three_ddpg_updates_equal_an_independent_numpy_computation_on_the_fused_engine() {
+    three_updates_against_numpy(EngineKind::Fused);
+}
+
+#[test]
+fn three_ddpg_updates_equal_an_independent_numpy_computation_on_the_burn_engine() {
+    three_updates_against_numpy(EngineKind::Burn);
+}
+
+fn three_updates_against_numpy(engine: EngineKind) {
     let spec = make("point-push", &serde_json::Value::Null)
         .unwrap()
         .spec()
@@ -82,15 +92,21 @@ fn three_ddpg_updates_equal_an_independent_numpy_computation() {
     let (od, gd, ad) = (spec.observation_dim, spec.goal_dim, spec.action_dim);
     let params = DdpgParams {
         hidden: vec![16, 16],
+        engine,
         ..Default::default()
     };
     let mut agent = Agent::new(&spec, params, 11);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     // Targets differ from the online networks (as they do after a few cycles).
-    let dev = agent.device.clone();
     let sizes = |i: usize, o: usize| vec![i, 16, 16, o];
-    agent.actor_target = Mlp::from_params(&init_params(&sizes(od + gd, ad), &mut rng), &dev);
-    agent.critic_target = Mlp::from_params(&init_params(&sizes(od + gd + ad, 1), &mut rng), &dev);
+    agent.set_layers(
+        Role::ActorTarget,
+        &init_params(&sizes(od + gd, ad), &mut rng),
+    );
+    agent.set_layers(
+        Role::CriticTarget,
+        &init_params(&sizes(od + gd + ad, 1), &mut rng),
+    );
     // Normaliser statistics that are not the identity.
     let stats = random_batch(&mut rng, 200, od, gd, ad);
     let shifted: Vec<f64> = stats
@@ -107,10 +123,10 @@ fn three_ddpg_updates_equal_an_independent_numpy_computation() {
 
     let (lo, hi) = agent.clip_range();
     let input = json!({
-        "actor": layers_json(&agent.actor.params()),
-        "critic": layers_json(&agent.critic.params()),
-        "actor_target": layers_json(&agent.actor_target.params()),
-        "critic_target": layers_json(&agent.critic_target.params()),
+        "actor": layers_json(&agent.layers(Role::Actor)),
+        "critic": layers_json(&agent.layers(Role::Critic)),
+        "actor_target": layers_json(&agent.layers(Role::ActorTarget)),
+        "critic_target": layers_json(&agent.layers(Role::CriticTarget)),
         "o_mean": agent.o_norm.mean(), "o_std": agent.o_norm.std(),
         "g_mean": agent.g_norm.mean(), "g_std": agent.g_norm.std(),
         "clip_obs": agent.params.clip_obs, "norm_clip": agent.params.norm_clip,
@@ -122,7 +138,7 @@ fn three_ddpg_updates_equal_an_independent_numpy_computation() {
             "actions": b.actions, "rewards": b.rewards,
         })).collect::<Vec<_>>(),
     });
-    let initial = agent.actor.params();
+    let initial = agent.layers(Role::Actor);
     let stats: Vec<ddpg_her::UpdateStats> = batches
         .iter()
         .map(|b| ddpg_her::update(&mut agent, b))
@@ -160,12 +176,14 @@ fn three_ddpg_updates_equal_an_independent_numpy_computation() {
             );
         }
     }
-    let da = max_diff(&agent.actor.params(), &reference["actor"]);
-    let dc = max_diff(&agent.critic.params(), &reference["critic"]);
-    eprintln!("after 3 updates: max |actor - numpy| = {da:.2e}, max |critic - numpy| = {dc:.2e}");
+    let da = max_diff(&agent.layers(Role::Actor), &reference["actor"]);
+    let dc = max_diff(&agent.layers(Role::Critic), &reference["critic"]);
+    eprintln!(
+        "{engine:?}: after 3 updates: max |actor - numpy| = {da:.2e}, max |critic - numpy| = {dc:.2e}"
+    );
     assert!(da <= 1e-5, "actor parameters differ from numpy by {da}");
     assert!(dc <= 1e-5, "critic parameters differ from numpy by {dc}");
     // The updates moved the parameters (so the comparison is not of two untouched copies).
-    let moved = max_diff(&agent.actor.params(), &layers_json(&initial));
+    let moved = max_diff(&agent.layers(Role::Actor), &layers_json(&initial));
     assert!(moved > 1e-4, "the actor did not move ({moved})");
 }

@@ -8,7 +8,6 @@ use dexlfd_imitation::ddpg_her::bellman_target;
 use dexlfd_imitation::ddpgfd::{demo_batch_size, q_filter_mask};
 use dexlfd_imitation::goal_gail::{self, clip_range, mixed_rewards, Discriminator, RewardMix};
 use dexlfd_imitation::goal_sgail::{Decision, ExpertBuffer};
-use dexlfd_imitation::nets::values;
 use dexlfd_imitation::replay::{EpisodeData, HerSampler};
 use dexlfd_sim::make;
 use proptest::prelude::*;
@@ -129,7 +128,7 @@ fn point_batch(n: usize) -> dexlfd_imitation::replay::Batch {
 
 #[test]
 fn critic_targets_are_clipped_to_the_return_range() {
-    let (a, _) = agent(true);
+    let (mut a, _) = agent(true);
     let (lo, hi) = a.clip_range();
     assert_eq!(hi, 0.0);
     assert!(
@@ -139,14 +138,14 @@ fn critic_targets_are_clipped_to_the_return_range() {
     );
     let b = point_batch(32);
     for (r, want) in [(100.0, hi), (-1e4, lo)] {
-        let y = values(bellman_target(&a, &b, a.column(&vec![r; 32])));
+        let y = bellman_target(&mut a, &b, &[r; 32]);
         assert!(y.iter().all(|&v| v == want), "reward {r}: {y:?}");
     }
     // Inside the range nothing is clipped: y = r + gamma Q', and unclipped agents pass 100 on.
-    let y_mid = values(bellman_target(&a, &b, a.column(&vec![-5.0; 32])));
+    let y_mid = bellman_target(&mut a, &b, &[-5.0; 32]);
     assert!(y_mid.iter().all(|&v| v > lo && v < hi), "{y_mid:?}");
-    let (u, _) = agent(false);
-    let y = values(bellman_target(&u, &b, u.column(&vec![100.0; 32])));
+    let (mut u, _) = agent(false);
+    let y = bellman_target(&mut u, &b, &[100.0; 32]);
     assert!(y.iter().all(|&v| v > 50.0), "{y:?}");
 }
 
@@ -420,7 +419,7 @@ fn with_gail(
         disc_schedule: schedule,
         ..Default::default()
     };
-    let mut g = goal_gail::GoalGail::new(cfg, &spec, 1);
+    let mut g = goal_gail::GoalGail::new(cfg, &spec, 1, Default::default());
     let mut replay = dexlfd_imitation::replay::ReplayBuffer::new(usize::MAX);
     for i in 0..3 {
         replay.push(episode(i, 10, 4, 2, 2));
@@ -450,11 +449,11 @@ fn the_discriminator_trains_after_the_policy_updates_unless_told_before() {
         goal_gail::DiscSchedule::BeforeUpdates,
     ] {
         with_gail(schedule, |g, ctx| {
-            let p0 = g.disc.net.params();
+            let p0 = g.disc.params();
             g.after_collect(ctx);
-            let p1 = g.disc.net.params();
+            let p1 = g.disc.params();
             g.end_cycle(ctx);
-            let p2 = g.disc.net.params();
+            let p2 = g.disc.params();
             let after = schedule == goal_gail::DiscSchedule::AfterUpdates;
             assert_eq!(p0 == p1, after, "{schedule:?}: trained after collection?");
             assert_eq!(

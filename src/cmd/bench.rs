@@ -49,8 +49,18 @@ enum BenchCommand {
         /// Updates of the updates/s measurement (after the end-to-end part filled the buffer).
         #[arg(long, default_value_t = 400)]
         updates: usize,
-        /// JSON: {task, hidden, batch_size, replay_k, updates, updates_per_sec, env_steps,
-        /// end_to_end_steps_per_sec, matmul_256_gflops}.
+        /// The training engine: fused (the default) or burn (the reference).
+        #[arg(long, default_value = "fused")]
+        engine: String,
+        /// Hidden layers of actor and critic, comma-separated.
+        #[arg(long, default_value = "256,256,256", value_delimiter = ',')]
+        hidden: Vec<usize>,
+        /// Transitions per update (the thesis's: 5120, 20 workers x 256).
+        #[arg(long, default_value_t = 256)]
+        batch: usize,
+        /// JSON: {task, engine, hidden, batch_size, replay_k, updates, updates_per_sec,
+        /// env_steps, end_to_end_steps_per_sec, matmul_256_gflops, gflop_per_update,
+        /// update_gflops, ceiling_updates_per_sec}.
         #[arg(long)]
         json: bool,
     },
@@ -134,27 +144,37 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             task,
             cycles,
             updates,
+            engine,
+            hidden,
+            batch,
             json,
         } => {
-            let b = dexlfd_imitation::experiment::speed::train_speed(&task, cycles, updates)?;
+            let engine = match engine.as_str() {
+                "fused" => dexlfd_imitation::engine::EngineKind::Fused,
+                "burn" => dexlfd_imitation::engine::EngineKind::Burn,
+                other => anyhow::bail!("--engine {other}: use fused or burn"),
+            };
+            let b = dexlfd_imitation::experiment::speed::train_speed(
+                &task, cycles, updates, engine, &hidden, batch,
+            )?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
                 println!(
-                    "{} (DDPG + HER, {:?} networks, batch {}, k = {})",
-                    b.task, b.hidden, b.batch_size, b.replay_k
+                    "{} (DDPG + HER, {:?} networks, batch {}, k = {}, {} engine)",
+                    b.task, b.hidden, b.batch_size, b.replay_k, b.engine
                 );
                 println!(
-                    "  gradient updates:  {:>8.1} /s ({} updates)",
-                    b.updates_per_sec, b.updates
+                    "  gradient updates:  {:>8.1} /s ({} updates; {:.2} GFLOP each, {:.0} GFLOP/s)",
+                    b.updates_per_sec, b.updates, b.gflop_per_update, b.update_gflops
                 );
                 println!(
                     "  end to end:        {:>8.1} env steps/s ({} steps, 40 updates per 2 episodes)",
                     b.end_to_end_steps_per_sec, b.env_steps
                 );
                 println!(
-                    "  backend matmul:    {:>8.1} GFLOP/s (256 x 256 x 256, f32)",
-                    b.matmul_256_gflops
+                    "  backend matmul:    {:>8.1} GFLOP/s (256 x 256 x 256, f32): ceiling {:.0} updates/s",
+                    b.matmul_256_gflops, b.ceiling_updates_per_sec
                 );
             }
             Ok(())

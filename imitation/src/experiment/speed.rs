@@ -6,12 +6,15 @@ use std::time::Instant;
 
 use serde::Serialize;
 
+use crate::engine::EngineKind;
 use crate::{Envs, TrainConfig, TrainError, TrainState};
 
 /// What [`train_speed`] measured (the JSON of `dexlfd bench train`).
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainBench {
     pub task: String,
+    /// `fused` or `burn`.
+    pub engine: String,
     pub hidden: Vec<usize>,
     pub batch_size: usize,
     pub replay_k: usize,
@@ -21,11 +24,40 @@ pub struct TrainBench {
     pub end_to_end_steps_per_sec: f64,
     /// The backend's 256 x 256 x 256 f32 matrix product alone.
     pub matmul_256_gflops: f64,
+    /// Matrix-product work of one update (both networks' forward and backward passes and the
+    /// target networks' forward passes), GFLOP.
+    pub gflop_per_update: f64,
+    /// `updates_per_sec * gflop_per_update`: the update's rate of useful work.
+    pub update_gflops: f64,
+    /// The updates/s at which the update's products would run at `matmul_256_gflops`.
+    pub ceiling_updates_per_sec: f64,
 }
 
-/// DDPG + HER as the SB3 comparison runs it: one environment, networks 3 x 256, batch 256,
-/// k = 4, 2 episodes then 40 updates per cycle; one thread.
-pub fn train_speed(task: &str, cycles: usize, updates: usize) -> Result<TrainBench, TrainError> {
+/// Multiply-add work (`2 rows d_in d_out` per layer) of one DDPG update: the target actor and
+/// critic forward; the critic's forward, weight gradients and input gradients (none for the
+/// first layer); the actor's forward, the critic's forward and input gradients back to the
+/// actions, and the actor's weight and input gradients (none for its first layer).
+pub fn update_flops(sizes_actor: &[usize], sizes_critic: &[usize], rows: usize) -> f64 {
+    let f = |s: &[usize]| s.windows(2).map(|w| (w[0] * w[1]) as f64).sum::<f64>();
+    let first = |s: &[usize]| (s[0] * s[1]) as f64;
+    let (a, c) = (f(sizes_actor), f(sizes_critic));
+    let fwd = a + c + c + a + c;
+    let weight_grads = c + a;
+    let input_grads = (c - first(sizes_critic)) + c + (a - first(sizes_actor));
+    2.0 * rows as f64 * (fwd + weight_grads + input_grads)
+}
+
+/// DDPG + HER as the SB3 comparison runs it: one environment, networks 3 x 256 (or `hidden`),
+/// batch 256 (or `batch`; the thesis's is 5120), k = 4, 2 episodes then 40 updates per cycle;
+/// one thread; on `engine`.
+pub fn train_speed(
+    task: &str,
+    cycles: usize,
+    updates: usize,
+    engine: EngineKind,
+    hidden: &[usize],
+    batch: usize,
+) -> Result<TrainBench, TrainError> {
     let mut envs = Envs::Local(vec![dexlfd_sim::make(task, &serde_json::Value::Null)?]);
     let mut config = TrainConfig {
         epochs: 1,
@@ -35,25 +67,45 @@ pub fn train_speed(task: &str, cycles: usize, updates: usize) -> Result<TrainBen
         test_episodes: 1,
         ..Default::default()
     };
-    config.ddpg.hidden = vec![256, 256, 256];
-    config.ddpg.batch_size = 256;
+    config.ddpg.hidden = hidden.to_vec();
+    config.ddpg.batch_size = batch;
     config.ddpg.replay_k = 4;
-    let mut state = TrainState::new(config.clone(), envs.spec()?, Vec::new())?;
+    config.ddpg.engine = engine;
+    let spec = envs.spec()?;
+    let mut state = TrainState::new(config.clone(), spec.clone(), Vec::new())?;
     // End to end: collection, normaliser updates, HER sampling, updates, target updates (and
     // one test episode, counted in the time but not in the steps).
     let m = state.run_epoch(&mut envs, &mut |_, _| {})?;
     let t = Instant::now();
     state.train_batches(updates);
     let secs = t.elapsed().as_secs_f64();
+    let layers = |i: usize, o: usize| -> Vec<usize> {
+        std::iter::once(i)
+            .chain(hidden.iter().copied())
+            .chain(std::iter::once(o))
+            .collect()
+    };
+    let x = spec.observation_dim + spec.goal_dim;
+    let gflop = update_flops(
+        &layers(x, spec.action_dim),
+        &layers(x + spec.action_dim, 1),
+        batch,
+    ) / 1e9;
+    let matmul = crate::nets::matmul_gflops(256);
+    let updates_per_sec = updates as f64 / secs;
     Ok(TrainBench {
         task: task.into(),
+        engine: engine.name().into(),
         hidden: config.ddpg.hidden.clone(),
-        batch_size: 256,
+        batch_size: batch,
         replay_k: 4,
         updates,
-        updates_per_sec: updates as f64 / secs,
+        updates_per_sec,
         env_steps: m.env_steps,
         end_to_end_steps_per_sec: m.env_steps as f64 / m.wall_secs,
-        matmul_256_gflops: crate::nets::matmul_gflops(256),
+        matmul_256_gflops: matmul,
+        gflop_per_update: gflop,
+        update_gflops: updates_per_sec * gflop,
+        ceiling_updates_per_sec: matmul / gflop,
     })
 }

@@ -1,0 +1,579 @@
+//! The actor-critic's arithmetic, behind one trait with two implementations: the fused engine
+//! ([`crate::fused`], the default: hand-written backward passes on contiguous buffers, no
+//! allocation per update) and burn ([`crate::nets`], autodiff; the reference the fused engine
+//! is checked against). The run's `[ddpg] engine` picks one; every method runs on either.
+//!
+//! What an engine computes, for rows of normalised inputs `x = [o, g]`:
+//! - the target `Q'(x', pi'(x'))` with `pi = max_u tanh(actor(x))` and
+//!   `Q(x, a) = critic([x, a / max_u])`;
+//! - the critic's Adam step on `mean((Q(x, a) - y)^2)`;
+//! - the actor's Adam step on [`ActorLoss`] through the just-updated critic, held fixed:
+//!   `rl_weight (-mean Q(x, pi) + action_l2 mean((pi / max_u)^2))`, plus optionally the
+//!   behaviour-cloning term of DDPGfD, `bc_weight sum (pi - a_demo)^2` over the demo rows whose
+//!   demo action the critic prefers (the Q-filter);
+//! - Polyak averaging of the target networks, acting, and the parameters and Adam states for
+//!   checkpoints.
+
+use std::path::Path;
+
+use burn::optim::GradientsParams;
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::fused::{Cache, Net, Trained};
+use crate::nets::{scalar, tensor2, values, LayerParams, Mlp};
+
+/// Which implementation trains the networks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EngineKind {
+    /// Hand-written passes on contiguous buffers ([`crate::fused`]).
+    #[default]
+    Fused,
+    /// burn's autodiff ([`crate::nets`]), the reference.
+    Burn,
+}
+
+impl EngineKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineKind::Fused => "fused",
+            EngineKind::Burn => "burn",
+        }
+    }
+}
+
+/// One of the four networks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    Actor,
+    Critic,
+    ActorTarget,
+    CriticTarget,
+}
+
+/// DDPGfD's behaviour-cloning term on the rows `first..` of the batch.
+#[derive(Debug, Clone, Copy)]
+pub struct BcTerm<'a> {
+    /// The first demo row.
+    pub first: usize,
+    /// The demo rows' actions (`(rows - first) x action_dim`).
+    pub actions: &'a [f64],
+    /// Its weight (DDPGfD's lambda2).
+    pub weight: f64,
+    /// Only rows where `Q(x, a_demo) > Q(x, pi(x))` count.
+    pub q_filter: bool,
+}
+
+/// The actor's loss (module docs).
+#[derive(Debug, Clone, Copy)]
+pub struct ActorLoss<'a> {
+    pub rl_weight: f64,
+    pub bc: Option<BcTerm<'a>>,
+}
+
+impl ActorLoss<'_> {
+    /// DDPG's loss alone.
+    pub fn ddpg() -> ActorLoss<'static> {
+        ActorLoss {
+            rl_weight: 1.0,
+            bc: None,
+        }
+    }
+}
+
+/// What an actor step measured.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ActorStats {
+    pub loss: f64,
+    pub bc_loss: f64,
+    /// Share of the demo rows that passed the Q-filter (0 without a BC term).
+    pub q_filter_pass: f64,
+}
+
+/// The sizes and constants an engine needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shapes {
+    /// `obs + goal` columns of the inputs.
+    pub x_dim: usize,
+    pub action_dim: usize,
+    pub max_u: f64,
+    pub action_l2: f64,
+}
+
+/// The actor-critic's arithmetic (module docs).
+pub trait ActorCritic: Send {
+    fn kind(&self) -> EngineKind;
+    /// `Q'(x', pi'(x'))` for rows of normalised next inputs.
+    fn target_q(&mut self, next: &[f32]) -> Vec<f32>;
+    /// One Adam step of the critic toward `y`; returns the loss and the mean Q before it.
+    fn critic_step(&mut self, x: &[f32], actions: &[f64], y: &[f32], lr: f64) -> (f64, f64);
+    /// One Adam step of the actor on `loss` through the (fixed) critic.
+    fn actor_step(&mut self, x: &[f32], loss: &ActorLoss, lr: f64) -> ActorStats;
+    /// `max_u tanh(actor(x))`, row-major.
+    fn act(&self, x: &[f32]) -> Vec<f32>;
+    /// `target <- polyak target + (1 - polyak) online`, both networks.
+    fn update_targets(&mut self, polyak: f64);
+    fn layers(&self, role: Role) -> Vec<LayerParams>;
+    fn set_layers(&mut self, role: Role, layers: &[LayerParams]);
+    /// Writes the Adam states into `dir`.
+    fn save_optimizers(&self, dir: &Path) -> Result<(), String>;
+    /// Reads what [`ActorCritic::save_optimizers`] wrote.
+    fn load_optimizers(&mut self, dir: &Path) -> Result<(), String>;
+}
+
+/// An engine of `kind` with these initial actor and critic parameters (targets: copies).
+pub fn new_actor_critic(
+    kind: EngineKind,
+    shapes: Shapes,
+    actor: &[LayerParams],
+    critic: &[LayerParams],
+) -> Box<dyn ActorCritic> {
+    match kind {
+        EngineKind::Fused => Box::new(FusedAc::new(shapes, actor, critic)),
+        EngineKind::Burn => Box::new(BurnAc::new(shapes, actor, critic)),
+    }
+}
+
+/// The Adam-state files of each engine, so that a checkpoint says which one wrote it.
+pub fn optimizer_files(kind: EngineKind) -> [&'static str; 2] {
+    match kind {
+        EngineKind::Fused => ["actor_adam.bin", "critic_adam.bin"],
+        EngineKind::Burn => ["actor_opt.bin", "critic_opt.bin"],
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// burn
+
+/// The burn engine: four [`Mlp`]s and two burn Adam optimisers.
+pub struct BurnAc {
+    s: Shapes,
+    actor: Mlp,
+    critic: Mlp,
+    actor_target: Mlp,
+    critic_target: Mlp,
+    actor_opt: burn::optim::ModuleOptimizer,
+    critic_opt: burn::optim::ModuleOptimizer,
+    device: Device,
+}
+
+impl BurnAc {
+    pub fn new(s: Shapes, actor: &[LayerParams], critic: &[LayerParams]) -> BurnAc {
+        let device = crate::nets::device();
+        let actor = Mlp::from_params(actor, &device);
+        let critic = Mlp::from_params(critic, &device);
+        BurnAc {
+            s,
+            actor_target: actor.copy(),
+            critic_target: critic.copy(),
+            actor,
+            critic,
+            actor_opt: crate::nets::adam(),
+            critic_opt: crate::nets::adam(),
+            device,
+        }
+    }
+
+    fn rows(&self, x: &[f32], cols: usize) -> Tensor<2> {
+        tensor2(x.to_vec(), x.len() / cols.max(1), cols, &self.device)
+    }
+
+    fn policy(&self, actor: &Mlp, x: Tensor<2>) -> Tensor<2> {
+        actor.forward(x).tanh() * self.s.max_u
+    }
+
+    fn q(&self, critic: &Mlp, x: Tensor<2>, a: Tensor<2>) -> Tensor<2> {
+        critic.forward(Tensor::cat(vec![x, a / self.s.max_u], 1))
+    }
+
+    fn net(&self, role: Role) -> &Mlp {
+        match role {
+            Role::Actor => &self.actor,
+            Role::Critic => &self.critic,
+            Role::ActorTarget => &self.actor_target,
+            Role::CriticTarget => &self.critic_target,
+        }
+    }
+}
+
+impl ActorCritic for BurnAc {
+    fn kind(&self) -> EngineKind {
+        EngineKind::Burn
+    }
+
+    fn target_q(&mut self, next: &[f32]) -> Vec<f32> {
+        let x = self.rows(next, self.s.x_dim);
+        let a = self.policy(&self.actor_target.clone().no_grad(), x.clone());
+        values(self.q(&self.critic_target.clone().no_grad(), x, a).detach())
+    }
+
+    fn critic_step(&mut self, x: &[f32], actions: &[f64], y: &[f32], lr: f64) -> (f64, f64) {
+        let n = y.len();
+        let x = self.rows(x, self.s.x_dim);
+        let a = tensor2(
+            actions.iter().map(|&v| v as f32).collect(),
+            n,
+            self.s.action_dim,
+            &self.device,
+        );
+        let q = self.q(&self.critic, x, a);
+        let loss = (q.clone() - tensor2(y.to_vec(), n, 1, &self.device))
+            .powf_scalar(2.0)
+            .mean();
+        let (l, mean_q) = (scalar(&loss), scalar(&q.detach().mean()));
+        let grads = GradientsParams::from_grads(loss.backward(), &self.critic);
+        let critic = std::mem::replace(&mut self.critic, Mlp { layers: vec![] });
+        self.critic = self.critic_opt.step(lr, critic, grads);
+        (l, mean_q)
+    }
+
+    fn actor_step(&mut self, x: &[f32], loss: &ActorLoss, lr: f64) -> ActorStats {
+        let ad = self.s.action_dim;
+        let x = self.rows(x, self.s.x_dim);
+        let n = x.dims()[0];
+        let critic = self.critic.clone().no_grad();
+        let pi = self.policy(&self.actor, x.clone());
+        let q_pi = self.q(&critic, x.clone(), pi.clone());
+        let rl = q_pi.clone().mean().neg()
+            + (pi.clone() / self.s.max_u).powf_scalar(2.0).mean() * self.s.action_l2;
+        let mut stats = ActorStats::default();
+        let total = match loss.bc {
+            None if loss.rl_weight == 1.0 => rl,
+            None => rl * loss.rl_weight,
+            Some(bc) => {
+                let first = bc.first;
+                let n_demo = n - first;
+                let pi_demo = pi.slice([first..n, 0..ad]);
+                let a_demo = tensor2(
+                    bc.actions.iter().map(|&v| v as f32).collect(),
+                    n_demo,
+                    ad,
+                    &self.device,
+                );
+                let mask = if bc.q_filter && n_demo > 0 {
+                    let xd = x.clone().slice([first..n, 0..self.s.x_dim]);
+                    let q_demo = values(self.q(&critic, xd, a_demo.clone()).detach());
+                    let q_pi_demo = values(q_pi.slice([first..n, 0..1]).detach());
+                    crate::ddpgfd::q_filter_mask(&q_demo, &q_pi_demo)
+                } else {
+                    vec![1.0; n_demo]
+                };
+                if n_demo > 0 {
+                    stats.q_filter_pass = mask.iter().sum::<f32>() as f64 / n_demo as f64;
+                }
+                let mask_t = tensor2(mask, n_demo, 1, &self.device);
+                let term = ((pi_demo - a_demo).powf_scalar(2.0) * mask_t).sum();
+                stats.bc_loss = scalar(&term);
+                rl * loss.rl_weight + term * bc.weight
+            }
+        };
+        stats.loss = scalar(&total);
+        let grads = GradientsParams::from_grads(total.backward(), &self.actor);
+        let actor = std::mem::replace(&mut self.actor, Mlp { layers: vec![] });
+        self.actor = self.actor_opt.step(lr, actor, grads);
+        stats
+    }
+
+    fn act(&self, x: &[f32]) -> Vec<f32> {
+        let x = self.rows(x, self.s.x_dim);
+        values(self.policy(&self.actor.clone().no_grad(), x).detach())
+    }
+
+    fn update_targets(&mut self, polyak: f64) {
+        self.actor_target = self.actor_target.polyak(&self.actor, polyak);
+        self.critic_target = self.critic_target.polyak(&self.critic, polyak);
+    }
+
+    fn layers(&self, role: Role) -> Vec<LayerParams> {
+        self.net(role).params()
+    }
+
+    fn set_layers(&mut self, role: Role, layers: &[LayerParams]) {
+        let net = Mlp::from_params(layers, &self.device);
+        match role {
+            Role::Actor => self.actor = net,
+            Role::Critic => self.critic = net,
+            Role::ActorTarget => self.actor_target = net.copy(),
+            Role::CriticTarget => self.critic_target = net.copy(),
+        }
+    }
+
+    fn save_optimizers(&self, dir: &Path) -> Result<(), String> {
+        let [a, c] = optimizer_files(EngineKind::Burn);
+        self.actor_opt
+            .to_record()
+            .save(dir.join(a))
+            .map_err(|e| format!("{a}: {e:?}"))?;
+        self.critic_opt
+            .to_record()
+            .save(dir.join(c))
+            .map_err(|e| format!("{c}: {e:?}"))
+    }
+
+    fn load_optimizers(&mut self, dir: &Path) -> Result<(), String> {
+        let [a, c] = optimizer_files(EngineKind::Burn);
+        let load = |name: &str| {
+            burn::optim::OptimizerRecord::load(dir.join(name)).map_err(|e| format!("{name}: {e:?}"))
+        };
+        self.actor_opt = crate::nets::adam().load_record(load(a)?);
+        self.critic_opt = crate::nets::adam().load_record(load(c)?);
+        Ok(())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// fused
+
+/// The fused engine: the four networks as [`Net`]s, Adam and gradients beside the online
+/// ones, and buffers sized for the batch.
+pub struct FusedAc {
+    s: Shapes,
+    actor: Trained,
+    critic: Trained,
+    actor_target: Net,
+    critic_target: Net,
+    /// Activations of the actor's and the critic's last forward passes.
+    actor_cache: Cache,
+    critic_cache: Cache,
+    /// The critic's input rows `[x, a / max_u]`.
+    critic_in: Vec<f32>,
+    /// Output gradients and the critic's action-column gradient.
+    d_out: Vec<f32>,
+    d_action: Vec<f32>,
+}
+
+impl FusedAc {
+    pub fn new(s: Shapes, actor: &[LayerParams], critic: &[LayerParams]) -> FusedAc {
+        let (actor, critic) = (Net::from_layers(actor), Net::from_layers(critic));
+        FusedAc {
+            s,
+            actor_target: actor.clone(),
+            critic_target: critic.clone(),
+            actor: Trained::new(actor),
+            critic: Trained::new(critic),
+            actor_cache: Cache::default(),
+            critic_cache: Cache::default(),
+            critic_in: Vec::new(),
+            d_out: Vec::new(),
+            d_action: Vec::new(),
+        }
+    }
+
+    /// `[x, a / max_u]` rows into `out`, with `a` the rows of `actions` (already scaled when
+    /// `scale` is false).
+    fn critic_rows(s: &Shapes, x: &[f32], actions: &[f32], scale: bool, out: &mut Vec<f32>) {
+        out.clear();
+        let mu = s.max_u as f32;
+        for (xr, ar) in x
+            .chunks_exact(s.x_dim)
+            .zip(actions.chunks_exact(s.action_dim))
+        {
+            out.extend_from_slice(xr);
+            if scale {
+                out.extend(ar.iter().map(|a| a / mu));
+            } else {
+                out.extend_from_slice(ar);
+            }
+        }
+    }
+}
+
+/// `max_u tanh(z)` in place.
+fn squash(z: &mut [f32], max_u: f32) {
+    for v in z {
+        *v = v.tanh() * max_u;
+    }
+}
+
+impl ActorCritic for FusedAc {
+    fn kind(&self) -> EngineKind {
+        EngineKind::Fused
+    }
+
+    fn target_q(&mut self, next: &[f32]) -> Vec<f32> {
+        let n = next.len() / self.s.x_dim;
+        self.actor_target.forward(next, n, &mut self.actor_cache);
+        let mut pi = self.actor_cache.output_of(&self.actor_target).to_vec();
+        squash(&mut pi, self.s.max_u as f32);
+        Self::critic_rows(&self.s, next, &pi, true, &mut self.critic_in);
+        self.critic_target
+            .forward(&self.critic_in, n, &mut self.critic_cache);
+        self.critic_cache.output_of(&self.critic_target).to_vec()
+    }
+
+    fn critic_step(&mut self, x: &[f32], actions: &[f64], y: &[f32], lr: f64) -> (f64, f64) {
+        let n = y.len();
+        let a: Vec<f32> = actions.iter().map(|&v| v as f32).collect();
+        Self::critic_rows(&self.s, x, &a, true, &mut self.critic_in);
+        self.critic
+            .net
+            .forward(&self.critic_in, n, &mut self.critic_cache);
+        let q = self.critic_cache.output_of(&self.critic.net);
+        self.d_out.clear();
+        let (mut loss, mut sum_q) = (0.0f64, 0.0f64);
+        for (&q, &y) in q.iter().zip(y) {
+            let e = q - y;
+            loss += (e * e) as f64;
+            sum_q += q as f64;
+            self.d_out.push(2.0 * e / n as f32);
+        }
+        self.critic.zero_grads();
+        self.critic.net.backward(
+            &mut self.critic_cache,
+            &self.d_out,
+            Some(&mut self.critic.grads),
+            None,
+        );
+        self.critic.step(lr);
+        (loss / n as f64, sum_q / n as f64)
+    }
+
+    fn actor_step(&mut self, x: &[f32], loss: &ActorLoss, lr: f64) -> ActorStats {
+        let s = self.s;
+        let (ad, mu) = (s.action_dim, s.max_u as f32);
+        let n = x.len() / s.x_dim;
+        self.actor.net.forward(x, n, &mut self.actor_cache);
+        // t = tanh(z), pi = max_u t.
+        let t: Vec<f32> = self
+            .actor_cache
+            .output_of(&self.actor.net)
+            .iter()
+            .map(|z| z.tanh())
+            .collect();
+        let pi: Vec<f32> = t.iter().map(|v| v * mu).collect();
+        let scaled: Vec<f32> = pi.iter().map(|p| p / mu).collect();
+        Self::critic_rows(&s, x, &scaled, false, &mut self.critic_in);
+        self.critic
+            .net
+            .forward(&self.critic_in, n, &mut self.critic_cache);
+        let q_pi = self.critic_cache.output_of(&self.critic.net).to_vec();
+        let rl_w = loss.rl_weight as f32;
+        let l2 = s.action_l2 as f32;
+        let mean_q = q_pi.iter().map(|&q| q as f64).sum::<f64>() / n as f64;
+        let mean_sq = scaled.iter().map(|&v| (v * v) as f64).sum::<f64>() / (n * ad) as f64;
+        let rl = -mean_q + s.action_l2 * mean_sq;
+        // dL/dQ = -rl_w / n per row, back to the critic's action columns (weights frozen).
+        self.d_out.clear();
+        self.d_out.resize(n, -rl_w / n as f32);
+        let cols = s.x_dim..s.x_dim + ad;
+        self.critic.net.backward(
+            &mut self.critic_cache,
+            &self.d_out,
+            None,
+            Some((cols, &mut self.d_action)),
+        );
+        // dL/dpi: through a / max_u, plus the action penalty.
+        let k_l2 = rl_w * l2 * 2.0 / (n * ad) as f32;
+        let mut d_pi: Vec<f32> = self.d_action[..n * ad]
+            .iter()
+            .zip(&scaled)
+            .map(|(&g, &sv)| g / mu + k_l2 * sv / mu)
+            .collect();
+        let mut stats = ActorStats::default();
+        let mut total = loss.rl_weight * rl;
+        if let Some(bc) = loss.bc {
+            let n_demo = n - bc.first;
+            let a_demo: Vec<f32> = bc.actions.iter().map(|&v| v as f32).collect();
+            let mask: Vec<f32> = if bc.q_filter && n_demo > 0 {
+                let xd = &x[bc.first * s.x_dim..];
+                Self::critic_rows(&s, xd, &a_demo, true, &mut self.critic_in);
+                self.critic
+                    .net
+                    .forward(&self.critic_in, n_demo, &mut self.critic_cache);
+                let q_demo = self.critic_cache.output_of(&self.critic.net);
+                crate::ddpgfd::q_filter_mask(q_demo, &q_pi[bc.first..])
+            } else {
+                vec![1.0; n_demo]
+            };
+            if n_demo > 0 {
+                stats.q_filter_pass = mask.iter().sum::<f32>() as f64 / n_demo as f64;
+            }
+            let w = bc.weight as f32;
+            let mut sum = 0.0f64;
+            for (r, &m) in mask.iter().enumerate() {
+                if m == 0.0 {
+                    continue;
+                }
+                let row = bc.first + r;
+                for j in 0..ad {
+                    let e = pi[row * ad + j] - a_demo[r * ad + j];
+                    sum += (e * e) as f64;
+                    d_pi[row * ad + j] += w * 2.0 * e;
+                }
+            }
+            stats.bc_loss = sum;
+            total += bc.weight * sum;
+        }
+        stats.loss = total;
+        // Through pi = max_u tanh(z).
+        for (g, &tv) in d_pi.iter_mut().zip(&t) {
+            *g *= mu * (1.0 - tv * tv);
+        }
+        self.actor.zero_grads();
+        self.actor.net.backward(
+            &mut self.actor_cache,
+            &d_pi,
+            Some(&mut self.actor.grads),
+            None,
+        );
+        self.actor.step(lr);
+        stats
+    }
+
+    fn act(&self, x: &[f32]) -> Vec<f32> {
+        let mut cache = Cache::default();
+        self.actor
+            .net
+            .forward(x, x.len() / self.s.x_dim, &mut cache);
+        let mut pi = cache.output_of(&self.actor.net).to_vec();
+        squash(&mut pi, self.s.max_u as f32);
+        pi
+    }
+
+    fn update_targets(&mut self, polyak: f64) {
+        self.actor_target.polyak_toward(&self.actor.net, polyak);
+        self.critic_target.polyak_toward(&self.critic.net, polyak);
+    }
+
+    fn layers(&self, role: Role) -> Vec<LayerParams> {
+        match role {
+            Role::Actor => self.actor.net.layers(),
+            Role::Critic => self.critic.net.layers(),
+            Role::ActorTarget => self.actor_target.layers(),
+            Role::CriticTarget => self.critic_target.layers(),
+        }
+    }
+
+    fn set_layers(&mut self, role: Role, layers: &[LayerParams]) {
+        let net = Net::from_layers(layers);
+        match role {
+            // A network of another shape (a policy file's) starts a fresh Adam state.
+            Role::Actor if net.sizes == self.actor.net.sizes => self.actor.net = net,
+            Role::Actor => self.actor = Trained::new(net),
+            Role::Critic if net.sizes == self.critic.net.sizes => self.critic.net = net,
+            Role::Critic => self.critic = Trained::new(net),
+            Role::ActorTarget => self.actor_target = net,
+            Role::CriticTarget => self.critic_target = net,
+        }
+    }
+
+    fn save_optimizers(&self, dir: &Path) -> Result<(), String> {
+        let [a, c] = optimizer_files(EngineKind::Fused);
+        for (name, t) in [(a, &self.actor), (c, &self.critic)] {
+            std::fs::write(dir.join(name), t.adam.to_bytes())
+                .map_err(|e| format!("{name}: {e}"))?;
+        }
+        Ok(())
+    }
+
+    fn load_optimizers(&mut self, dir: &Path) -> Result<(), String> {
+        let [a, c] = optimizer_files(EngineKind::Fused);
+        for (name, t) in [(a, &mut self.actor), (c, &mut self.critic)] {
+            let b = std::fs::read(dir.join(name)).map_err(|e| format!("{name}: {e}"))?;
+            t.adam = crate::fused::Adam::from_bytes(&b, t.net.params.len())
+                .map_err(|e| format!("{name}: {e}"))?;
+        }
+        Ok(())
+    }
+}

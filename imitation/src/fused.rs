@@ -1,0 +1,577 @@
+//! The fused MLP engine: ReLU MLPs with hand-written backward passes on one contiguous f32
+//! buffer per network, for the shapes DDPG trains (a few hidden layers of 64-256, batches of
+//! 128-512).
+//!
+//! burn (the [`crate::nets`] path) runs such an update as about 270 small tensor operations,
+//! each allocating its output and recording an autodiff node; at these sizes that overhead costs
+//! more than the matrix products. Here a network is `[W_1, b_1, W_2, b_2, ...]` in one
+//! `Vec<f32>` (`W_l` is `[d_in, d_out]` row-major, as burn's `Linear` stores it, so parameters
+//! convert both ways without reordering), its Adam moments are two more buffers of the same
+//! layout, and a [`Cache`] holds the activations of the last forward pass, sized once for the
+//! largest batch seen, so an update allocates nothing:
+//!
+//! - forward: each layer's output rows are prefilled with the bias, the product `a W` is
+//!   accumulated into them by `gemm`, and ReLU runs over the same buffer;
+//! - backward: `dW = a^T dz` and `da = dz W^T` are `gemm` calls on transposed views (strides,
+//!   no copies); the ReLU mask (`a > 0`) and the bias gradient are applied in one pass over
+//!   `da`; the input gradient can be limited to a range of input columns (the critic's action
+//!   columns in the actor's step) and the weight gradients skipped (a frozen network);
+//! - Adam (burn's update rule: `p -= lr m c / (sqrt(v) + eps sqrt(1 - b2^t))` with
+//!   `c = sqrt(1 - b2^t) / (1 - b1^t)`) and Polyak averaging are single loops.
+//!
+//! [`crate::nets`] stays the reference: `tests/engines.rs` checks that both paths agree to
+//! float tolerance over hundreds of updates of every method.
+
+use std::ops::Range;
+
+use serde::{Deserialize, Serialize};
+
+use crate::nets::LayerParams;
+
+/// `dst (m x n, row stride dst_rs) = [dst +] lhs (m x k) * rhs (k x n)`; `lhs` and `rhs` are
+/// strided views `(data, row stride, column stride)`, so transposes cost nothing.
+#[allow(clippy::too_many_arguments)]
+fn mm(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    accumulate: bool,
+    lhs: (&[f32], usize, usize),
+    rhs: (&[f32], usize, usize),
+) {
+    if m == 0 || n == 0 {
+        return;
+    }
+    let last = |rows: usize, cols: usize, rs: usize, cs: usize| (rows - 1) * rs + (cols - 1) * cs;
+    assert!(
+        last(m, n, dst_rs, 1) < dst.len(),
+        "gemm: destination too small"
+    );
+    if k == 0 {
+        if !accumulate {
+            for r in 0..m {
+                dst[r * dst_rs..r * dst_rs + n].fill(0.0);
+            }
+        }
+        return;
+    }
+    assert!(
+        last(m, k, lhs.1, lhs.2) < lhs.0.len(),
+        "gemm: lhs too small"
+    );
+    assert!(
+        last(k, n, rhs.1, rhs.2) < rhs.0.len(),
+        "gemm: rhs too small"
+    );
+    // SAFETY: the three views stay inside their slices (asserted above), and `dst` is borrowed
+    // mutably, so it aliases neither input.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            k,
+            dst.as_mut_ptr(),
+            1,
+            dst_rs as isize,
+            accumulate,
+            lhs.0.as_ptr(),
+            lhs.2 as isize,
+            lhs.1 as isize,
+            rhs.0.as_ptr(),
+            rhs.2 as isize,
+            rhs.1 as isize,
+            1.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        );
+    }
+}
+
+/// `v <- v` where `a > 0`, else `0` (the ReLU mask of the activations `a`), without branches:
+/// the mask is about half ones and half zeros at random, which a branch mispredicts.
+fn relu_mask(v: &mut [f32], a: &[f32]) {
+    for (v, &x) in v.iter_mut().zip(a) {
+        let keep = ((x > 0.0) as u32).wrapping_neg();
+        *v = f32::from_bits(v.to_bits() & keep);
+    }
+}
+
+/// Grows `v` to at least `n` elements (never shrinks, so buffers settle at the largest batch).
+fn ensure(v: &mut Vec<f32>, n: usize) {
+    if v.len() < n {
+        v.resize(n, 0.0);
+    }
+}
+
+/// A ReLU MLP (linear output) as one parameter buffer.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Net {
+    /// `[input, hidden..., output]`.
+    pub sizes: Vec<usize>,
+    /// `[W_1, b_1, W_2, b_2, ...]`.
+    pub params: Vec<f32>,
+    /// Where `W_l` starts (`b_l` follows it).
+    offsets: Vec<usize>,
+}
+
+impl Net {
+    /// The network with exactly these layers' parameters.
+    pub fn from_layers(layers: &[LayerParams]) -> Net {
+        let mut sizes = vec![layers.first().map(|l| l.d_in).unwrap_or(0)];
+        let mut params = Vec::new();
+        let mut offsets = Vec::new();
+        for l in layers {
+            assert_eq!(l.weight.len(), l.d_in * l.d_out, "weight of the wrong size");
+            assert_eq!(l.bias.len(), l.d_out, "bias of the wrong size");
+            offsets.push(params.len());
+            params.extend_from_slice(&l.weight);
+            params.extend_from_slice(&l.bias);
+            sizes.push(l.d_out);
+        }
+        Net {
+            sizes,
+            params,
+            offsets,
+        }
+    }
+
+    /// The layers' parameters (burn parameter ids 0).
+    pub fn layers(&self) -> Vec<LayerParams> {
+        (0..self.depth())
+            .map(|l| {
+                let (w, b) = self.wb(l);
+                LayerParams {
+                    d_in: self.sizes[l],
+                    d_out: self.sizes[l + 1],
+                    weight: w.to_vec(),
+                    bias: b.to_vec(),
+                    weight_id: 0,
+                    bias_id: 0,
+                }
+            })
+            .collect()
+    }
+
+    /// The same shape with another parameter buffer (a gradient, to read it as layers).
+    pub fn with_params(&self, params: Vec<f32>) -> Net {
+        assert_eq!(params.len(), self.params.len(), "buffer of the wrong size");
+        Net {
+            params,
+            ..self.clone()
+        }
+    }
+
+    /// Layers (weight matrices).
+    pub fn depth(&self) -> usize {
+        self.sizes.len() - 1
+    }
+
+    pub fn d_in(&self) -> usize {
+        self.sizes[0]
+    }
+
+    pub fn d_out(&self) -> usize {
+        self.sizes[self.depth()]
+    }
+
+    /// Weight and bias of layer `l` (0-based).
+    fn wb(&self, l: usize) -> (&[f32], &[f32]) {
+        let (i, o) = (self.sizes[l], self.sizes[l + 1]);
+        let w0 = self.offsets[l];
+        (
+            &self.params[w0..w0 + i * o],
+            &self.params[w0 + i * o..w0 + i * o + o],
+        )
+    }
+
+    /// Forward pass over `rows` rows of `x`; the activations stay in `cache` for
+    /// [`Net::backward`], and the output is `cache.output()`.
+    pub fn forward(&self, x: &[f32], rows: usize, cache: &mut Cache) {
+        let d0 = self.d_in();
+        assert_eq!(x.len(), rows * d0, "input of the wrong size");
+        cache.acts.resize_with(self.depth() + 1, Vec::new);
+        cache.rows = rows;
+        ensure(&mut cache.acts[0], rows * d0);
+        cache.acts[0][..rows * d0].copy_from_slice(x);
+        for l in 0..self.depth() {
+            let (i, o) = (self.sizes[l], self.sizes[l + 1]);
+            let (w, b) = self.wb(l);
+            let (done, rest) = cache.acts.split_at_mut(l + 1);
+            let (a, z) = (&done[l][..rows * i], &mut rest[0]);
+            ensure(z, rows * o);
+            let z = &mut z[..rows * o];
+            for r in z.chunks_exact_mut(o) {
+                r.copy_from_slice(b);
+            }
+            mm(rows, o, i, z, o, true, (a, i, 1), (w, o, 1));
+            if l + 1 < self.depth() {
+                for v in z.iter_mut() {
+                    *v = v.max(0.0);
+                }
+            }
+        }
+    }
+
+    /// Backward pass from `dout` (`rows x d_out`, the loss's gradient at the output of the
+    /// last [`Net::forward`] in `cache`). Adds the weight and bias gradients to `grads` (the
+    /// parameter buffer's layout) unless it is `None`; with `dx = Some((cols, out))`, writes
+    /// the gradient with respect to the input columns `cols` into `out` (`rows x cols.len()`).
+    pub fn backward(
+        &self,
+        cache: &mut Cache,
+        dout: &[f32],
+        mut grads: Option<&mut [f32]>,
+        dx: Option<(Range<usize>, &mut Vec<f32>)>,
+    ) {
+        let rows = cache.rows;
+        let depth = self.depth();
+        assert_eq!(
+            dout.len(),
+            rows * self.d_out(),
+            "output gradient of the wrong size"
+        );
+        if let Some(g) = grads.as_deref() {
+            assert_eq!(
+                g.len(),
+                self.params.len(),
+                "gradient buffer of the wrong size"
+            );
+        }
+        let Cache { acts, dz, da, .. } = cache;
+        ensure(dz, rows * self.d_out());
+        dz[..dout.len()].copy_from_slice(dout);
+        let mut dx = dx;
+        for l in (0..depth).rev() {
+            let (i, o) = (self.sizes[l], self.sizes[l + 1]);
+            let (w, _) = self.wb(l);
+            let a = &acts[l][..rows * i];
+            let g = &dz[..rows * o];
+            if let Some(grads) = grads.as_deref_mut() {
+                let w0 = self.offsets[l];
+                let (gw, gb) = grads[w0..w0 + i * o + o].split_at_mut(i * o);
+                // dW += a^T dz: a^T is a's transposed view (row stride 1, column stride i).
+                mm(i, o, rows, gw, o, true, (a, 1, i), (g, o, 1));
+                for r in g.chunks_exact(o) {
+                    for (b, v) in gb.iter_mut().zip(r) {
+                        *b += v;
+                    }
+                }
+            }
+            if l > 0 {
+                // da = dz W^T (W^T: row stride 1, column stride o), then the ReLU mask.
+                ensure(da, rows * i);
+                let d = &mut da[..rows * i];
+                mm(rows, i, o, d, i, false, (g, o, 1), (w, 1, o));
+                relu_mask(d, a);
+                std::mem::swap(dz, da);
+            } else if let Some((cols, out)) = dx.take() {
+                let nc = cols.len();
+                ensure(out, rows * nc);
+                // Only the rows of W^T for these input columns: W's rows `cols`.
+                let wc = &w[cols.start * o..cols.end * o];
+                mm(
+                    rows,
+                    nc,
+                    o,
+                    &mut out[..rows * nc],
+                    nc,
+                    false,
+                    (g, o, 1),
+                    (wc, 1, o),
+                );
+            }
+        }
+    }
+
+    /// `self <- polyak * self + (1 - polyak) * online` (target networks).
+    pub fn polyak_toward(&mut self, online: &Net, polyak: f64) {
+        assert_eq!(self.params.len(), online.params.len());
+        let (p, q) = (polyak as f32, (1.0 - polyak) as f32);
+        for (t, o) in self.params.iter_mut().zip(&online.params) {
+            *t = *t * p + *o * q;
+        }
+    }
+}
+
+/// Activations of a forward pass and the backward pass's scratch.
+#[derive(Debug, Clone, Default)]
+pub struct Cache {
+    rows: usize,
+    /// `acts[0]` the input, `acts[l]` layer `l`'s output (after ReLU for hidden layers).
+    acts: Vec<Vec<f32>>,
+    dz: Vec<f32>,
+    da: Vec<f32>,
+}
+
+impl Cache {
+    /// The output of the last forward pass, `rows x d_out` exactly.
+    pub fn output_of(&self, net: &Net) -> &[f32] {
+        &self.acts[net.depth()][..self.rows * net.d_out()]
+    }
+
+    /// Layer `l`'s output of the last forward pass (`l` = 0: the input).
+    pub fn activation(&self, net: &Net, l: usize) -> &[f32] {
+        &self.acts[l][..self.rows * net.sizes[l]]
+    }
+}
+
+/// Adam with burn's update rule and baselines' epsilon (the [`crate::nets::adam`] settings).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Adam {
+    pub beta_1: f32,
+    pub beta_2: f32,
+    pub epsilon: f32,
+    /// Steps taken.
+    pub time: i32,
+    pub moment_1: Vec<f32>,
+    pub moment_2: Vec<f32>,
+}
+
+impl Adam {
+    /// Fresh moments for `n` parameters; betas 0.9/0.999, epsilon 1e-8.
+    pub fn new(n: usize) -> Adam {
+        Adam {
+            beta_1: 0.9,
+            beta_2: 0.999,
+            epsilon: 1e-8,
+            time: 0,
+            moment_1: vec![0.0; n],
+            moment_2: vec![0.0; n],
+        }
+    }
+
+    /// One step of `params` down `grads` with learning rate `lr`.
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32], lr: f64) {
+        assert_eq!(
+            params.len(),
+            self.moment_1.len(),
+            "Adam state of the wrong size"
+        );
+        assert_eq!(grads.len(), params.len());
+        self.time += 1;
+        let (b1, b2) = (self.beta_1, self.beta_2);
+        let bc2 = (1.0 - b2.powi(self.time)).sqrt();
+        let c = bc2 / (1.0 - b1.powi(self.time));
+        let eps = self.epsilon * bc2;
+        let lr = lr as f32;
+        let (f1, f2) = (1.0 - b1, 1.0 - b2);
+        for (((p, g), m), v) in params
+            .iter_mut()
+            .zip(grads)
+            .zip(self.moment_1.iter_mut())
+            .zip(self.moment_2.iter_mut())
+        {
+            *m = *m * b1 + *g * f1;
+            *v = *v * b2 + *g * *g * f2;
+            *p -= (*m * c / (v.sqrt() + eps)) * lr;
+        }
+    }
+
+    /// The state as bytes: `DXADAM01`, the step count, the length, then both moments
+    /// (little-endian f32).
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut b = Vec::with_capacity(24 + 8 * self.moment_1.len());
+        b.extend_from_slice(b"DXADAM01");
+        b.extend_from_slice(&self.time.to_le_bytes());
+        b.extend_from_slice(&(self.moment_1.len() as u64).to_le_bytes());
+        for x in self.moment_1.iter().chain(&self.moment_2) {
+            b.extend_from_slice(&x.to_le_bytes());
+        }
+        b
+    }
+
+    /// The state written by [`Adam::to_bytes`], for a network of `n` parameters.
+    pub fn from_bytes(b: &[u8], n: usize) -> Result<Adam, String> {
+        if b.len() < 20 || &b[..8] != b"DXADAM01" {
+            return Err("not an Adam state of the fused engine".into());
+        }
+        let time = i32::from_le_bytes(b[8..12].try_into().unwrap());
+        let len = u64::from_le_bytes(b[12..20].try_into().unwrap()) as usize;
+        if len != n || b.len() != 20 + 8 * len {
+            return Err(format!(
+                "Adam state for {len} parameters ({} bytes), the network has {n}",
+                b.len()
+            ));
+        }
+        let f = |i: usize| f32::from_le_bytes(b[20 + 4 * i..24 + 4 * i].try_into().unwrap());
+        Ok(Adam {
+            time,
+            moment_1: (0..len).map(f).collect(),
+            moment_2: (len..2 * len).map(f).collect(),
+            ..Adam::new(0)
+        })
+    }
+}
+
+/// A network with its Adam state and gradient buffer.
+#[derive(Debug, Clone)]
+pub struct Trained {
+    pub net: Net,
+    pub adam: Adam,
+    pub grads: Vec<f32>,
+}
+
+impl Trained {
+    pub fn new(net: Net) -> Trained {
+        let n = net.params.len();
+        Trained {
+            net,
+            adam: Adam::new(n),
+            grads: vec![0.0; n],
+        }
+    }
+
+    /// Clears the gradient buffer before a backward pass.
+    pub fn zero_grads(&mut self) {
+        self.grads.fill(0.0);
+    }
+
+    /// An Adam step on the accumulated gradients.
+    pub fn step(&mut self, lr: f64) {
+        self.adam.step(&mut self.net.params, &self.grads, lr);
+    }
+}
+
+/// `log(1 + exp(x))` without overflow.
+pub fn softplus(x: f32) -> f32 {
+    if x > 0.0 {
+        x + (-x).exp().ln_1p()
+    } else {
+        x.exp().ln_1p()
+    }
+}
+
+/// `1 / (1 + exp(-x))`.
+pub fn sigmoid(x: f32) -> f32 {
+    if x >= 0.0 {
+        1.0 / (1.0 + (-x).exp())
+    } else {
+        let e = x.exp();
+        e / (1.0 + e)
+    }
+}
+
+/// The gradient penalty `lambda mean_r (||grad_x D(x_r)|| - 1)^2` of a ReLU MLP with one
+/// output, and its weight gradient, with the ReLU masks of the forward pass at `x` held
+/// constant (as [`crate::nets::Mlp::input_gradient`] defines it): `grad_x D = W_1 M_1 W_2 M_2
+/// ... w_L`. `cache` must hold the forward pass at `x`; `scratch` holds the chain's
+/// intermediates. Adds the weight gradient (biases get none) to `grads`; returns the penalty.
+pub fn add_gradient_penalty(
+    net: &Net,
+    cache: &Cache,
+    lambda: f64,
+    grads: &mut [f32],
+    scratch: &mut Vec<Vec<f32>>,
+) -> f64 {
+    let rows = cache.rows;
+    let depth = net.depth();
+    assert_eq!(
+        net.d_out(),
+        1,
+        "the gradient penalty needs a network with one output"
+    );
+    if rows == 0 {
+        return 0.0;
+    }
+    // s[l] (l = depth-1 .. 1): the chain at layer l's output, masked; s[0]: grad_x D.
+    scratch.resize_with(depth, Vec::new);
+    let mask = |l: usize| cache.activation(net, l);
+    {
+        let d = net.sizes[depth - 1];
+        let (w, _) = net.wb(depth - 1);
+        ensure(&mut scratch[depth - 1], rows * d);
+        let s = &mut scratch[depth - 1][..rows * d];
+        if depth - 1 == 0 {
+            for r in s.chunks_exact_mut(d) {
+                r.copy_from_slice(w);
+            }
+        } else {
+            for (r, m) in s.chunks_exact_mut(d).zip(mask(depth - 1).chunks_exact(d)) {
+                for ((v, &wj), &mj) in r.iter_mut().zip(w).zip(m) {
+                    *v = if mj > 0.0 { wj } else { 0.0 };
+                }
+            }
+        }
+    }
+    for l in (0..depth - 1).rev() {
+        // s[l] = s[l+1] W_{l+1}^T, masked by layer l's output unless l = 0.
+        let (i, o) = (net.sizes[l], net.sizes[l + 1]);
+        let (w, _) = net.wb(l);
+        let (lo, hi) = scratch.split_at_mut(l + 1);
+        ensure(&mut lo[l], rows * i);
+        let t = &mut lo[l][..rows * i];
+        mm(
+            rows,
+            i,
+            o,
+            t,
+            i,
+            false,
+            (&hi[0][..rows * o], o, 1),
+            (w, 1, o),
+        );
+        if l > 0 {
+            relu_mask(t, mask(l));
+        }
+    }
+    // The penalty and its gradient with respect to s[0] = grad_x D, in place.
+    let d0 = net.sizes[0];
+    let mut total = 0.0f64;
+    let mut dg = std::mem::take(&mut scratch[0]);
+    for r in dg[..rows * d0].chunks_exact_mut(d0) {
+        let norm = (r.iter().map(|v| v * v).sum::<f32>() + 1e-12).sqrt();
+        total += ((norm - 1.0) as f64).powi(2);
+        let k = (lambda as f32) * 2.0 * (norm - 1.0) / norm / rows as f32;
+        for v in r.iter_mut() {
+            *v *= k;
+        }
+    }
+    // Back down the chain: t_l = s_{l+1} W_{l+1}^T gives dW += dt^T s, ds = dt W.
+    let mut d_cur = dg;
+    for l in 0..depth - 1 {
+        let (i, o) = (net.sizes[l], net.sizes[l + 1]);
+        let w0 = net.offsets[l];
+        let (w, _) = net.wb(l);
+        let s = &scratch[l + 1][..rows * o];
+        mm(
+            i,
+            o,
+            rows,
+            &mut grads[w0..w0 + i * o],
+            o,
+            true,
+            (&d_cur[..rows * i], 1, i),
+            (s, o, 1),
+        );
+        let mut ds = std::mem::take(&mut scratch[l + 1]);
+        mm(
+            rows,
+            o,
+            i,
+            &mut ds[..rows * o],
+            o,
+            false,
+            (&d_cur[..rows * i], i, 1),
+            (w, o, 1),
+        );
+        // s_{l+1} was masked by layer l+1's output (the top one, w_L, by layer depth-1's).
+        relu_mask(&mut ds[..rows * o], mask(l + 1));
+        scratch[l] = d_cur;
+        d_cur = ds;
+    }
+    // The top: s_{depth-1} = w_L (broadcast) masked, so dw_L = sum over rows of the masked ds.
+    let d = net.sizes[depth - 1];
+    let w0 = net.offsets[depth - 1];
+    for r in d_cur[..rows * d].chunks_exact(d) {
+        for (g, v) in grads[w0..w0 + d].iter_mut().zip(r) {
+            *g += v;
+        }
+    }
+    scratch[depth - 1] = d_cur;
+    lambda * total / rows as f64
+}

@@ -1,0 +1,249 @@
+//! The fused engine computes what the burn engine (the reference) computes: every method's
+//! update, fed the same batches for 300 updates from the same initial weights, leaves both
+//! engines' networks equal to float tolerance, with the same losses along the way (see the
+//! test's docs for what the tolerance is).
+//!
+//! The batches are the point-push study's shapes (3 x 64 networks, batch 256, discriminator
+//! batches of 512 with the gradient penalty), HER-relabelled from teleop-like demos, drawn
+//! with one seeded generator per update so that both engines see identical rows.
+
+mod common;
+
+use std::collections::VecDeque;
+
+use dexlfd_imitation::agent::{Agent, DdpgParams};
+use dexlfd_imitation::ddpg_her::{self, UpdateStats};
+use dexlfd_imitation::engine::{EngineKind, Role};
+use dexlfd_imitation::goal_gail::{self, Discriminator};
+use dexlfd_imitation::nets::LayerParams;
+use dexlfd_imitation::replay::{Batch, EpisodeData, HerSampler};
+use dexlfd_imitation::{ddpgfd, expert};
+use rand::SeedableRng;
+
+const UPDATES: usize = 300;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Which {
+    Her,
+    Ddpgfd,
+    GoalGail,
+}
+
+/// Everything one engine's run produced.
+struct Run {
+    stats: Vec<UpdateStats>,
+    disc_losses: Vec<f64>,
+    agent: Agent,
+    disc: Discriminator,
+}
+
+fn run(which: Which, engine: EngineKind, perturb: bool, demos: &VecDeque<EpisodeData>) -> Run {
+    let task = common::study_task();
+    let spec = dexlfd_sim::make("point-push", &serde_json::to_value(&task).unwrap())
+        .unwrap()
+        .spec()
+        .clone();
+    let threshold = task.threshold;
+    let reward = move |a: &[f64], g: &[f64]| -> f64 {
+        let d: f64 = a.iter().zip(g).map(|(x, y)| (x - y).powi(2)).sum();
+        if d.sqrt() <= threshold {
+            0.0
+        } else {
+            -1.0
+        }
+    };
+    let params = DdpgParams {
+        hidden: vec![64, 64, 64],
+        batch_size: 256,
+        engine,
+        ..Default::default()
+    };
+    let mut agent = Agent::new(&spec, params, 7);
+    for e in demos {
+        agent.o_norm.update(&e.obs);
+        agent.g_norm.update(&e.goals);
+    }
+    let gail = goal_gail::Config {
+        disc_hidden: vec![64, 64, 64],
+        gail_weight: 0.3,
+        expert_ratio: 0.5,
+        ..Default::default()
+    };
+    let d_in = agent.obs_dim + agent.goal_dim + agent.action_dim;
+    let mut disc = Discriminator::with_engine(d_in, &gail, 7, engine);
+    if perturb {
+        // Every initial weight scaled by 1 + 1e-6: a difference of float rounding's size.
+        let scaled = |mut p: Vec<LayerParams>| {
+            for l in &mut p {
+                for w in l.weight.iter_mut().chain(l.bias.iter_mut()) {
+                    *w *= 1.0 + 1e-6;
+                }
+            }
+            p
+        };
+        for role in [
+            Role::Actor,
+            Role::Critic,
+            Role::ActorTarget,
+            Role::CriticTarget,
+        ] {
+            let p = scaled(agent.layers(role));
+            agent.set_layers(role, &p);
+        }
+        disc.set_params(&scaled(disc.params()));
+    }
+    let fd = ddpgfd::Config {
+        expert_ratio: 0.5,
+        ..Default::default()
+    };
+    let her = HerSampler { replay_k: 4 };
+    let mut stats = Vec::new();
+    let mut disc_losses = Vec::new();
+    for u in 0..UPDATES {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(u as u64);
+        let mut sample = |n: usize| -> Batch { her.sample(demos, n, &reward, &mut rng) };
+        let s = match which {
+            Which::Her => ddpg_her::update(&mut agent, &sample(256)),
+            Which::Ddpgfd => {
+                let (a, d) = (sample(128), sample(128));
+                ddpgfd::update(&mut agent, &fd, a, d)
+            }
+            Which::GoalGail => {
+                let (a, e) = (sample(128), sample(128));
+                let s = goal_gail::update(&mut agent, &gail, &disc, a, e);
+                if u % 10 == 9 {
+                    let (e, a) = (sample(256), sample(256));
+                    disc_losses.push(disc.train_step(&agent, &e, &a).loss);
+                }
+                s
+            }
+        };
+        stats.push(s);
+        if u % 40 == 39 {
+            agent.update_targets();
+        }
+    }
+    Run {
+        stats,
+        disc_losses,
+        agent,
+        disc,
+    }
+}
+
+/// The largest difference between two sets of layers, relative to the largest parameter.
+fn max_rel_diff(a: &[LayerParams], b: &[LayerParams]) -> f64 {
+    let (mut diff, mut scale) = (0.0f64, 0.0f64);
+    for (x, y) in a.iter().zip(b) {
+        for (p, q) in x
+            .weight
+            .iter()
+            .zip(&y.weight)
+            .chain(x.bias.iter().zip(&y.bias))
+        {
+            diff = diff.max((p - q).abs() as f64);
+            scale = scale.max(q.abs() as f64);
+        }
+    }
+    diff / scale.max(1e-12)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs().max(1e-3)
+}
+
+/// The worst relative differences between two runs: in the losses of any update, the
+/// discriminator's losses, and any network at the end.
+fn gaps(f: &Run, b: &Run) -> (f64, f64, Vec<(&'static str, f64)>) {
+    let mut worst_loss = 0.0f64;
+    for (x, y) in f.stats.iter().zip(&b.stats) {
+        for (p, q) in [
+            (x.critic_loss, y.critic_loss),
+            (x.actor_loss, y.actor_loss),
+            (x.mean_q, y.mean_q),
+            (x.bc_loss, y.bc_loss),
+            (x.q_filter_pass, y.q_filter_pass),
+        ] {
+            worst_loss = worst_loss.max(rel(p, q));
+        }
+    }
+    let worst_disc = f
+        .disc_losses
+        .iter()
+        .zip(&b.disc_losses)
+        .map(|(&p, &q)| rel(p, q))
+        .fold(0.0, f64::max);
+    let nets = [
+        ("actor", Role::Actor),
+        ("critic", Role::Critic),
+        ("actor target", Role::ActorTarget),
+        ("critic target", Role::CriticTarget),
+    ]
+    .iter()
+    .map(|&(name, role)| {
+        (
+            name,
+            max_rel_diff(&f.agent.layers(role), &b.agent.layers(role)),
+        )
+    })
+    .chain(std::iter::once((
+        "discriminator",
+        max_rel_diff(&f.disc.params(), &b.disc.params()),
+    )))
+    .collect();
+    (worst_loss, worst_disc, nets)
+}
+
+/// What "float tolerance" means over hundreds of updates: a float-rounding-sized difference
+/// (every initial weight scaled by 1 + 1e-6) between two burn runs is the control. Where the
+/// training dynamics amplify such a difference (Goal-GAIL: its discriminator's rewards feed
+/// the critic, and Adam turns a rounding-level gradient at a barely active ReLU unit into a
+/// full-size step), the engines may differ by as much as the control does, and no more; where
+/// they do not, the engines must agree to 1e-4.
+#[test]
+fn every_method_updates_the_same_on_the_fused_and_the_burn_engine() {
+    let task = common::study_task();
+    let demos: VecDeque<EpisodeData> =
+        expert::point_push_demos(20, expert::Quality::Teleop, &task, 1_000_000)
+            .unwrap()
+            .into();
+    let mut failed = Vec::new();
+    for which in [Which::Her, Which::Ddpgfd, Which::GoalGail] {
+        let fused = run(which, EngineKind::Fused, false, &demos);
+        let burn = run(which, EngineKind::Burn, false, &demos);
+        let control = run(which, EngineKind::Burn, true, &demos);
+        let (l, d, n) = gaps(&fused, &burn);
+        let (cl, cd, cn) = gaps(&control, &burn);
+        let line = format!(
+            "{which:?}, {UPDATES} updates: fused vs burn: losses {l:.1e}, discriminator losses \
+             {d:.1e}, networks {n:?}; control (burn, weights x (1 + 1e-6)) vs burn: losses \
+             {cl:.1e}, discriminator losses {cd:.1e}, networks {cn:?}"
+        );
+        eprintln!("{line}");
+        let within = |x: f64, control: f64| x <= 1e-4_f64.max(control);
+        let nets_ok = n.iter().zip(&cn).all(|(x, c)| within(x.1, c.1));
+        // The updates moved the networks far more than the engines differ.
+        let moved = max_rel_diff(
+            &fused.agent.layers(Role::Actor),
+            &untrained_actor(&fused.agent),
+        );
+        if !(within(l, cl) && within(d, cd) && nets_ok) || moved < 1e-2 {
+            failed.push(format!("{line}; the actor moved {moved:.1e}"));
+        }
+    }
+    assert!(
+        failed.is_empty(),
+        "the engines disagree:\n{}",
+        failed.join("\n")
+    );
+}
+
+/// The actor's initial parameters (an agent of the same seed, untrained).
+fn untrained_actor(trained: &Agent) -> Vec<LayerParams> {
+    let task = common::study_task();
+    let spec = dexlfd_sim::make("point-push", &serde_json::to_value(&task).unwrap())
+        .unwrap()
+        .spec()
+        .clone();
+    Agent::new(&spec, trained.params.clone(), 7).layers(Role::Actor)
+}
