@@ -68,7 +68,9 @@ echo
 echo "== 8. the comparison: curves over seeds and stage-improvement t-tests against HER"
 "$BIN" compare "$OUT/runs" --baseline her --stage-epochs "$(( EPOCHS >= 8 ? EPOCHS / 4 : 1 ))" --out "$OUT/compare"
 "$BIN" view "$OUT/runs/push-ddpgfd-s0" --save "$OUT/run.rrd"
-# The trained DDPGfD policy acting on its test episodes, as a dataset rerun opens.
+# The trained DDPGfD policy acting on its test episodes, as a dataset rerun opens (a rerun of
+# the demo replaces the previous one's).
+rm -rf "$OUT/eval-ddpgfd"
 "$BIN" eval "$OUT/runs/push-ddpgfd-s0" --episodes 10 --out "$OUT/eval-ddpgfd"
 "$BIN" view "$OUT/eval-ddpgfd" --save "$OUT/eval-ddpgfd.rrd"
 echo
