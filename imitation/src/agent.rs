@@ -272,7 +272,7 @@ impl Agent {
         self.nets.load_optimizers(dir)
     }
 
-    /// Networks and normalisers (the Adam states come from [`Self::optimizer_records`]).
+    /// Networks and normalisers (the Adam states: [`Self::save_optimizers`]).
     pub fn state(&self) -> AgentState {
         AgentState {
             actor: self.layers(Role::Actor),
