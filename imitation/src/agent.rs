@@ -89,6 +89,14 @@ pub struct Agent {
     pub params: DdpgParams,
 }
 
+/// `[input, hidden..., output]`: an MLP's layer sizes.
+pub fn layer_sizes(input: usize, hidden: &[usize], output: usize) -> Vec<usize> {
+    std::iter::once(input)
+        .chain(hidden.iter().copied())
+        .chain(std::iter::once(output))
+        .collect()
+}
+
 /// Uniform(-1/sqrt(d_in), 1/sqrt(d_in)) weights and biases, from a seeded generator (so runs
 /// are reproducible whatever burn's own generator does).
 pub fn init_params(sizes: &[usize], rng: &mut impl Rng) -> Vec<LayerParams> {
@@ -125,14 +133,8 @@ impl Agent {
     pub fn new(spec: &EnvSpec, params: DdpgParams, seed: u64) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let (od, gd, ad) = (spec.observation_dim, spec.goal_dim, spec.action_dim);
-        let sizes = |i: usize, o: usize| -> Vec<usize> {
-            std::iter::once(i)
-                .chain(params.hidden.iter().copied())
-                .chain(std::iter::once(o))
-                .collect()
-        };
-        let actor_p = init_params(&sizes(od + gd, ad), &mut rng);
-        let critic_p = init_params(&sizes(od + gd + ad, 1), &mut rng);
+        let actor_p = init_params(&layer_sizes(od + gd, &params.hidden, ad), &mut rng);
+        let critic_p = init_params(&layer_sizes(od + gd + ad, &params.hidden, 1), &mut rng);
         let gamma = params
             .gamma
             .unwrap_or(1.0 - 1.0 / spec.horizon.max(1) as f64);

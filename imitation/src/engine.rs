@@ -239,7 +239,6 @@ impl ActorCritic for BurnAc {
             + (pi.clone() / self.s.max_u).powf_scalar(2.0).mean() * self.s.action_l2;
         let mut stats = ActorStats::default();
         let total = match loss.bc {
-            None if loss.rl_weight == 1.0 => rl,
             None => rl * loss.rl_weight,
             Some(bc) => {
                 let first = bc.first;
@@ -341,6 +340,12 @@ pub struct FusedAc {
     /// Output gradients and the critic's action-column gradient.
     d_out: Vec<f32>,
     d_action: Vec<f32>,
+    /// The actor step's `tanh(z)`, `pi / max_u` and `dL/dpi` rows, and the batch's actions
+    /// (critic step) or the demo actions (actor step) as f32.
+    tanh: Vec<f32>,
+    scaled: Vec<f32>,
+    d_pi: Vec<f32>,
+    actions: Vec<f32>,
 }
 
 impl FusedAc {
@@ -357,6 +362,10 @@ impl FusedAc {
             critic_in: Vec::new(),
             d_out: Vec::new(),
             d_action: Vec::new(),
+            tanh: Vec::new(),
+            scaled: Vec::new(),
+            d_pi: Vec::new(),
+            actions: Vec::new(),
         }
     }
 
@@ -394,9 +403,11 @@ impl ActorCritic for FusedAc {
     fn target_q(&mut self, next: &[f32]) -> Vec<f32> {
         let n = next.len() / self.s.x_dim;
         self.actor_target.forward(next, n, &mut self.actor_cache);
-        let mut pi = self.actor_cache.output_of(&self.actor_target).to_vec();
-        squash(&mut pi, self.s.max_u as f32);
-        Self::critic_rows(&self.s, next, &pi, true, &mut self.critic_in);
+        self.actions.clear();
+        self.actions
+            .extend_from_slice(self.actor_cache.output_of(&self.actor_target));
+        squash(&mut self.actions, self.s.max_u as f32);
+        Self::critic_rows(&self.s, next, &self.actions, true, &mut self.critic_in);
         self.critic_target
             .forward(&self.critic_in, n, &mut self.critic_cache);
         self.critic_cache.output_of(&self.critic_target).to_vec()
@@ -404,8 +415,9 @@ impl ActorCritic for FusedAc {
 
     fn critic_step(&mut self, x: &[f32], actions: &[f64], y: &[f32], lr: f64) -> (f64, f64) {
         let n = y.len();
-        let a: Vec<f32> = actions.iter().map(|&v| v as f32).collect();
-        Self::critic_rows(&self.s, x, &a, true, &mut self.critic_in);
+        self.actions.clear();
+        self.actions.extend(actions.iter().map(|&v| v as f32));
+        Self::critic_rows(&self.s, x, &self.actions, true, &mut self.critic_in);
         self.critic
             .net
             .forward(&self.critic_in, n, &mut self.critic_cache);
@@ -434,25 +446,26 @@ impl ActorCritic for FusedAc {
         let (ad, mu) = (s.action_dim, s.max_u as f32);
         let n = x.len() / s.x_dim;
         self.actor.net.forward(x, n, &mut self.actor_cache);
-        // t = tanh(z), pi = max_u t.
-        let t: Vec<f32> = self
-            .actor_cache
-            .output_of(&self.actor.net)
-            .iter()
-            .map(|z| z.tanh())
-            .collect();
-        let pi: Vec<f32> = t.iter().map(|v| v * mu).collect();
-        let scaled: Vec<f32> = pi.iter().map(|p| p / mu).collect();
-        Self::critic_rows(&s, x, &scaled, false, &mut self.critic_in);
+        // t = tanh(z); pi = max_u t enters the critic as pi / max_u.
+        let z = self.actor_cache.output_of(&self.actor.net);
+        self.tanh.clear();
+        self.tanh.extend(z.iter().map(|z| z.tanh()));
+        self.scaled.clear();
+        self.scaled.extend(self.tanh.iter().map(|t| t * mu / mu));
+        Self::critic_rows(&s, x, &self.scaled, false, &mut self.critic_in);
         self.critic
             .net
             .forward(&self.critic_in, n, &mut self.critic_cache);
-        let q_pi = self.critic_cache.output_of(&self.critic.net).to_vec();
+        let q_pi = self.critic_cache.output_of(&self.critic.net);
         let rl_w = loss.rl_weight as f32;
-        let l2 = s.action_l2 as f32;
         let mean_q = q_pi.iter().map(|&q| q as f64).sum::<f64>() / n as f64;
-        let mean_sq = scaled.iter().map(|&v| (v * v) as f64).sum::<f64>() / (n * ad) as f64;
+        let mean_sq = self.scaled.iter().map(|&v| (v * v) as f64).sum::<f64>() / (n * ad) as f64;
         let rl = -mean_q + s.action_l2 * mean_sq;
+        // The Q-filter compares with Q(x, pi) of the demo rows, before the buffers are reused.
+        let q_pi_demo: Vec<f32> = match loss.bc {
+            Some(bc) if bc.q_filter => q_pi[bc.first..].to_vec(),
+            _ => Vec::new(),
+        };
         // dL/dQ = -rl_w / n per row, back to the critic's action columns (weights frozen).
         self.d_out.clear();
         self.d_out.resize(n, -rl_w / n as f32);
@@ -464,25 +477,28 @@ impl ActorCritic for FusedAc {
             Some((cols, &mut self.d_action)),
         );
         // dL/dpi: through a / max_u, plus the action penalty.
-        let k_l2 = rl_w * l2 * 2.0 / (n * ad) as f32;
-        let mut d_pi: Vec<f32> = self.d_action[..n * ad]
-            .iter()
-            .zip(&scaled)
-            .map(|(&g, &sv)| g / mu + k_l2 * sv / mu)
-            .collect();
+        let k_l2 = rl_w * s.action_l2 as f32 * 2.0 / (n * ad) as f32;
+        self.d_pi.clear();
+        self.d_pi.extend(
+            self.d_action[..n * ad]
+                .iter()
+                .zip(&self.scaled)
+                .map(|(&g, &sv)| g / mu + k_l2 * sv / mu),
+        );
         let mut stats = ActorStats::default();
         let mut total = loss.rl_weight * rl;
         if let Some(bc) = loss.bc {
             let n_demo = n - bc.first;
-            let a_demo: Vec<f32> = bc.actions.iter().map(|&v| v as f32).collect();
+            self.actions.clear();
+            self.actions.extend(bc.actions.iter().map(|&v| v as f32));
             let mask: Vec<f32> = if bc.q_filter && n_demo > 0 {
                 let xd = &x[bc.first * s.x_dim..];
-                Self::critic_rows(&s, xd, &a_demo, true, &mut self.critic_in);
+                Self::critic_rows(&s, xd, &self.actions, true, &mut self.critic_in);
                 self.critic
                     .net
                     .forward(&self.critic_in, n_demo, &mut self.critic_cache);
                 let q_demo = self.critic_cache.output_of(&self.critic.net);
-                crate::ddpgfd::q_filter_mask(q_demo, &q_pi[bc.first..])
+                crate::ddpgfd::q_filter_mask(q_demo, &q_pi_demo)
             } else {
                 vec![1.0; n_demo]
             };
@@ -497,9 +513,9 @@ impl ActorCritic for FusedAc {
                 }
                 let row = bc.first + r;
                 for j in 0..ad {
-                    let e = pi[row * ad + j] - a_demo[r * ad + j];
+                    let e = self.tanh[row * ad + j] * mu - self.actions[r * ad + j];
                     sum += (e * e) as f64;
-                    d_pi[row * ad + j] += w * 2.0 * e;
+                    self.d_pi[row * ad + j] += w * 2.0 * e;
                 }
             }
             stats.bc_loss = sum;
@@ -507,13 +523,13 @@ impl ActorCritic for FusedAc {
         }
         stats.loss = total;
         // Through pi = max_u tanh(z).
-        for (g, &tv) in d_pi.iter_mut().zip(&t) {
+        for (g, &tv) in self.d_pi.iter_mut().zip(&self.tanh) {
             *g *= mu * (1.0 - tv * tv);
         }
         self.actor.zero_grads();
         self.actor.net.backward(
             &mut self.actor_cache,
-            &d_pi,
+            &self.d_pi,
             Some(&mut self.actor.grads),
             None,
         );

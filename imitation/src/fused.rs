@@ -8,7 +8,7 @@
 //! `Vec<f32>` (`W_l` is `[d_in, d_out]` row-major, as burn's `Linear` stores it, so parameters
 //! convert both ways without reordering), its Adam moments are two more buffers of the same
 //! layout, and a [`Cache`] holds the activations of the last forward pass, sized once for the
-//! largest batch seen, so an update allocates nothing:
+//! largest batch seen, so the passes allocate nothing:
 //!
 //! - forward: each layer's output rows are prefilled with the bias, the product `a W` is
 //!   accumulated into them by `gemm`, and ReLU runs over the same buffer;
@@ -23,8 +23,6 @@
 //! float tolerance over hundreds of updates of every method.
 
 use std::ops::Range;
-
-use serde::{Deserialize, Serialize};
 
 use crate::nets::LayerParams;
 
@@ -321,7 +319,7 @@ impl Cache {
 }
 
 /// Adam with burn's update rule and baselines' epsilon (the [`crate::nets::adam`] settings).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Adam {
     pub beta_1: f32,
     pub beta_2: f32,

@@ -37,7 +37,7 @@ use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::agent::{init_params, Agent};
+use crate::agent::{init_params, layer_sizes, Agent};
 use crate::ddpg_her::{bellman_target_within, ddpg_step, UpdateStats};
 use crate::ddpgfd::demo_batch_size;
 use crate::engine::EngineKind;
@@ -304,24 +304,15 @@ impl Discriminator {
     /// A discriminator on the given engine (the run's `[ddpg] engine`).
     pub fn with_engine(d_in: usize, cfg: &Config, seed: u64, engine: EngineKind) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::seeds::discriminator_rng(seed));
-        let sizes: Vec<usize> = std::iter::once(d_in)
-            .chain(cfg.disc_hidden.iter().copied())
-            .chain(std::iter::once(1))
-            .collect();
-        let params = init_params(&sizes, &mut rng);
-        let mut d = Discriminator {
-            net: DiscNet::Burn {
-                net: Mlp { layers: vec![] },
-                opt: crate::nets::adam(),
-            },
+        let params = init_params(&layer_sizes(d_in, &cfg.disc_hidden, 1), &mut rng);
+        Discriminator {
+            net: Self::build(engine, &params),
             d_in,
             lr: cfg.disc_lr,
             noise: cfg.disc_input_noise,
             grad_penalty: cfg.grad_penalty,
             rng,
-        };
-        d.net = Self::build(engine, &params);
-        d
+        }
     }
 
     fn build(engine: EngineKind, params: &[LayerParams]) -> DiscNet {

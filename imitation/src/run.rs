@@ -185,9 +185,12 @@ pub fn load_checkpoint_with(
     let mut p: Progress = read_json(&ck.join("state.json"))?;
     // A run continues on the engine that wrote its checkpoint (runs from before the fused
     // engine have burn's Adam records and no `engine` setting).
-    for kind in [EngineKind::Fused, EngineKind::Burn] {
-        let own = optimizer_files(p.config.ddpg.engine)[0];
-        if !ck.join(own).exists() && ck.join(optimizer_files(kind)[0]).exists() {
+    let has = |kind: EngineKind| ck.join(optimizer_files(kind)[0]).exists();
+    if !has(p.config.ddpg.engine) {
+        if let Some(kind) = [EngineKind::Fused, EngineKind::Burn]
+            .into_iter()
+            .find(|&k| has(k))
+        {
             p.config.ddpg.engine = kind;
         }
     }

@@ -37,21 +37,18 @@ struct Run {
     disc: Discriminator,
 }
 
-fn run(which: Which, engine: EngineKind, perturb: bool, demos: &VecDeque<EpisodeData>) -> Run {
-    let task = common::study_task();
-    let spec = dexlfd_sim::make("point-push", &serde_json::to_value(&task).unwrap())
+/// The point-push study's task's spec.
+fn spec() -> dexlfd_sim::EnvSpec {
+    let task = serde_json::to_value(common::study_task()).unwrap();
+    dexlfd_sim::make("point-push", &task)
         .unwrap()
         .spec()
-        .clone();
-    let threshold = task.threshold;
-    let reward = move |a: &[f64], g: &[f64]| -> f64 {
-        let d: f64 = a.iter().zip(g).map(|(x, y)| (x - y).powi(2)).sum();
-        if d.sqrt() <= threshold {
-            0.0
-        } else {
-            -1.0
-        }
-    };
+        .clone()
+}
+
+fn run(which: Which, engine: EngineKind, perturb: bool, demos: &VecDeque<EpisodeData>) -> Run {
+    let spec = spec();
+    let reward = |a: &[f64], g: &[f64]| spec.compute_reward(a, g);
     let params = DdpgParams {
         hidden: vec![64, 64, 64],
         batch_size: 256,
@@ -196,10 +193,10 @@ fn gaps(f: &Run, b: &Run) -> (f64, f64, Vec<(&'static str, f64)>) {
 
 /// What "float tolerance" means over hundreds of updates: a float-rounding-sized difference
 /// (every initial weight scaled by 1 + 1e-6) between two burn runs is the control. Where the
-/// training dynamics amplify such a difference (Goal-GAIL: its discriminator's rewards feed
-/// the critic, and Adam turns a rounding-level gradient at a barely active ReLU unit into a
-/// full-size step), the engines may differ by as much as the control does, and no more; where
-/// they do not, the engines must agree to 1e-4.
+/// training dynamics amplify such a difference (Adam turns a rounding-level gradient at a
+/// barely active ReLU unit into a full-size step; which method it hits depends on the
+/// batches), the engines may differ by as much as the control does, and no more; where they
+/// do not, the engines must agree to 1e-4.
 #[test]
 fn every_method_updates_the_same_on_the_fused_and_the_burn_engine() {
     let task = common::study_task();
@@ -240,10 +237,5 @@ fn every_method_updates_the_same_on_the_fused_and_the_burn_engine() {
 
 /// The actor's initial parameters (an agent of the same seed, untrained).
 fn untrained_actor(trained: &Agent) -> Vec<LayerParams> {
-    let task = common::study_task();
-    let spec = dexlfd_sim::make("point-push", &serde_json::to_value(&task).unwrap())
-        .unwrap()
-        .spec()
-        .clone();
-    Agent::new(&spec, trained.params.clone(), 7).layers(Role::Actor)
+    Agent::new(&spec(), trained.params.clone(), 7).layers(Role::Actor)
 }

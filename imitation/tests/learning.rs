@@ -1,21 +1,17 @@
 //! Learning, not just running.
 
+mod common;
+
 use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
+/// The shared point-reach run (`common::point_reach_config`), 20 epochs.
 fn point_config(method: Builtin, seed: u64) -> TrainConfig {
-    let mut c = TrainConfig {
+    TrainConfig {
         method: method.name().into(),
         seed,
-        epochs: 20,
-        cycles: 10,
-        episodes_per_cycle: 4,
-        batches_per_cycle: 40,
-        test_episodes: 20,
-        ..Default::default()
-    };
-    c.set_networks(&[64, 64], 128);
-    c
+        ..common::point_reach_config(20)
+    }
 }
 
 fn envs(task: &str, n: usize) -> Envs {

@@ -79,18 +79,9 @@ pub fn train_speed(
     let t = Instant::now();
     state.train_batches(updates);
     let secs = t.elapsed().as_secs_f64();
-    let layers = |i: usize, o: usize| -> Vec<usize> {
-        std::iter::once(i)
-            .chain(hidden.iter().copied())
-            .chain(std::iter::once(o))
-            .collect()
-    };
     let x = spec.observation_dim + spec.goal_dim;
-    let gflop = update_flops(
-        &layers(x, spec.action_dim),
-        &layers(x + spec.action_dim, 1),
-        batch,
-    ) / 1e9;
+    let (ad, sizes) = (spec.action_dim, crate::agent::layer_sizes);
+    let gflop = update_flops(&sizes(x, hidden, ad), &sizes(x + ad, hidden, 1), batch) / 1e9;
     let matmul = crate::nets::matmul_gflops(256);
     let updates_per_sec = updates as f64 / secs;
     Ok(TrainBench {
