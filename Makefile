@@ -6,6 +6,8 @@
 #   make build   release build of the workspace
 #   make bench   the benchmarks; results go in BENCHMARKS.md
 #   make bench-sb3   DDPG + HER training speed beside Stable-Baselines3 (own venv, several GB)
+#   make ray     Ray for `dexlfd sweep --engine ray` (own venv, .venv-ray; make test needs it)
+#   make test-slurm   a sweep's Slurm array submitted to a single-node Slurm cluster
 #   make check-deps   the crate dependency rules of ARCHITECTURE.md
 
 SHELL := /bin/bash
@@ -18,7 +20,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan fonts build build-dev test test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-chapter3 check-deps clean
+.PHONY: setup vulkan fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan fonts
 
@@ -67,13 +69,25 @@ $(STAMP): python/requirements.txt python/constraints.txt python/requirements-vie
 	$(VPY) -c "import cv2, mediapipe, pybullet, mujoco, gymnasium_robotics, mcap, rerun" 2>/dev/null >/dev/null
 	@touch $(STAMP)
 
+# Ray for `dexlfd sweep --engine ray`, in its own venv (about 300 MB, 30 s from the package
+# registry): the sweep's driver process embeds its interpreter instead of .venv's.
+RAY_VENV := .venv-ray
+RAY_STAMP := $(RAY_VENV)/.dexlfd-ray
+ray: $(RAY_STAMP)
+$(RAY_STAMP): python/requirements-ray.txt
+	@[ -x $(RAY_VENV)/bin/python ] || { echo "creating $(RAY_VENV)"; $(PYTHON) -m venv $(RAY_VENV); }
+	@echo "installing the pinned Ray into $(RAY_VENV)"
+	$(RAY_VENV)/bin/python -m pip --disable-pip-version-check -q install -r python/requirements-ray.txt
+	$(RAY_VENV)/bin/python -c "import ray" >/dev/null
+	@touch $@
+
 build: setup
 	$(CARGO) build --release --workspace
 
 build-dev: setup
 	$(CARGO) build --workspace --all-targets
 
-test: setup check-deps
+test: setup ray check-deps
 	@if $(CARGO) nextest --version >/dev/null 2>&1; then \
 	  $(CARGO) nextest run --workspace --no-fail-fast; \
 	else \
@@ -88,6 +102,15 @@ test: setup check-deps
 	DEXLFD_BIN=$${CARGO_TARGET_DIR:-target}/debug/dexlfd DEMO_EPOCHS=5 DEMO_OUT=out/demo-ci \
 	  bash scripts/demo.sh > out/demo-ci.log 2>&1 || { tail -n 40 out/demo-ci.log; exit 1; }
 	@tail -n 3 out/demo-ci.log
+
+# A sweep's Slurm job array submitted for real to a single-node Slurm cluster started for the
+# test (Debian's slurmctld, slurmd and munge; needs root or sudo to install them, and runs
+# slurmd as root). Not part of make test: it needs those daemons.
+test-slurm: setup
+	@command -v slurmctld >/dev/null && command -v slurmd >/dev/null && command -v sbatch >/dev/null && command -v munged >/dev/null || \
+	  { echo "installing Slurm and munge (slurmctld slurmd slurm-client munge)"; $(call apt_install,slurmctld slurmd slurm-client munge,needed by make test-slurm); }
+	$(CARGO) build --workspace
+	DEXLFD_BIN=$${CARGO_TARGET_DIR:-target}/debug/dexlfd bash scripts/test-slurm.sh
 
 # The point-push study (REPRODUCTION.md): demo sets, two sweeps, stage tables; resumable.
 reproduce-point-push: build

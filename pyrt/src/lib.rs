@@ -21,6 +21,6 @@ pub mod runtime;
 
 pub use paths::{data_dir, find_venv, VenvError};
 pub use runtime::{
-    check_packages, import_module, installed_distributions, runtime, with_python, Module,
+    check_packages, import_module, installed_distributions, runtime, use_venv, with_python, Module,
     PackageInfo, PythonError, RuntimeInfo,
 };

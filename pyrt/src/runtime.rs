@@ -64,14 +64,45 @@ pub struct RuntimeInfo {
 }
 
 static RUNTIME: OnceLock<Result<RuntimeInfo, PythonError>> = OnceLock::new();
+static CHOSEN_VENV: OnceLock<PathBuf> = OnceLock::new();
 
 /// Starts the interpreter on first call and describes it.
 pub fn runtime() -> Result<&'static RuntimeInfo, PythonError> {
     RUNTIME.get_or_init(start).as_ref().map_err(Clone::clone)
 }
 
+/// Makes this process's interpreter start with `venv` instead of the one
+/// [`find_venv`] finds (the sweep's Ray driver runs on `.venv-ray`, which holds Ray and none
+/// of the simulators). Must come before the first [`runtime`]; later it is an error unless
+/// the running interpreter already uses `venv`.
+pub fn use_venv(venv: &Path) -> Result<(), PythonError> {
+    let venv = venv.to_path_buf();
+    let chosen = CHOSEN_VENV.get_or_init(|| venv.clone());
+    let started = RUNTIME.get().and_then(|r| r.as_ref().ok()).map(|i| &i.venv);
+    match started {
+        Some(v) if *v != venv => Err(PythonError::Init {
+            venv: venv.clone(),
+            message: format!("this process's interpreter already runs on {}", v.display()),
+        }),
+        _ if *chosen != venv => Err(PythonError::Init {
+            venv: venv.clone(),
+            message: format!("this process already chose {}", chosen.display()),
+        }),
+        _ => Ok(()),
+    }
+}
+
 fn start() -> Result<RuntimeInfo, PythonError> {
-    let venv = find_venv()?;
+    let venv = match CHOSEN_VENV.get() {
+        Some(v) if v.join("pyvenv.cfg").is_file() => v.clone(),
+        Some(v) => {
+            return Err(PythonError::Init {
+                venv: v.clone(),
+                message: "not a virtual environment (no pyvenv.cfg)".into(),
+            })
+        }
+        None => find_venv()?,
+    };
     let expected = env!("DEXLFD_PYTHON_VERSION");
     let found = pyvenv_value(&venv, "version")
         .or_else(|| pyvenv_value(&venv, "version_info"))

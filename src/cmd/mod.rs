@@ -11,6 +11,7 @@ mod record;
 mod retarget;
 mod robot;
 mod sweep;
+mod sweep_ray;
 mod teleop;
 mod train;
 mod view;
@@ -52,8 +53,8 @@ enum Command {
     /// Compares runs by method: learning curves over seeds and stage-improvement t-tests
     /// against a baseline (thesis protocol).
     Compare(compare::CompareArgs),
-    /// Runs tasks x methods x seeds x demo sets from a sweep file as a local process pool
-    /// (resumable; finished runs are skipped), then compares them.
+    /// Runs tasks x methods x seeds x demo sets from a sweep file (a local process pool, Ray,
+    /// or a Slurm job array; resumable, finished runs are skipped), then compares them.
     Sweep(sweep::SweepArgs),
     /// Records a hand (video through MediaPipe, a Leap Motion frame log, or a keypoint log)
     /// driving the Shadow hand in a task, and keeps the successful episodes as a dataset.

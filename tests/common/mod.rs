@@ -118,3 +118,53 @@ pub fn assert_figure(path: &Path, width: u32, height: u32) {
         colours.len()
     );
 }
+
+/// Asserts that two runs' `metrics.csv` agree in every column but the timings (`*_secs`):
+/// the same seed trained by two engines, or stopped and resumed, gives the same run.
+#[allow(dead_code)]
+pub fn assert_same_metrics(a: &Path, b: &Path) {
+    let read = |dir: &Path| {
+        let text = std::fs::read_to_string(dir.join("metrics.csv"))
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+        let mut lines = text.lines();
+        let header: Vec<String> = lines
+            .next()
+            .unwrap_or_default()
+            .split(',')
+            .map(String::from)
+            .collect();
+        let rows: Vec<Vec<String>> = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    let ((ha, ra), (hb, rb)) = (read(a), read(b));
+    assert_eq!(
+        ha,
+        hb,
+        "{} and {}: different columns",
+        a.display(),
+        b.display()
+    );
+    assert_eq!(
+        ra.len(),
+        rb.len(),
+        "{} and {}: different epochs",
+        a.display(),
+        b.display()
+    );
+    for (e, (x, y)) in ra.iter().zip(&rb).enumerate() {
+        for (k, name) in ha.iter().enumerate() {
+            if !name.ends_with("_secs") {
+                assert_eq!(
+                    x.get(k),
+                    y.get(k),
+                    "{} vs {}: epoch {} column {name}",
+                    a.display(),
+                    b.display(),
+                    e + 1
+                );
+            }
+        }
+    }
+}

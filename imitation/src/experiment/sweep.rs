@@ -6,7 +6,9 @@
 //! the simulators): the pool writes the run's `config.toml` first and starts
 //! `dexlfd train --resume --out DIR`, which starts a new run from its config or resumes one
 //! from its checkpoint. Finished runs are skipped. The same plan maps onto a cluster one run
-//! per job: [`train_command`] gives each run's self-contained `dexlfd train` arguments.
+//! per job: [`prepare`] is where every engine starts (the CLI's Ray engine submits the runs it
+//! returns as Ray tasks), and [`train_command`] gives each run's self-contained `dexlfd train`
+//! arguments (`--list`, the Slurm array script).
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -46,6 +48,47 @@ pub struct SweepFile {
     pub baseline: String,
     #[serde(default = "default_stage")]
     pub stage_epochs: usize,
+    /// What one run needs on a cluster (`--engine ray` and `--engine slurm`).
+    #[serde(default)]
+    pub resources: Resources,
+}
+
+/// The `[resources]` table: what each run asks of a cluster engine. The local pool ignores it
+/// (it runs `--parallel` trainers; one thread each).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Resources {
+    /// CPUs per run (Ray's `num_cpus`, Slurm's `--cpus-per-task`). The trainer uses one.
+    #[serde(default = "one")]
+    pub cpus: u32,
+    /// GPUs per run (Ray's `num_gpus`, Slurm's `--gres=gpu:N`); the trainer does not use one.
+    #[serde(default)]
+    pub gpus: u32,
+    /// Memory per run in MiB (Ray's `memory`, Slurm's `--mem`); unset: the engine's default.
+    #[serde(default)]
+    pub memory_mb: Option<u64>,
+    /// Slurm only: the time limit per run (`--time`, e.g. "04:00:00").
+    #[serde(default)]
+    pub time: Option<String>,
+    /// Slurm only: the partition (`--partition`).
+    #[serde(default)]
+    pub partition: Option<String>,
+}
+
+fn one() -> u32 {
+    1
+}
+
+impl Default for Resources {
+    fn default() -> Self {
+        Resources {
+            cpus: 1,
+            gpus: 0,
+            memory_mb: None,
+            time: None,
+            partition: None,
+        }
+    }
 }
 
 fn default_baseline() -> String {
@@ -70,6 +113,12 @@ impl SweepFile {
         if f.tasks.is_empty() || f.methods.is_empty() || f.seeds.is_empty() || f.epochs == 0 {
             return Err(fail(format!(
                 "{}: tasks, methods and seeds must not be empty, epochs at least 1",
+                path.display()
+            )));
+        }
+        if f.resources.cpus == 0 {
+            return Err(fail(format!(
+                "{}: [resources] cpus must be at least 1",
                 path.display()
             )));
         }
@@ -202,7 +251,7 @@ pub struct PoolSummary {
     /// Already finished, not started again.
     pub skipped: usize,
     pub ran: usize,
-    /// `dir (why; see its train.log)` for each run that failed.
+    /// Each failed run as [`failure`] reports it (directory, why, the end of its log).
     pub failures: Vec<String>,
     /// Runs left alone because their `metrics.csv` cannot be read (the error, naming the file
     /// and line); nothing in them is touched.
@@ -219,38 +268,19 @@ pub fn run_pool(
     trainer: &(dyn Fn(&Path) -> Command + Sync),
     progress: &mut dyn Progress,
 ) -> Result<PoolSummary, TrainError> {
-    let mut todo: Vec<&PlannedRun> = Vec::new();
-    let mut unreadable = Vec::new();
-    for r in runs {
-        match finished_epochs(&r.dir) {
-            Ok(n) if n < epochs => todo.push(r),
-            Ok(_) => {}
-            Err(e) => unreadable.push(format!("{e} (run left as it is)")),
-        }
-    }
-    let mut summary = PoolSummary {
-        planned: runs.len(),
-        skipped: runs.len() - todo.len() - unreadable.len(),
-        ran: todo.len(),
-        failures: Vec::new(),
-        unreadable,
-    };
-    // Prepare every run directory first: a run that never trained gets the planned config.
-    for r in &todo {
-        if !super::train::has_started(&r.dir) {
-            create(&r.dir, r.config.clone())?;
-        }
-    }
+    let (todo, mut summary) = prepare(runs, epochs)?;
     progress.start(todo.len() as u64, 0, "runs");
     let queue = Mutex::new(todo.into_iter());
     let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let done: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let started = std::sync::atomic::AtomicUsize::new(0);
     std::thread::scope(|s| {
         for _ in 0..parallel.max(1) {
             s.spawn(|| loop {
                 let Some(r) = queue.lock().unwrap_or_else(|e| e.into_inner()).next() else {
                     break;
                 };
+                started.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
                 let log_path = r.dir.join("train.log");
                 let result = std::fs::OpenOptions::new()
                     .create(true)
@@ -272,11 +302,7 @@ pub fn run_pool(
                     failures
                         .lock()
                         .unwrap_or_else(|e| e.into_inner())
-                        .push(format!(
-                            "{} ({why}; see {})",
-                            r.dir.display(),
-                            log_path.display()
-                        ));
+                        .push(failure(&r.dir, &why, &log_tail(&log_path, TAIL_LINES)));
                 }
                 done.lock()
                     .unwrap_or_else(|e| e.into_inner())
@@ -291,6 +317,9 @@ pub fn run_pool(
                 progress.inc();
             }
             seen = n;
+            let failed = failures.lock().unwrap_or_else(|e| e.into_inner()).len();
+            let running = started.load(std::sync::atomic::Ordering::SeqCst) - n;
+            progress.status(&pool_status(running, failed));
             if n == summary.ran {
                 break;
             }
@@ -300,6 +329,71 @@ pub fn run_pool(
     progress.finish();
     summary.failures = failures.into_inner().unwrap_or_else(|e| e.into_inner());
     Ok(summary)
+}
+
+/// Lines of a failed run's log shown with its failure.
+pub const TAIL_LINES: usize = 15;
+
+/// The status next to a pool's bar (every engine shows the same).
+pub fn pool_status(running: usize, failed: usize) -> String {
+    format!("{running} running, {failed} failed")
+}
+
+/// How a failed run is reported: its directory, why, and the end of its log.
+pub fn failure(dir: &Path, why: &str, tail: &str) -> String {
+    let mut s = format!("{} ({why}); the end of its train.log:", dir.display());
+    if tail.trim().is_empty() {
+        s.push_str(" (empty)");
+    }
+    for line in tail.lines() {
+        s.push_str("\n      ");
+        s.push_str(line);
+    }
+    s
+}
+
+/// The last `n` lines of a log file (a note instead when it cannot be read).
+pub fn log_tail(path: &Path, n: usize) -> String {
+    match std::fs::read(path) {
+        Ok(bytes) => {
+            let text = String::from_utf8_lossy(&bytes);
+            let lines: Vec<&str> = text.lines().collect();
+            lines[lines.len().saturating_sub(n)..].join("\n")
+        }
+        Err(e) => format!("(no log: {e})"),
+    }
+}
+
+/// The runs of `runs` still to train (fewer than `epochs` epochs), each with its directory
+/// prepared (a run that never trained gets the planned config), and the summary so far:
+/// finished runs are skipped, runs with an unreadable `metrics.csv` are left alone. Every
+/// engine starts here, so they skip and resume the same runs.
+pub fn prepare(
+    runs: &[PlannedRun],
+    epochs: usize,
+) -> Result<(Vec<&PlannedRun>, PoolSummary), TrainError> {
+    let mut todo: Vec<&PlannedRun> = Vec::new();
+    let mut unreadable = Vec::new();
+    for r in runs {
+        match finished_epochs(&r.dir) {
+            Ok(n) if n < epochs => todo.push(r),
+            Ok(_) => {}
+            Err(e) => unreadable.push(format!("{e} (run left as it is)")),
+        }
+    }
+    let summary = PoolSummary {
+        planned: runs.len(),
+        skipped: runs.len() - todo.len() - unreadable.len(),
+        ran: todo.len(),
+        failures: Vec::new(),
+        unreadable,
+    };
+    for r in &todo {
+        if !super::train::has_started(&r.dir) {
+            create(&r.dir, r.config.clone())?;
+        }
+    }
+    Ok((todo, summary))
 }
 
 /// One task's comparison: the task, the directory it was written to, the report.
