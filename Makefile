@@ -20,7 +20,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-chapter3 check-deps clean
+.PHONY: setup vulkan fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan fonts
 
@@ -115,6 +115,10 @@ test-slurm: setup
 # The point-push study (REPRODUCTION.md): demo sets, two sweeps, stage tables; resumable.
 reproduce-point-push: build
 	bash scripts/reproduce-point-push.sh
+
+# The FetchPush study (REPRODUCTION.md, thesis Tables 4.1-4.2): about 7.5 hours; resumable.
+reproduce-fetchpush: build
+	bash scripts/reproduce-fetchpush.sh
 
 # The chapter 3 study (REPRODUCTION.md): GDP, MEP, PSES, PL-CGS against HER; resumable.
 reproduce-chapter3: build

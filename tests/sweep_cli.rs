@@ -209,3 +209,52 @@ fn ok_stdout(o: Output) -> String {
     ok(o.clone());
     String::from_utf8_lossy(&o.stdout).to_string()
 }
+
+#[test]
+fn seed_order_starts_every_method_of_a_seed_first() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let sweep = |order: &str| {
+        format!(
+            "out = \"sw\"\ntasks = [\"point-reach\"]\nmethods = [\"her\", \"her+gdp\"]\n\
+             seeds = [3, 1]\nepochs = 1\n{order}"
+        )
+    };
+    let runs = |file: &str| -> Vec<String> {
+        ok_stdout(dexlfd(&["sweep", "--config", file, "--list"], dir))
+            .lines()
+            .map(|l| {
+                let out = l.split(" --out ").nth(1).unwrap();
+                out.split_whitespace()
+                    .next()
+                    .unwrap()
+                    .trim_matches('\'')
+                    .to_string()
+            })
+            .collect()
+    };
+    std::fs::write(dir.join("method.toml"), sweep("")).unwrap();
+    std::fs::write(dir.join("seed.toml"), sweep("order = \"seed\"\n")).unwrap();
+    let by = |names: &[&str]| -> Vec<String> {
+        names
+            .iter()
+            .map(|n| format!("sw/point-reach/{n}"))
+            .collect()
+    };
+    assert_eq!(
+        runs("method.toml"),
+        by(&["her-s3", "her-s1", "her+gdp-s3", "her+gdp-s1"])
+    );
+    assert_eq!(
+        runs("seed.toml"),
+        by(&["her-s3", "her+gdp-s3", "her-s1", "her+gdp-s1"])
+    );
+    std::fs::write(dir.join("bad.toml"), sweep("order = \"task\"\n")).unwrap();
+    let o = dexlfd(&["sweep", "--config", "bad.toml", "--list"], dir);
+    assert!(
+        !o.status.success()
+            && String::from_utf8_lossy(&o.stderr).contains("unknown variant `task`"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -1,6 +1,6 @@
-//! A scripted expert for `point-push`, so that learning from demonstration can be tested
-//! without a trained agent: it moves behind the puck (on the far side from the goal), then
-//! pushes it to the goal. The demo qualities ([`Quality`]) stand in for the thesis's demo
+//! Scripted experts for `point-push` and `gym:FetchPush-v4`, so that learning from
+//! demonstration can be tested without a trained agent: each moves behind the puck (on the far
+//! side from the goal), then pushes it to the goal. The demo qualities ([`Quality`]) stand in for the thesis's demo
 //! sources (chapter 4): a fully trained agent (optimal), a semi-trained one (good on the easy
 //! goals only: coverage) and a human teleoperator (easy goals, slow and wandering: teleop).
 
@@ -223,7 +223,111 @@ pub fn point_push_episodes(
     Ok(out)
 }
 
-/// What [`record_point_push`] wrote.
+/// The FetchPush task of Gymnasium-Robotics the FetchPush expert drives.
+pub const FETCH_PUSH: &str = "gym:FetchPush-v4";
+
+/// FetchPush moves the gripper's mocap by `action * FETCH_STEP` metres per step.
+const FETCH_STEP: f64 = 0.05;
+
+/// The FetchPush expert's action for an observation (`grip_pos`, `object_pos`, ... as
+/// Gymnasium-Robotics' Fetch tasks lay it out) and goal: travel (gain 1, 6 cm above the puck)
+/// to 6 cm behind the puck on its line to the goal, go down to the puck's height, then push
+/// through the puck towards the goal at a gain of 0.3 (a faster push lets the puck slide past
+/// the goal); stop within 1.5 cm of it. Measured: 200 of the 202 resets of seeds 1000-1201
+/// succeed, mean return -14.8 over the 50 steps.
+pub fn fetch_push_action(obs: &[f64], goal: &[f64]) -> [f64; 4] {
+    let (grip, obj) = ([obs[0], obs[1], obs[2]], [obs[3], obs[4], obs[5]]);
+    let d = [goal[0] - obj[0], goal[1] - obj[1]];
+    let dist = norm(d);
+    if dist < 0.015 {
+        return [0.0; 4];
+    }
+    let u = [d[0] / dist, d[1] / dist];
+    let rel = [grip[0] - obj[0], grip[1] - obj[1]];
+    let along = rel[0] * u[0] + rel[1] * u[1];
+    let across = (rel[0] * u[1] - rel[1] * u[0]).abs();
+    let behind = [obj[0] - u[0] * 0.06, obj[1] - u[1] * 0.06];
+    let low = obj[2];
+    let (target, gain) = if along < -0.02 && across < 0.02 && grip[2] < low + 0.015 {
+        let reach = dist.min(0.05);
+        ([obj[0] + u[0] * reach, obj[1] + u[1] * reach, low], 0.3)
+    } else if norm([grip[0] - behind[0], grip[1] - behind[1]]) < 0.012 {
+        ([behind[0], behind[1], low], 1.0)
+    } else {
+        // Travel above the puck's top, never lower than the gripper already is near it.
+        let z = if norm(rel) < 0.1 {
+            grip[2].max(low + 0.06)
+        } else {
+            low + 0.06
+        };
+        ([behind[0], behind[1], z], 1.0)
+    };
+    let a = |i: usize| ((target[i] - grip[i]) / FETCH_STEP * gain).clamp(-1.0, 1.0);
+    [a(0), a(1), a(2), 0.0]
+}
+
+/// FetchPush demonstrations from the scripted expert: `count` successful episodes of
+/// `quality` (optimal: the task's goals; coverage: only resets in the easiest [`EASY_SHARE`] of
+/// initial-goal distances, as a semi-trained agent's successes), seeds from `seed`, with each
+/// episode's environment seed.
+pub fn fetch_push_episodes(
+    env: &mut dyn GoalEnv,
+    count: usize,
+    quality: Quality,
+    seed: u64,
+) -> Result<Vec<(u64, EpisodeData)>, crate::TrainError> {
+    let spec = env.spec().clone();
+    let easy = match quality {
+        Quality::Optimal => None,
+        Quality::Coverage => {
+            let mut d = (0..1000u64)
+                .map(|i| {
+                    env.reset(seed.wrapping_add(i)).map(|o| {
+                        norm([
+                            o.desired_goal[0] - o.achieved_goal[0],
+                            o.desired_goal[1] - o.achieved_goal[1],
+                        ])
+                    })
+                })
+                .collect::<Result<Vec<f64>, _>>()?;
+            d.sort_by(f64::total_cmp);
+            Some(d[(EASY_SHARE * d.len() as f64) as usize])
+        }
+        q => {
+            return Err(crate::TrainError::Run(format!(
+                "the FetchPush expert records optimal or coverage demos, not {q:?}"
+            )))
+        }
+    };
+    let mut out = Vec::new();
+    let mut s = seed;
+    let tries = if easy.is_some() { 60 } else { 20 };
+    while out.len() < count && s < seed + tries * count as u64 + 100 {
+        let o = env.reset(s)?;
+        s += 1;
+        let dist = norm([
+            o.desired_goal[0] - o.achieved_goal[0],
+            o.desired_goal[1] - o.achieved_goal[1],
+        ]);
+        if easy.is_some_and(|d| dist > d) {
+            continue;
+        }
+        let mut e = EpisodeData::start(&spec, &o);
+        let mut obs = o;
+        for _ in 0..spec.horizon {
+            let a = fetch_push_action(&obs.observation, &obs.desired_goal);
+            let step = env.step(&a)?;
+            e.push_step(&obs.desired_goal, &a, &step);
+            obs = step.obs;
+        }
+        if e.success {
+            out.push((s - 1, e));
+        }
+    }
+    Ok(out)
+}
+
+/// What [`record_expert`] wrote.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExpertRecording {
     /// Episodes written this time (fewer than asked when the expert failed too often).
@@ -233,18 +337,30 @@ pub struct ExpertRecording {
     pub dataset_episodes: usize,
 }
 
-/// Records `count` successful scripted point-push episodes of `quality` (seeds from `seed`)
-/// into the dataset `out` (created, or appended to when it holds point-push), with the task
-/// configuration `config` (JSON; `Null` for the defaults). `on_episode` is called after each
-/// episode is written.
-pub fn record_point_push(
+/// Records `count` successful scripted episodes of `task` (`point-push` or [`FETCH_PUSH`]) of
+/// `quality` (seeds from `seed`) into the dataset `out` (created, or appended to when it holds
+/// the same task), with the task configuration `config` (JSON; `Null` for the defaults).
+/// `on_episode` is called after each episode is written.
+pub fn record_expert(
     out: &std::path::Path,
+    task: &str,
     count: usize,
     quality: Quality,
     config: &serde_json::Value,
     seed: u64,
     on_episode: &mut dyn FnMut(),
 ) -> Result<ExpertRecording, crate::TrainError> {
+    if task == FETCH_PUSH {
+        let mut env = dexlfd_sim::registry::make(task, config)?;
+        let spec = env.spec().clone();
+        let eps = fetch_push_episodes(env.as_mut(), count, quality, seed)?;
+        return write_demos(out, &spec, config, &eps, quality, "FetchPush", on_episode);
+    }
+    if task != "point-push" {
+        return Err(crate::TrainError::Run(format!(
+            "the scripted experts know point-push and {FETCH_PUSH}; record demonstrations of '{task}' with dexlfd rollout (a trained policy) or a teleoperation recording"
+        )));
+    }
     let point: PointConfig = if config.is_null() {
         PointConfig::default()
     } else {
@@ -258,13 +374,25 @@ pub fn record_point_push(
         .spec()
         .clone();
     let eps = point_push_episodes(count, quality, &point, seed)?;
-    let mut writer = crate::demos::DemoWriter::create_or_append(out, &spec, config)?;
+    write_demos(out, &spec, config, &eps, quality, "point-push", on_episode)
+}
+
+fn write_demos(
+    out: &std::path::Path,
+    spec: &dexlfd_sim::EnvSpec,
+    config: &serde_json::Value,
+    eps: &[(u64, EpisodeData)],
+    quality: Quality,
+    expert: &str,
+    on_episode: &mut dyn FnMut(),
+) -> Result<ExpertRecording, crate::TrainError> {
+    let mut writer = crate::demos::DemoWriter::create_or_append(out, spec, config)?;
     let name = serde_json::to_value(quality)
         .ok()
         .and_then(|v| v.as_str().map(str::to_string))
         .unwrap_or_default();
-    for (s, e) in &eps {
-        writer.write(e, *s, "scripted", &format!("point-push expert ({name})"))?;
+    for (s, e) in eps {
+        writer.write(e, *s, "scripted", &format!("{expert} expert ({name})"))?;
         on_episode();
     }
     Ok(ExpertRecording {

@@ -48,7 +48,8 @@ enum Command {
     /// Records a run's policy acting on its test episodes (successful or not, marked) as a
     /// dataset, for `dexlfd view` next to the run's curves.
     Eval(train::EvalArgs),
-    /// Records scripted demonstrations (point-push; optimal or sub-optimal) as a demo dataset.
+    /// Records scripted demonstrations (point-push, FetchPush; optimal or sub-optimal) as a demo
+    /// dataset.
     Expert(train::ExpertArgs),
     /// Compares runs by method: learning curves over seeds and stage-improvement t-tests
     /// against a baseline (thesis protocol).

@@ -243,11 +243,12 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
 
 #[derive(Debug, Args)]
 pub struct ExpertArgs {
-    /// The task (the scripted expert knows point-push).
+    /// The task: point-push, or gym:FetchPush-v4 (optimal and coverage demos).
     #[arg(long, default_value = "point-push")]
     task: String,
     /// optimal; suboptimal (a random action half of the time); coverage (optimal on the easiest
     /// 30% of initial-goal distances); teleop (coverage's goals, slow, noisy and wandering).
+    /// FetchPush: optimal or coverage.
     #[arg(long, default_value = "optimal")]
     quality: String,
     /// Successful episodes to record.
@@ -264,15 +265,18 @@ pub struct ExpertArgs {
 }
 
 pub fn expert(a: ExpertArgs) -> anyhow::Result<()> {
-    if a.task != "point-push" {
-        bail!("the scripted expert knows point-push only; record demonstrations of '{}' with dexlfd rollout (a trained policy) or a teleoperation recording", a.task);
-    }
     let quality: expert::Quality = a.quality.parse().map_err(anyhow::Error::msg)?;
     let config = task_config_value(a.task_config.as_deref().unwrap_or(""))?;
     let bar = super::progress(a.episodes as u64, "episodes");
-    let r = expert::record_point_push(&a.out, a.episodes, quality, &config, a.seed, &mut || {
-        bar.inc(1)
-    })?;
+    let r = expert::record_expert(
+        &a.out,
+        &a.task,
+        a.episodes,
+        quality,
+        &config,
+        a.seed,
+        &mut || bar.inc(1),
+    )?;
     bar.finish_and_clear();
     println!(
         "{}: {} scripted {} episodes (mean return {:.1}); the dataset has {} episodes",

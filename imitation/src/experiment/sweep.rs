@@ -48,9 +48,23 @@ pub struct SweepFile {
     pub baseline: String,
     #[serde(default = "default_stage")]
     pub stage_epochs: usize,
+    /// The order runs start in: `method` (every seed of the first method first; the default)
+    /// or `seed` (every method of the first seed first, so that a study cut short still
+    /// compares the methods).
+    #[serde(default)]
+    pub order: Order,
     /// What one run needs on a cluster (`--engine ray` and `--engine slurm`).
     #[serde(default)]
     pub resources: Resources,
+}
+
+/// The order of a sweep's runs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Order {
+    #[default]
+    Method,
+    Seed,
 }
 
 /// The `[resources]` table: what each run asks of a cluster engine. The local pool ignores it
@@ -195,6 +209,10 @@ pub fn plan(f: &SweepFile, base: &Path) -> Result<Vec<PlannedRun>, TrainError> {
                 }
             }
         }
+    }
+    if f.order == Order::Seed {
+        // Stable: within a seed, the methods keep their order.
+        runs.sort_by_key(|r| f.seeds.iter().position(|&s| s == r.config.train.seed));
     }
     Ok(runs)
 }
