@@ -293,11 +293,7 @@ pub fn fetch_push_episodes(
             d.sort_by(f64::total_cmp);
             Some(d[(EASY_SHARE * d.len() as f64) as usize])
         }
-        q => {
-            return Err(crate::TrainError::Run(format!(
-                "the FetchPush expert records optimal or coverage demos, not {q:?}"
-            )))
-        }
+        _ => return Err(fetch_quality_error(quality)),
     };
     let mut out = Vec::new();
     let mut s = seed;
@@ -327,6 +323,16 @@ pub fn fetch_push_episodes(
     Ok(out)
 }
 
+fn fetch_quality_error(quality: Quality) -> crate::TrainError {
+    let name = serde_json::to_value(quality)
+        .ok()
+        .and_then(|v| v.as_str().map(str::to_string))
+        .unwrap_or_default();
+    crate::TrainError::Run(format!(
+        "the FetchPush expert records optimal or coverage demos, not {name}"
+    ))
+}
+
 /// What [`record_expert`] wrote.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExpertRecording {
@@ -351,6 +357,9 @@ pub fn record_expert(
     on_episode: &mut dyn FnMut(),
 ) -> Result<ExpertRecording, crate::TrainError> {
     if task == FETCH_PUSH {
+        if !matches!(quality, Quality::Optimal | Quality::Coverage) {
+            return Err(fetch_quality_error(quality));
+        }
         let mut env = dexlfd_sim::registry::make(task, config)?;
         let spec = env.spec().clone();
         let eps = fetch_push_episodes(env.as_mut(), count, quality, seed)?;
