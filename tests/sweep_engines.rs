@@ -142,16 +142,17 @@ fn ray_sweep_equals_the_local_pool_resumes_after_ctrl_c_and_reports_a_failed_run
 
     let head = RayHead::start();
     // Stopped (SIGINT, as Ctrl-C sends) once a run has finished its first epoch.
+    let ray_sweep = [
+        "sweep",
+        "--config",
+        "ray.toml",
+        "--engine",
+        "ray",
+        "--address",
+        &head.address,
+    ];
     let sweep = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
-        .args([
-            "sweep",
-            "--config",
-            "ray.toml",
-            "--engine",
-            "ray",
-            "--address",
-            &head.address,
-        ])
+        .args(ray_sweep)
         .current_dir(dir)
         .env("DEXLFD_DATA_DIR", dir)
         .stdout(Stdio::piped())
@@ -201,18 +202,7 @@ fn ray_sweep_equals_the_local_pool_resumes_after_ctrl_c_and_reports_a_failed_run
     );
 
     // Again: the finished runs are skipped, the others resumed or started.
-    let again = ok(dexlfd_in(
-        dir,
-        &[
-            "sweep",
-            "--config",
-            "ray.toml",
-            "--engine",
-            "ray",
-            "--address",
-            &head.address,
-        ],
-    ));
+    let again = ok(dexlfd_in(dir, &ray_sweep));
     let err = stderr(&again);
     assert!(
         err.contains(&format!(

@@ -8,7 +8,7 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use dexlfd_sim::point::{PointConfig, PointEnv, PointTask};
-use dexlfd_sim::{GoalEnv, SimError};
+use dexlfd_sim::{GoalEnv, Obs, SimError};
 
 use crate::replay::EpisodeData;
 
@@ -38,6 +38,18 @@ pub const TELEOP_IDLE: f64 = 0.7;
 const WANDER_P: f64 = 0.15;
 const WANDER_STEPS: std::ops::Range<usize> = 2..6;
 
+impl Quality {
+    /// The name `--quality` takes and the episode metadata records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quality::Optimal => "optimal",
+            Quality::Suboptimal => "suboptimal",
+            Quality::Coverage => "coverage",
+            Quality::Teleop => "teleop",
+        }
+    }
+}
+
 impl std::str::FromStr for Quality {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
@@ -61,11 +73,19 @@ fn initial_goal_distance(obs: &[f64], goal: &[f64]) -> f64 {
 /// The [`EASY_SHARE`] quantile of the initial-goal distance over 1000 resets (seeds from
 /// `seed`): coverage demos keep the resets at or below it.
 pub fn easy_distance(env: &mut PointEnv, seed: u64) -> Result<f64, SimError> {
+    easy_quantile(env, seed, |o| {
+        initial_goal_distance(&o.observation, &o.desired_goal)
+    })
+}
+
+/// The [`EASY_SHARE`] quantile of `distance` over 1000 resets of `env` (seeds from `seed`).
+fn easy_quantile(
+    env: &mut dyn GoalEnv,
+    seed: u64,
+    distance: fn(&Obs) -> f64,
+) -> Result<f64, SimError> {
     let mut d = (0..1000u64)
-        .map(|i| {
-            env.reset(seed.wrapping_add(i))
-                .map(|o| initial_goal_distance(&o.observation, &o.desired_goal))
-        })
+        .map(|i| env.reset(seed.wrapping_add(i)).map(|o| distance(&o)))
         .collect::<Result<Vec<f64>, _>>()?;
     d.sort_by(f64::total_cmp);
     Ok(d[(EASY_SHARE * d.len() as f64) as usize])
@@ -279,20 +299,7 @@ pub fn fetch_push_episodes(
     let spec = env.spec().clone();
     let easy = match quality {
         Quality::Optimal => None,
-        Quality::Coverage => {
-            let mut d = (0..1000u64)
-                .map(|i| {
-                    env.reset(seed.wrapping_add(i)).map(|o| {
-                        norm([
-                            o.desired_goal[0] - o.achieved_goal[0],
-                            o.desired_goal[1] - o.achieved_goal[1],
-                        ])
-                    })
-                })
-                .collect::<Result<Vec<f64>, _>>()?;
-            d.sort_by(f64::total_cmp);
-            Some(d[(EASY_SHARE * d.len() as f64) as usize])
-        }
+        Quality::Coverage => Some(easy_quantile(env, seed, fetch_goal_distance)?),
         _ => return Err(fetch_quality_error(quality)),
     };
     let mut out = Vec::new();
@@ -301,11 +308,7 @@ pub fn fetch_push_episodes(
     while out.len() < count && s < seed + tries * count as u64 + 100 {
         let o = env.reset(s)?;
         s += 1;
-        let dist = norm([
-            o.desired_goal[0] - o.achieved_goal[0],
-            o.desired_goal[1] - o.achieved_goal[1],
-        ]);
-        if easy.is_some_and(|d| dist > d) {
+        if easy.is_some_and(|d| fetch_goal_distance(&o) > d) {
             continue;
         }
         let mut e = EpisodeData::start(&spec, &o);
@@ -323,13 +326,18 @@ pub fn fetch_push_episodes(
     Ok(out)
 }
 
+/// The puck's distance to the goal in the table plane.
+fn fetch_goal_distance(o: &Obs) -> f64 {
+    norm([
+        o.desired_goal[0] - o.achieved_goal[0],
+        o.desired_goal[1] - o.achieved_goal[1],
+    ])
+}
+
 fn fetch_quality_error(quality: Quality) -> crate::TrainError {
-    let name = serde_json::to_value(quality)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default();
     crate::TrainError::Run(format!(
-        "the FetchPush expert records optimal or coverage demos, not {name}"
+        "the FetchPush expert records optimal or coverage demos, not {}",
+        quality.name()
     ))
 }
 
@@ -396,12 +404,13 @@ fn write_demos(
     on_episode: &mut dyn FnMut(),
 ) -> Result<ExpertRecording, crate::TrainError> {
     let mut writer = crate::demos::DemoWriter::create_or_append(out, spec, config)?;
-    let name = serde_json::to_value(quality)
-        .ok()
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default();
     for (s, e) in eps {
-        writer.write(e, *s, "scripted", &format!("{expert} expert ({name})"))?;
+        writer.write(
+            e,
+            *s,
+            "scripted",
+            &format!("{expert} expert ({})", quality.name()),
+        )?;
         on_episode();
     }
     Ok(ExpertRecording {

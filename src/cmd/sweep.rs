@@ -213,13 +213,9 @@ fn slurm_script(
     let cwd = std::env::current_dir().context("reading the working directory")?;
     let r = &f.resources;
     let throttle = parallel.map(|p| format!("%{p}")).unwrap_or_default();
-    let logs = runs
-        .first()
-        .and_then(|r| r.dir.parent())
-        .and_then(Path::parent)
-        .map(|out| out.join("slurm"))
-        .unwrap_or_else(|| PathBuf::from("slurm"));
-    let logs = absolute(&logs, &cwd);
+    // Beside the runs: `<out>/slurm`, with `out` relative to the sweep file.
+    let base = config.parent().unwrap_or(Path::new(""));
+    let logs = absolute(&base.join(&f.out).join("slurm"), &cwd);
     let mut s = String::new();
     s.push_str("#!/bin/bash\n");
     s.push_str(&format!(
