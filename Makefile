@@ -20,9 +20,9 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-chapter3 check-deps clean
+.PHONY: setup vulkan egl fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-chapter3 check-deps clean
 
-setup: $(STAMP) vulkan fonts
+setup: $(STAMP) vulkan egl fonts
 
 # $(call apt_install,PACKAGE,WHY): installs a Debian package (with sudo unless root), updating
 # the package lists once if the first try fails.
@@ -38,6 +38,17 @@ vulkan:
 ifeq ($(LVP_ICD),)
 	@echo "installing Mesa's software Vulkan driver (mesa-vulkan-drivers) for the headless rerun viewer"
 	@$(call apt_install,mesa-vulkan-drivers,needed for headless rerun screenshots)
+else
+	@true
+endif
+
+# `--render` on record/rollout/eval: MuJoCo renders offscreen through EGL; without a GPU, Mesa's
+# EGL with its software rasteriser (llvmpipe).
+EGL_MESA := $(wildcard /usr/lib/*/libEGL_mesa.so.0)
+egl:
+ifeq ($(EGL_MESA),)
+	@echo "installing Mesa's EGL (libegl1 libegl-mesa0 libgl1-mesa-dri) for headless MuJoCo rendering (--render)"
+	@$(call apt_install,libegl1 libegl-mesa0 libgl1-mesa-dri,needed by --render on the MuJoCo tasks)
 else
 	@true
 endif

@@ -9,6 +9,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "proto/foxglove/PoseInFrame.proto",
         "proto/foxglove/PosesInFrame.proto",
         "proto/foxglove/Log.proto",
+        "proto/foxglove/CompressedImage.proto",
     ];
     println!("cargo:rerun-if-changed=proto");
     let fds = protox::compile(files, ["proto"])?;

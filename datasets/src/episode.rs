@@ -39,6 +39,10 @@ pub struct EpisodeMeta {
     pub extra: BTreeMap<String, String>,
 }
 
+/// The [`EpisodeMeta::extra`] key of a position goal's success threshold (metres), which
+/// viewers draw as a sphere of that radius around the desired goal.
+pub const GOAL_THRESHOLD_KEY: &str = "goal_threshold_m";
+
 /// What a new episode file needs to know up front.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeHeader {
@@ -205,6 +209,37 @@ pub struct VizFrame {
     pub keypoints: Option<(String, Vec<[f64; 3]>)>,
     pub achieved_goal: Option<Pose>,
     pub desired_goal: Option<Pose>,
+    /// The environment's own camera frame (`/camera/image`, `foxglove.CompressedImage`).
+    pub image: Option<CameraImage>,
+}
+
+/// A compressed camera frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct CameraImage {
+    /// `jpeg` or `png`.
+    pub format: String,
+    pub data: Vec<u8>,
+}
+
+impl CameraImage {
+    /// An RGB frame (row-major, 3 bytes per pixel) as JPEG of quality 90.
+    pub fn jpeg(width: u32, height: u32, rgb: &[u8]) -> Result<Self, String> {
+        if rgb.len() != width as usize * height as usize * 3 {
+            return Err(format!(
+                "an RGB frame of {width} x {height} needs {} bytes, got {}",
+                width as usize * height as usize * 3,
+                rgb.len()
+            ));
+        }
+        let mut data = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut data, 90)
+            .encode(rgb, width, height, image::ExtendedColorType::Rgb8)
+            .map_err(|e| e.to_string())?;
+        Ok(CameraImage {
+            format: "jpeg".into(),
+            data,
+        })
+    }
 }
 
 /// Severity of a `/log` message.
@@ -246,6 +281,8 @@ struct Channels {
     desired: u16,
     log: u16,
     robot: Option<u16>,
+    /// `/camera/image`, added with the first frame.
+    camera: Option<u16>,
 }
 
 /// Writes one episode; see the module docs.
@@ -390,6 +427,7 @@ impl EpisodeWriter {
                 desired,
                 log,
                 robot,
+                camera: None,
             })
         })()
         .map_err(DatasetError::mcap(&partial))?;
@@ -522,6 +560,33 @@ impl EpisodeWriter {
                     .collect(),
             };
             self.defer_message(self.channels.keypoints, t, &m);
+        }
+        if let Some(img) = &viz.image {
+            let ch = match self.channels.camera {
+                Some(ch) => ch,
+                None => {
+                    let w = self.writer.as_mut().ok_or_else(|| DatasetError::Corrupt {
+                        path: self.partial.clone(),
+                        message: "writer already finished".into(),
+                    })?;
+                    let name = "foxglove.CompressedImage";
+                    let ch = w
+                        .add_schema(name, "protobuf", &schema::descriptor_set_for(name))
+                        .and_then(|sid| {
+                            w.add_channel(sid, "/camera/image", "protobuf", &BTreeMap::new())
+                        })
+                        .map_err(DatasetError::mcap(&self.partial))?;
+                    self.channels.camera = Some(ch);
+                    ch
+                }
+            };
+            let m = foxglove::CompressedImage {
+                timestamp: Some(stamp),
+                frame_id: "camera".into(),
+                data: img.data.clone(),
+                format: img.format.clone(),
+            };
+            self.defer_message(ch, t, &m);
         }
         for (pose_opt, ch) in [
             (&viz.achieved_goal, self.channels.achieved),
@@ -1426,13 +1491,14 @@ pub fn read_episode_with_viz(path: &Path) -> Result<(Episode, Vec<VizFrame>), Da
             .find(|c| c.topic == t)
             .map(|c| c.id)
     };
-    let (tf, kp, ach, des) = (
+    let (tf, kp, ach, des, cam) = (
         topic_id("/viz/tf"),
         topic_id("/viz/keypoints"),
         topic_id("/viz/achieved_goal"),
         topic_id("/viz/desired_goal"),
+        topic_id("/camera/image"),
     );
-    let channels: Vec<u16> = [tf, kp, ach, des].into_iter().flatten().collect();
+    let channels: Vec<u16> = [tf, kp, ach, des, cam].into_iter().flatten().collect();
     let ns = |t: &Option<prost_types::Timestamp>| {
         t.as_ref()
             .map(|t| t.seconds as i128 * 1_000_000_000 + t.nanos as i128)
@@ -1446,6 +1512,10 @@ pub fn read_episode_with_viz(path: &Path) -> Result<(Episode, Vec<VizFrame>), Da
     // (stamp, channel, decoded) first; steps come from the stamps (t0 = the first stamp).
     let mut items: Vec<(i128, u16, VizFrame)> = Vec::new();
     for_each_message(&data, path, Some((&summary, &channels)), |ch, payload| {
+        // The chunks visited also hold other channels' messages (e.g. `/log`).
+        if !channels.contains(&ch) {
+            return Ok(());
+        }
         let bad = |e: prost::DecodeError| corrupt(path, format!("viewer channel {ch}: {e}"));
         let mut f = VizFrame::default();
         let stamp;
@@ -1462,6 +1532,13 @@ pub fn read_episode_with_viz(path: &Path) -> Result<(Episode, Vec<VizFrame>), Da
                     rotation_xyzw: q4(&t.rotation),
                 })
                 .collect();
+        } else if Some(ch) == cam {
+            let m = foxglove::CompressedImage::decode(payload).map_err(bad)?;
+            stamp = ns(&m.timestamp);
+            f.image = Some(CameraImage {
+                format: m.format,
+                data: m.data,
+            });
         } else if Some(ch) == kp {
             let m = foxglove::PosesInFrame::decode(payload).map_err(bad)?;
             stamp = ns(&m.timestamp);
@@ -1503,6 +1580,9 @@ pub fn read_episode_with_viz(path: &Path) -> Result<(Episode, Vec<VizFrame>), Da
         }
         if f.desired_goal.is_some() {
             slot.desired_goal = f.desired_goal;
+        }
+        if f.image.is_some() {
+            slot.image = f.image;
         }
     }
     Ok((episode, frames))

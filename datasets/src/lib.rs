@@ -38,7 +38,8 @@ pub use dataset::{
     RobotInfo,
 };
 pub use episode::{
-    read_episode, read_episode_viz, read_episode_with_viz, Episode, EpisodeArrays, EpisodeHeader,
-    EpisodeMeta, EpisodeSummary, EpisodeWriter, LogLevel, Pose, StepRecord, Transform, VizFrame,
+    read_episode, read_episode_viz, read_episode_with_viz, CameraImage, Episode, EpisodeArrays,
+    EpisodeHeader, EpisodeMeta, EpisodeSummary, EpisodeWriter, LogLevel, Pose, StepRecord,
+    Transform, VizFrame, GOAL_THRESHOLD_KEY,
 };
 pub use error::DatasetError;

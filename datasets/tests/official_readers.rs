@@ -34,6 +34,8 @@ with open(sys.argv[1], "rb") as f:
             assert len(decoded.poses) == 21, len(decoded.poses)
         if channel.topic == "/log":
             assert decoded.message == "hello from the test", decoded.message
+        if channel.topic == "/camera/image":
+            assert decoded.format == "jpeg" and decoded.data[:2] == b"\xff\xd8", decoded.format
     f.seek(0)
     for schema, channel, message in reader.iter_messages(topics=["/robot_description"]):
         assert schema.encoding == "ros2msg" and channel.message_encoding == "cdr"
@@ -61,7 +63,7 @@ print(summary.statistics.message_count, len(summary.chunk_indexes) > 0)
     let lines: Vec<&str> = stdout.lines().collect();
     assert_eq!(
         lines[0],
-        "{'/log': 1, '/robot_description': 1, '/step': 9, '/viz/achieved_goal': 9, '/viz/desired_goal': 9, '/viz/keypoints': 9, '/viz/tf': 9}"
+        "{'/camera/image': 5, '/log': 1, '/robot_description': 1, '/step': 9, '/viz/achieved_goal': 9, '/viz/desired_goal': 9, '/viz/keypoints': 9, '/viz/tf': 9}"
     );
     assert_eq!(
         lines[1], "(0, 24, 6, True) (8, 24, 6, False) 9",
@@ -71,7 +73,7 @@ print(summary.statistics.message_count, len(summary.chunk_indexes) > 0)
     assert_eq!(lines[3], "8 7 1");
     assert_eq!(lines[4], "['env_config.json', 'robot.urdf']");
     assert_eq!(
-        lines[5], "47 True",
+        lines[5], "52 True",
         "summary section with statistics and chunk indexes"
     );
 }

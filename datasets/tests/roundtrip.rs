@@ -197,3 +197,38 @@ fn newer_or_unknown_schemas_are_refused_with_the_file_named() {
     let e = DatasetReader::open(&ds).unwrap_err().to_string();
     assert!(e.contains("dataset.json") && e.contains("format"), "{e}");
 }
+
+#[test]
+fn viewer_channels_and_camera_frames_read_back_as_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("e.mcap");
+    let steps = 5;
+    common::write_episode(&path, steps);
+    let frames = read_episode_viz(&path).unwrap();
+    assert_eq!(frames.len(), steps as usize + 1);
+    for (k, f) in frames.iter().enumerate() {
+        let want = common::viz(k as u32);
+        // Step 0 carries every transform; later steps only the ones that changed.
+        if k == 0 {
+            assert_eq!(f.transforms, want.transforms);
+        } else {
+            assert!(
+                f.transforms.iter().all(|t| t.child == "finger"),
+                "{:?}",
+                f.transforms
+            );
+        }
+        assert_eq!(f.keypoints, want.keypoints);
+        assert_eq!(f.achieved_goal, want.achieved_goal);
+        assert_eq!(f.desired_goal, want.desired_goal);
+        assert_eq!(f.image, want.image, "camera frame of step {k}");
+        assert_eq!(f.image.is_some(), k % 2 == 0);
+    }
+    let jpeg = frames[0].image.as_ref().unwrap();
+    assert_eq!(jpeg.format, "jpeg");
+    assert_eq!(&jpeg.data[..2], &[0xFF, 0xD8], "a JPEG starts with SOI");
+    assert!(
+        CameraImage::jpeg(4, 2, &[0; 5]).is_err(),
+        "a frame of the wrong size is refused"
+    );
+}

@@ -403,7 +403,7 @@ fn write_demos(
     expert: &str,
     on_episode: &mut dyn FnMut(),
 ) -> Result<ExpertRecording, crate::TrainError> {
-    let mut writer = crate::demos::DemoWriter::create_or_append(out, spec, config)?;
+    let mut writer = crate::demos::DemoWriter::create_or_append(out, spec, config, false)?;
     for (s, e) in eps {
         writer.write(
             e,

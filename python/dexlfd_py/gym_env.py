@@ -5,8 +5,163 @@ environment so that dexlfd's Rust `compute_reward` matches the env's own.
 """
 
 
+# --- The scene for viewers (sim::gym::GymEnv::write_scene / scene_poses) ---------------------
+#
+# Built from the compiled MuJoCo model: every body with visible geoms (groups 0-2, as MuJoCo's
+# own viewer shows by default; mocap markers left out) becomes a URDF link, its geoms the link's
+# visuals (boxes, spheres, cylinders, capsules; meshes written as binary STL from the compiled
+# vertices, so scale and mesh frame are already applied; a plane as a thin box of its size).
+# Bodies welded to the world hang from it by fixed joints; moving ones by floating joints at
+# their pose in the model's reference configuration, moved by the recorded transforms.
+
+SCENE_GENERATOR_VERSION = 1
+
+_GEOM_PLANE, _GEOM_SPHERE, _GEOM_CAPSULE, _GEOM_ELLIPSOID, _GEOM_CYLINDER, _GEOM_BOX, \
+    _GEOM_MESH = 0, 2, 3, 4, 5, 6, 7
+
+
+def link_name(name):
+    """A MuJoCo body name as a URDF link name that is also one rerun entity-path part."""
+    out = "".join(c if c.isalnum() or c in "_-" else "_" for c in name)
+    return out or "body"
+
+
+def _rpy(quat_wxyz):
+    """URDF roll-pitch-yaw (R = Rz(yaw) Ry(pitch) Rx(roll)) of a unit quaternion."""
+    import math
+
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    r20 = 2.0 * (x * z - w * y)
+    roll = math.atan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, -r20)))
+    yaw = math.atan2(2.0 * (x * y + w * z), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def _origin(pos, quat_wxyz):
+    r, p, y = _rpy(quat_wxyz)
+    return (f'<origin xyz="{pos[0]:.9g} {pos[1]:.9g} {pos[2]:.9g}" '
+            f'rpy="{r:.9g} {p:.9g} {y:.9g}"/>')
+
+
+def _stl_bytes(vertices, faces):
+    """Binary STL of a triangle mesh (normals from the winding)."""
+    import numpy as np
+
+    tri = vertices[faces].astype(np.float32)
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.where(norm > 0, n / np.maximum(norm, 1e-30), 0.0).astype(np.float32)
+    rec = np.zeros(len(faces), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["n"], rec["v"] = n, tri
+    header = b"dexlfd scene mesh".ljust(80, b" ")
+    return header + np.uint32(len(faces)).tobytes() + rec.tobytes()
+
+
+class _Scene:
+    """The visible bodies of a MuJoCo model and their URDF, with the mesh files it names."""
+
+    def __init__(self, env_id, model):
+        import mujoco
+
+        m = model
+        # The joints' origins: the model's reference configuration (qpos0), so the model and
+        # its hash do not depend on the env's state when it was written.
+        data = mujoco.MjData(m)
+        mujoco.mj_forward(m, data)
+        self.bodies = []  # (body id, link name)
+        self.meshes = {}  # file name -> STL bytes
+        links, joints = [], []
+        used = {"world": 0}
+        name = lambda kind, i: mujoco.mj_id2name(m, kind, i) or f"{i}"  # noqa: E731
+        visuals = {}
+        for g in range(m.ngeom):
+            b = int(m.geom_bodyid[g])
+            rgba = m.geom_rgba[g]
+            if m.geom_matid[g] >= 0 and list(rgba) == [0.5, 0.5, 0.5, 1.0]:
+                rgba = m.mat_rgba[m.geom_matid[g]]
+            if m.geom_group[g] > 2 or rgba[3] <= 0.0 or m.body_mocapid[b] >= 0:
+                continue
+            shape = self._shape(m, g, name)
+            if shape is None:
+                continue
+            pos, quat = m.geom_pos[g], m.geom_quat[g]
+            if int(m.geom_type[g]) == _GEOM_PLANE:
+                pos = pos - 0.001 * _zaxis(quat)
+            color = " ".join(f"{float(c):.4g}" for c in rgba)
+            visuals.setdefault(b, []).append(
+                f'    <visual name="{link_name(name(mujoco.mjtObj.mjOBJ_GEOM, g))}">\n'
+                f"      {_origin(pos, quat)}\n      <geometry>{shape}</geometry>\n"
+                f'      <material name="rgba_{color.replace(" ", "_")}">'
+                f'<color rgba="{color}"/></material>\n    </visual>')
+        for b in sorted(visuals):
+            if b == 0:
+                links.insert(0, "\n".join(visuals[b]))
+                continue
+            base = link_name(name(mujoco.mjtObj.mjOBJ_BODY, b))
+            lname, k = base, 1
+            while lname in used:
+                k += 1
+                lname = f"{base}_{k}"
+            used[lname] = b
+            self.bodies.append((b, lname))
+            welded = int(m.body_weldid[b]) == 0
+            joints.append(
+                f'  <joint name="{lname}_pose" type="{"fixed" if welded else "floating"}">\n'
+                f'    <parent link="world"/><child link="{lname}"/>\n'
+                f"    {_origin(data.xpos[b], data.xquat[b])}\n  </joint>")
+            links.append(f'  <link name="{lname}">\n' + "\n".join(visuals[b]) + "\n  </link>")
+        world = links.pop(0) if 0 in visuals else ""
+        self.urdf = (
+            f'<?xml version="1.0"?>\n<!-- {env_id}: the visible bodies of its MuJoCo model, '
+            f"written by dexlfd (scene generator {SCENE_GENERATOR_VERSION}) -->\n"
+            f'<robot name="{link_name(env_id)}">\n  <link name="world">\n{world}\n  </link>\n'
+            + "\n".join(links) + "\n" + "\n".join(joints) + "\n</robot>\n")
+
+    def _shape(self, m, g, name):
+        import mujoco
+
+        t, s = int(m.geom_type[g]), m.geom_size[g]
+        if t == _GEOM_BOX:
+            return f'<box size="{2 * s[0]:.9g} {2 * s[1]:.9g} {2 * s[2]:.9g}"/>'
+        if t == _GEOM_PLANE:
+            # Size 0 is an infinite plane in MuJoCo; drawn as 2 m square.
+            hx, hy = (float(s[0]) or 1.0), (float(s[1]) or 1.0)
+            return f'<box size="{2 * hx:.9g} {2 * hy:.9g} 0.002"/>'
+        if t == _GEOM_SPHERE:
+            return f'<sphere radius="{s[0]:.9g}"/>'
+        if t == _GEOM_ELLIPSOID:
+            return f'<sphere radius="{max(s[:3]):.9g}"/>'
+        if t == _GEOM_CYLINDER:
+            return f'<cylinder radius="{s[0]:.9g}" length="{2 * s[1]:.9g}"/>'
+        if t == _GEOM_CAPSULE:
+            return f'<capsule radius="{s[0]:.9g}" length="{2 * s[1]:.9g}"/>'
+        if t == _GEOM_MESH:
+            i = int(m.geom_dataid[g])
+            file = f"meshes/{link_name(name(mujoco.mjtObj.mjOBJ_MESH, i))}.stl"
+            if file not in self.meshes:
+                v0, nv = int(m.mesh_vertadr[i]), int(m.mesh_vertnum[i])
+                f0, nf = int(m.mesh_faceadr[i]), int(m.mesh_facenum[i])
+                self.meshes[file] = _stl_bytes(m.mesh_vert[v0:v0 + nv], m.mesh_face[f0:f0 + nf])
+            return f'<mesh filename="{file}" scale="1 1 1"/>'
+        return None  # height fields and SDFs are not drawn
+
+
+def _zaxis(quat_wxyz):
+    import numpy as np
+
+    w, x, y, z = (float(v) for v in quat_wxyz)
+    return np.array([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)])
+
+
 class GymEnv:
     def __init__(self, env_id):
+        import os
+
+        # Headless MuJoCo rendering (`--render`) through EGL unless the user chose a backend
+        # or has a display; only read when a frame is rendered.
+        if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+            os.environ["MUJOCO_GL"] = "egl"
         import gymnasium as gym
         import gymnasium_robotics  # noqa: F401  (registers the robotics envs)
 
@@ -78,8 +233,107 @@ class GymEnv:
                 self.env.reset()
         return time.perf_counter() - t0
 
-    def render(self):
-        return None
+    def render(self, width, height):
+        """An RGB frame of the env's own default camera: [bytes (row-major), width, height].
+        The env's render callback (goal markers) runs on a copy of the state that is then put
+        back, as in scene_poses."""
+        import os
+
+        import mujoco
+        import numpy as np
+
+        u = self.env.unwrapped
+        r = u.mujoco_renderer
+        m, d = u.model, u.data
+        if getattr(self, "_frames", 0) == 0:
+            r.width = min(int(width), int(m.vis.global_.offwidth))
+            r.height = min(int(height), int(m.vis.global_.offheight))
+        if getattr(self, "_saved", None) is None:
+            self._saved = mujoco.MjData(m)
+        mujoco.mj_copyData(self._saved, m, d)
+        try:
+            u._render_callback()
+            img = r.render("rgb_array")
+        except Exception as e:  # the GL backend is missing or broken
+            gl = os.environ.get("MUJOCO_GL", "glfw")
+            raise RuntimeError(
+                f"headless MuJoCo rendering failed with MUJOCO_GL={gl}: {e}. It needs EGL "
+                "(Debian: libegl1 libegl-mesa0 libgl1-mesa-dri, which `make setup` installs) or "
+                "OSMesa (MUJOCO_GL=osmesa, Debian: libosmesa6)") from e
+        finally:
+            mujoco.mj_copyData(d, m, self._saved)
+        self._frames = getattr(self, "_frames", 0) + 1
+        img = np.ascontiguousarray(img, dtype=np.uint8)
+        return [img.tobytes(), int(img.shape[1]), int(img.shape[0])]
 
     def close(self):
         self.env.close()
+
+    def _scene_of(self):
+        """The scene of this env (built once)."""
+        if getattr(self, "_scene", None) is None:
+            u = self.env.unwrapped
+            self._scene = _Scene(self.env_id, u.model)
+        return self._scene
+
+
+    def write_scene(self, root):
+        """Writes the scene model under `root` (a cache folder) unless it is there already:
+        `<root>/<id>-<hash16>/scene.urdf` with its `meshes/`, written into a temporary sibling and
+        renamed into place. Returns [entry dir, urdf path, hash]."""
+        import hashlib
+        import os
+        import shutil
+        import tempfile
+
+        sc = self._scene_of()
+        h = hashlib.sha256(sc.urdf.encode())
+        for f in sorted(sc.meshes):
+            h.update(f.encode())
+            h.update(sc.meshes[f])
+        digest = h.hexdigest()
+        entry = os.path.join(root, f"{link_name(self.env_id)}-{digest[:16]}")
+        urdf = os.path.join(entry, "scene.urdf")
+        if not os.path.isfile(urdf):
+            os.makedirs(root, exist_ok=True)
+            tmp = tempfile.mkdtemp(prefix=".scene-", dir=root)
+            try:
+                os.makedirs(os.path.join(tmp, "meshes"))
+                for f, data in sc.meshes.items():
+                    with open(os.path.join(tmp, f), "wb") as fh:
+                        fh.write(data)
+                with open(os.path.join(tmp, "scene.urdf"), "w") as fh:
+                    fh.write(sc.urdf)
+                try:
+                    os.rename(tmp, entry)
+                except OSError:
+                    if not os.path.isfile(urdf):  # not another process's finished copy
+                        raise
+            finally:
+                shutil.rmtree(tmp, ignore_errors=True)
+        return [entry, urdf, digest]
+
+
+    def scene_poses(self):
+        """World poses of the scene's links now: [[link, x, y, z, qx, qy, qz, qw], ...]. The env's
+        render callback (which puts the target where the goal is) runs on a copy of the state that
+        is then put back, so reading poses never changes the simulation."""
+        import mujoco
+
+        sc = self._scene_of()
+        u = self.env.unwrapped
+        m, d = u.model, u.data
+        callback = getattr(u, "_render_callback", None)
+        if callback is not None:
+            if getattr(self, "_saved", None) is None:
+                self._saved = mujoco.MjData(m)
+            mujoco.mj_copyData(self._saved, m, d)
+            callback()
+        out = []
+        for b, lname in sc.bodies:
+            p, q = d.xpos[b], d.xquat[b]
+            out.append([lname, float(p[0]), float(p[1]), float(p[2]),
+                        float(q[1]), float(q[2]), float(q[3]), float(q[0])])
+        if callback is not None:
+            mujoco.mj_copyData(d, m, self._saved)
+        return out

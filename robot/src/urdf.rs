@@ -2,7 +2,8 @@
 //!
 //! Written: links with inertial/visual/collision (box, sphere, cylinder, mesh with scale, and
 //! `<capsule radius length>`, which PyBullet reads), joints (revolute, continuous, prismatic,
-//! fixed) with limits, dynamics and `<mimic>` for coupled joints. Read: the same subset.
+//! fixed) with limits, dynamics and `<mimic>` for coupled joints. Read: the same subset, and
+//! `floating` joints, read as fixed at their origin (scene models, moved by recorded transforms).
 //! Numbers are written in Rust's shortest round-trip form, so write -> read is exact.
 
 use std::fmt::Write as _;
@@ -219,10 +220,13 @@ fn from_element(root: Element, path: &Path) -> Result<RobotModel, ModelError> {
         let kind = match jtype {
             "revolute" | "continuous" => JointKind::Revolute,
             "prismatic" => JointKind::Prismatic,
-            "fixed" => JointKind::Fixed,
+            // A floating joint is read as fixed at its origin: the scene models of
+            // Gymnasium-Robotics tasks hang moving bodies from `world` by one, and the
+            // recorded transforms move them.
+            "fixed" | "floating" => JointKind::Fixed,
             other => {
                 return Err(j.error(format!(
-                    "joint '{jname}': type '{other}' is not supported (revolute, continuous, prismatic, fixed)"
+                    "joint '{jname}': type '{other}' is not supported (revolute, continuous, prismatic, fixed, floating)"
                 )))
             }
         };

@@ -215,9 +215,9 @@ fn bad_urdf_names_the_file_and_element() {
         "{e}"
     );
     let e = urdf_error(
-        "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"floating\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>",
+        "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"planar\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>",
     );
-    assert!(e.contains("type 'floating' is not supported"), "{e}");
+    assert!(e.contains("type 'planar' is not supported"), "{e}");
     let e = urdf_error(
         "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/><joint name=\"j\" type=\"revolute\"><parent link=\"a\"/><child link=\"b\"/></joint></robot>",
     );
@@ -230,5 +230,23 @@ fn bad_urdf_names_the_file_and_element() {
     assert!(
         e.contains("<box>") && e.contains("'x' is not a number"),
         "{e}"
+    );
+}
+
+#[test]
+fn a_floating_joint_is_read_as_fixed_at_its_origin() {
+    // The scene models of the Gymnasium-Robotics tasks hang moving bodies from `world` this way.
+    let model = urdf::parse_urdf(
+        "<robot name=\"scene\"><link name=\"world\"/><link name=\"object\"/><joint name=\"object_pose\" type=\"floating\"><parent link=\"world\"/><child link=\"object\"/><origin xyz=\"1 2 3\" rpy=\"0 0 0\"/></joint></robot>",
+        Path::new("scene.urdf"),
+    )
+    .unwrap();
+    let kin = Kinematics::new(&model);
+    assert_eq!(kin.dof_count(), 0, "no degrees of freedom");
+    let poses = kin.forward(&[]).unwrap();
+    let object = kin.link_id("object").unwrap();
+    assert_eq!(
+        poses[object].translation.vector,
+        Vector3::new(1.0, 2.0, 3.0)
     );
 }

@@ -5,6 +5,8 @@
 //! the desired goal, then `0`, and [`EnvSpec::compute_reward`] is a pure function of the spec,
 //! so hindsight relabelling (HER) computes exactly what the env would have returned.
 
+use std::path::{Path, PathBuf};
+
 use serde::{Deserialize, Serialize};
 
 use crate::robot::RobotError;
@@ -262,6 +264,9 @@ pub struct Step {
     pub info: StepInfo,
 }
 
+/// The size (width, height) of the camera frames recordings store with `--render`.
+pub const CAMERA_SIZE: (usize, usize) = (320, 240);
+
 /// An RGB image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Image {
@@ -269,6 +274,26 @@ pub struct Image {
     pub height: usize,
     /// Row-major, 3 bytes per pixel.
     pub rgb: Vec<u8>,
+}
+
+/// A scene's model for viewers, written by [`GoalEnv::write_scene`]: a URDF whose links are the
+/// scene's bodies (robot, table, object, target), every one hanging from the link `world`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneModel {
+    /// The URDF; its mesh paths are relative to its directory.
+    pub urdf: PathBuf,
+    /// Folders beside the URDF that it references (`meshes`).
+    pub asset_dirs: Vec<String>,
+    /// Hash of the URDF and its meshes.
+    pub hash: String,
+}
+
+/// The world pose of one link of a [`SceneModel`] (its parent is `world`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkPose {
+    pub link: String,
+    pub position: [f64; 3],
+    pub orientation_xyzw: [f64; 4],
 }
 
 /// Errors of the environments.
@@ -349,6 +374,18 @@ pub trait GoalEnv: Send {
             task: self.spec().name.clone(),
             what: "rendering".into(),
         })
+    }
+
+    /// Writes the scene's model for viewers into the cache folder `cache` (once per model;
+    /// later calls find it there). `None` for tasks without one.
+    fn write_scene(&mut self, _cache: &Path) -> Result<Option<SceneModel>, SimError> {
+        Ok(None)
+    }
+
+    /// The world poses of the [`SceneModel`]'s links in the current state (after `reset` or
+    /// `step`); reading them never changes the simulation. Empty without a scene model.
+    fn scene_poses(&mut self) -> Result<Vec<LinkPose>, SimError> {
+        Ok(Vec::new())
     }
 }
 

@@ -9,7 +9,11 @@
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::env::{EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Obs, SimError, Step};
+use std::path::{Path, PathBuf};
+
+use crate::env::{
+    EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, LinkPose, Obs, SceneModel, SimError, Step,
+};
 use dexlfd_python::{import_module, with_python, Module};
 
 /// `python/dexlfd_py/gym_env.py`.
@@ -170,6 +174,64 @@ impl GoalEnv for GymEnv {
         })?;
         self.clock.start();
         Ok(obs_from(&v))
+    }
+
+    /// The env's own default camera (MuJoCo offscreen; headless through EGL unless
+    /// `MUJOCO_GL` says otherwise); at most the model's offscreen size (480 x 480 here).
+    fn render(&mut self, width: usize, height: usize) -> Result<Image, SimError> {
+        let (rgb, width, height): (Vec<u8>, usize, usize) =
+            with_python(&format!("{} render", self.spec.name), |py| {
+                let out = self.env.bind(py).call_method1("render", (width, height))?;
+                Ok((
+                    out.get_item(0)?.extract()?,
+                    out.get_item(1)?.extract()?,
+                    out.get_item(2)?.extract()?,
+                ))
+            })?;
+        Ok(Image { width, height, rgb })
+    }
+
+    fn write_scene(&mut self, cache: &Path) -> Result<Option<SceneModel>, SimError> {
+        let root = cache.to_string_lossy().into_owned();
+        let (urdf, hash): (String, String) =
+            with_python(&format!("{} scene model", self.spec.name), |py| {
+                let v: Vec<String> = self
+                    .env
+                    .bind(py)
+                    .call_method1("write_scene", (root,))?
+                    .extract()?;
+                Ok((v[1].clone(), v[2].clone()))
+            })?;
+        Ok(Some(SceneModel {
+            urdf: PathBuf::from(urdf),
+            asset_dirs: vec!["meshes".into()],
+            hash,
+        }))
+    }
+
+    fn scene_poses(&mut self) -> Result<Vec<LinkPose>, SimError> {
+        let rows: Vec<(String, [f64; 7])> =
+            with_python(&format!("{} scene poses", self.spec.name), |py| {
+                let rows: Vec<Vec<Bound<'_, PyAny>>> =
+                    self.env.bind(py).call_method0("scene_poses")?.extract()?;
+                rows.iter()
+                    .map(|r| {
+                        let mut v = [0.0; 7];
+                        for (i, x) in v.iter_mut().enumerate() {
+                            *x = r[i + 1].extract()?;
+                        }
+                        Ok((r[0].extract()?, v))
+                    })
+                    .collect()
+            })?;
+        Ok(rows
+            .into_iter()
+            .map(|(link, v)| LinkPose {
+                link,
+                position: [v[0], v[1], v[2]],
+                orientation_xyzw: [v[3], v[4], v[5], v[6]],
+            })
+            .collect())
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {

@@ -35,5 +35,8 @@ pub mod shadow;
 pub mod worker;
 
 pub use check::{check_env, EnvReport};
-pub use env::{EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, Obs, SimError, Step, StepInfo};
+pub use env::{
+    EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, LinkPose, Obs, SceneModel, SimError, Step,
+    StepInfo, CAMERA_SIZE,
+};
 pub use registry::{make, TASKS};

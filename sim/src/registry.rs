@@ -71,3 +71,22 @@ pub fn make(task: &str, config: &serde_json::Value) -> Result<Box<dyn GoalEnv>, 
         parse::<PointConfig>(task, config)?,
     )?))
 }
+
+/// A second, in-process environment of `task` that replays recorded episodes to read the poses
+/// of its scene model ([`GoalEnv::write_scene`]), for tasks that have one (`gym:`); `None`
+/// for the others (the Shadow tasks record their link transforms themselves, the point tasks
+/// have no scene).
+pub fn scene_env(
+    task: &str,
+    config: &serde_json::Value,
+) -> Result<Option<Box<dyn GoalEnv>>, SimError> {
+    if task.starts_with("gym:") {
+        return make(task, config).map(Some);
+    }
+    Ok(None)
+}
+
+/// Where scene models are cached: `<data dir>/scene` (next to the Shadow hand's `robot/`).
+pub fn scene_cache() -> std::path::PathBuf {
+    dexlfd_python::paths::data_dir().join("scene")
+}

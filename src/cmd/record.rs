@@ -68,6 +68,10 @@ pub struct SessionOptions {
     /// Who demonstrated (episode metadata).
     #[arg(long, default_value = "")]
     operator: String,
+    /// Also store the scene's camera frames (PyBullet's TinyRenderer, 320 x 240 JPEG) with
+    /// each step, shown in rerun beside the 3D view.
+    #[arg(long)]
+    render: bool,
     /// Print the session statistics as JSON at the end.
     #[arg(long)]
     json: bool,
@@ -111,6 +115,7 @@ fn recording_settings(o: &SessionOptions) -> anyhow::Result<RecordingSettings> {
             hold_steps: o.hold_steps,
             calibrate_frames: o.calibrate,
             operator: o.operator.clone(),
+            render: o.render,
         },
         out: o.out.clone(),
     })

@@ -183,6 +183,10 @@ pub struct RolloutArgs {
     /// Dataset directory (created, or appended to when it holds the same task).
     #[arg(long)]
     out: PathBuf,
+    /// Also record the environment's own camera frames (320 x 240 JPEG, shown in rerun beside
+    /// the 3D view; gym: tasks, rendered headless with EGL).
+    #[arg(long)]
+    render: bool,
 }
 
 pub fn rollout(a: RolloutArgs) -> anyhow::Result<()> {
@@ -193,6 +197,7 @@ pub fn rollout(a: RolloutArgs) -> anyhow::Result<()> {
         max_attempts: a.max_attempts.unwrap_or(20 * a.episodes.max(1)),
         seed: a.seed,
         workers: a.workers,
+        render: a.render,
     };
     let s = rollout::rollout(&a.policy, &a.out, &o, &mut Bar::new())?;
     println!(
@@ -224,11 +229,22 @@ pub struct EvalArgs {
     /// Environment worker processes (0: in process).
     #[arg(long, default_value_t = 0)]
     workers: usize,
+    /// Also record the environment's own camera frames (320 x 240 JPEG, shown in rerun beside
+    /// the 3D view; gym: tasks, rendered headless with EGL).
+    #[arg(long)]
+    render: bool,
 }
 
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let out = a.out.clone().unwrap_or_else(|| a.run.join("eval"));
-    let s = rollout::evaluate(&a.run, &out, a.episodes, a.workers, &mut Bar::new())?;
+    let s = rollout::evaluate(
+        &a.run,
+        &out,
+        a.episodes,
+        a.workers,
+        a.render,
+        &mut Bar::new(),
+    )?;
     println!(
         "{}: {} test episodes of {}, {} successful ({:.0}%); view them with `dexlfd view {}`",
         out.display(),

@@ -137,7 +137,7 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
         format!("{} learning curves", s.curves)
     } else {
         format!(
-            "{} steps, {} robot links{}",
+            "{} steps, {} scene links{}",
             s.steps,
             s.links,
             if s.episodes > 1 {
@@ -147,6 +147,9 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
             }
         )
     };
+    if let Some(n) = &s.note {
+        println!("note: {n}");
+    }
     if let Some(png) = &a.screenshot {
         screenshot(&out, png, &a.window_size, &a.bind)?;
         println!("screenshot -> {}", png.display());

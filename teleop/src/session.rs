@@ -49,13 +49,13 @@ use std::path::Path;
 use std::time::Instant;
 
 use dexlfd_datasets::{
-    DatasetError, DatasetIndex, DatasetWriter, Dims, EpisodeHeader, EpisodeMeta, Pose, RobotFiles,
-    StepRecord, Transform, VizFrame,
+    CameraImage, DatasetError, DatasetIndex, DatasetWriter, Dims, EpisodeHeader, EpisodeMeta, Pose,
+    RobotFiles, StepRecord, Transform, VizFrame,
 };
 use dexlfd_retarget::{HandKeypoints, RetargetError, RetargetResult};
 use dexlfd_sim::robot::ShadowModel;
 use dexlfd_sim::shadow::ShadowEnv;
-use dexlfd_sim::{GoalDistance, GoalEnv, Obs, SimError};
+use dexlfd_sim::{GoalDistance, GoalEnv, Obs, SimError, CAMERA_SIZE};
 use sha2::Digest;
 
 use crate::keypoints::HandFrame;
@@ -101,6 +101,9 @@ pub struct SessionConfig {
     pub calibrate_frames: Option<usize>,
     /// Who demonstrated (episode metadata).
     pub operator: String,
+    /// Store the scene's camera frames (PyBullet's TinyRenderer, [`CAMERA_SIZE`], JPEG) with
+    /// each step (`record --render`).
+    pub render: bool,
 }
 
 impl Default for SessionConfig {
@@ -114,6 +117,7 @@ impl Default for SessionConfig {
             hold_steps: 12,
             calibrate_frames: None,
             operator: String::new(),
+            render: false,
         }
     }
 }
@@ -616,7 +620,21 @@ impl<'a> Session<'a> {
         Ok(None)
     }
 
-    fn viz(&self, latest: Option<&Latest>) -> VizFrame {
+    fn viz(&mut self, latest: Option<&Latest>) -> Result<VizFrame, SessionError> {
+        let image = if self.cfg.render {
+            let (w, h) = CAMERA_SIZE;
+            let img = self.env.render(w, h)?;
+            Some(
+                CameraImage::jpeg(img.width as u32, img.height as u32, &img.rgb).map_err(|e| {
+                    SimError::Unsupported {
+                        task: self.env.spec().name.clone(),
+                        what: format!("its camera frame ({e})"),
+                    }
+                })?,
+            )
+        } else {
+            None
+        };
         let transforms = self
             .env
             .link_transforms()
@@ -638,7 +656,7 @@ impl<'a> Session<'a> {
             orientation_xyzw: q,
         };
         let block = self.env.block_pose();
-        VizFrame {
+        Ok(VizFrame {
             transforms,
             keypoints: latest
                 .and_then(|l| l.palm_points.clone())
@@ -648,7 +666,8 @@ impl<'a> Session<'a> {
                 (Some((p, _)), Some(q)) => Some(pose(p, q)),
                 _ => None,
             },
-        }
+            image,
+        })
     }
 
     fn begin_episode(
@@ -665,7 +684,7 @@ impl<'a> Session<'a> {
         stats.episodes_started += 1;
         let t_rec = Instant::now();
         let step = self.record(0, &obs, Vec::new(), 0.0, latest);
-        let viz = self.viz(latest);
+        let viz = self.viz(latest)?;
         stats.timing.record += t_rec.elapsed().as_secs_f64();
         Ok(Running {
             index,
@@ -714,7 +733,7 @@ impl<'a> Session<'a> {
         stats.timing.env += t_env.elapsed().as_secs_f64();
         let t_rec = Instant::now();
         let rec = self.record(r.k, &step.obs, action, step.reward, Some(latest));
-        let viz = self.viz(Some(latest));
+        let viz = self.viz(Some(latest))?;
         r.steps.push((rec, viz));
         stats.timing.record += t_rec.elapsed().as_secs_f64();
         stats.control_steps += 1;

@@ -168,3 +168,29 @@ pub fn assert_same_metrics(a: &Path, b: &Path) {
         }
     }
 }
+
+/// Fraction of bright pixels (some channel above 170) in the 3D view of a `dexlfd view`
+/// screenshot (the left half below the tab bar): the viewer's background and grid are dark,
+/// the robots light grey, the block orange.
+#[allow(dead_code)]
+pub fn bright_fraction(png_path: &Path) -> f64 {
+    let decoder = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(png_path).unwrap(),
+    ));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let ch = info.color_type.samples();
+    let (w, h) = (info.width as usize, info.height as usize);
+    let (mut bright, mut n) = (0usize, 0usize);
+    for y in h / 10..h * 9 / 10 {
+        for x in w / 20..w / 2 {
+            let i = (y * w + x) * ch;
+            n += 1;
+            if buf[i..i + 3].iter().any(|&c| c > 170) {
+                bright += 1;
+            }
+        }
+    }
+    bright as f64 / n as f64
+}

@@ -2,11 +2,15 @@
 //!
 //! What dexlfd records, as rerun recordings (rerun 0.36) with a default blueprint:
 //!
-//! - an **episode** (`episode_NNNNNN.mcap`): the Shadow hand from the URDF (meshes resolved)
-//!   posed by the recorded link transforms (`/viz/tf`), the human keypoints as a skeleton in
-//!   the palm frame, the block and the goal as boxes, time series of actions, joint targets vs
-//!   joint positions, reward and success, and the episode's metadata as text; timelines
-//!   `step` and `sim_time`;
+//! - an **episode** (`episode_NNNNNN.mcap`): the robot or scene from the URDF (meshes
+//!   resolved; the Shadow hand, or a Gymnasium-Robotics task's MuJoCo scene) posed by the
+//!   recorded link transforms (`/viz/tf`), the human keypoints as a skeleton in the palm
+//!   frame, the goals at true scale ([`GoalStyle`]: the Shadow block and its goal as boxes, a
+//!   position goal inside a sphere of the success threshold, pose goals as axis triads), the
+//!   env's camera frames when recorded (`/camera`), time series of actions, joint targets vs
+//!   joint positions (tasks with joints), goal distance and height or angle (tasks without
+//!   them), reward and success, and the episode's metadata as text; timelines `step` and
+//!   `sim_time`;
 //! - a **dataset**: one chosen episode as above plus an overview (success rate, histograms of
 //!   returns and of the goal distance d(g_init, g));
 //! - a **run** (`metrics.csv`): learning curves (test and train success, losses, expert
@@ -15,21 +19,23 @@
 //!   second tab.
 //!
 //! Entities: `world/robot/<link>` (transform per step; visuals below it), `world/human/...`,
-//! `world/block`, `world/goal`, `plots/...`, `info`, `dataset/...`, `curves/...`, `run_info`.
+//! `world/block`, `world/goal` (Shadow tasks), `world/achieved`, `world/desired` (others),
+//! `camera`, `plots/...`, `info`, `dataset/...`, `curves/...`, `run_info`.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use dexlfd_datasets::{
     read_episode, read_episode_with_viz, DatasetError, DatasetIndex, Episode, StepRecord, VizFrame,
+    GOAL_THRESHOLD_KEY,
 };
 use dexlfd_robot::model::Shape;
 use dexlfd_robot::urdf::parse_urdf;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
 use rerun::blueprint::{BarChartView, ContainerLike};
 use rerun::blueprint::{
-    Blueprint, BlueprintActivation, BlueprintPanel, Horizontal, SelectionPanel, Spatial3DView,
-    Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
+    Blueprint, BlueprintActivation, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView,
+    Spatial3DView, Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
 };
 use rerun::RecordingStream;
 
@@ -103,6 +109,21 @@ pub struct Summary {
     pub steps: usize,
     pub links: usize,
     pub curves: usize,
+    /// What the episode tab shows besides the scene.
+    pub layout: Layout,
+    /// Said to the user, e.g. that a dataset has no scene model.
+    pub note: Option<String>,
+}
+
+/// The episode tab's panels, chosen from what the episode holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Layout {
+    /// Joint targets and positions (the Shadow tasks).
+    pub joints: bool,
+    /// Goal series: distance, and height or rotation angle (goal spaces of 2, 3 or 7 numbers).
+    pub goal: bool,
+    /// The environment's camera frames (`/camera`, recorded with `--render`).
+    pub camera: bool,
 }
 
 /// The application id of every dexlfd recording (blueprints apply per application).
@@ -118,7 +139,7 @@ pub fn log_path(
     match kind_of(path)? {
         Kind::Episode => {
             let s = log_episode(rec, path, None)?;
-            episode_blueprint(false)
+            episode_blueprint(false, s.layout)
                 .send(rec, activation())
                 .map_err(rr)?;
             Ok(s)
@@ -143,7 +164,7 @@ pub fn log_path(
             let file = path.join(&index.episodes[i].file);
             let mut s = log_episode(rec, &file, Some(path))?;
             s.episodes = n;
-            episode_blueprint(true)
+            episode_blueprint(true, s.layout)
                 .send(rec, activation())
                 .map_err(rr)?;
             Ok(s)
@@ -164,7 +185,8 @@ pub fn log_path(
                     s.episodes = index.episodes.len();
                     s.steps = e.steps;
                     s.links = e.links;
-                    run_with_eval_blueprint()
+                    s.note = e.note;
+                    run_with_eval_blueprint(e.layout)
                         .send(rec, activation())
                         .map_err(rr)?;
                 }
@@ -183,8 +205,8 @@ fn activation() -> BlueprintActivation {
 }
 
 /// 3D scene beside the time series, info below; with `overview`, a dataset tab too.
-pub fn episode_blueprint(overview: bool) -> Blueprint {
-    let episode = episode_container();
+pub fn episode_blueprint(overview: bool, layout: Layout) -> Blueprint {
+    let episode = episode_container(layout);
     let root: ContainerLike = if overview {
         Tabs::new([
             episode,
@@ -209,15 +231,30 @@ pub fn episode_blueprint(overview: bool) -> Blueprint {
     with_quiet_panels(Blueprint::new(root))
 }
 
-/// The episode tab: the 3D scene beside the time series, the episode's info below them.
-fn episode_container() -> ContainerLike {
-    let plots = Vertical::new([
-        TimeSeriesView::new("Joint targets vs positions")
-            .with_origin("/plots/joints")
-            .into(),
+/// The episode tab: the 3D scene beside the time series (joints and goal series where the
+/// episode has them), the episode's info below them.
+fn episode_container(layout: Layout) -> ContainerLike {
+    let mut series: Vec<ContainerLike> = Vec::new();
+    if layout.joints {
+        series.push(
+            TimeSeriesView::new("Joint targets vs positions")
+                .with_origin("/plots/joints")
+                .into(),
+        );
+    }
+    if layout.goal {
+        series.push(
+            TimeSeriesView::new("Goal: distance, height or angle")
+                .with_origin("/plots/goal")
+                .into(),
+        );
+    }
+    series.push(
         TimeSeriesView::new("Action")
             .with_origin("/plots/action")
             .into(),
+    );
+    series.push(
         Horizontal::new([
             TimeSeriesView::new("Reward and success")
                 .with_origin("/plots/task")
@@ -225,14 +262,22 @@ fn episode_container() -> ContainerLike {
             TextDocumentView::new("Episode").with_origin("/info").into(),
         ])
         .into(),
-    ]);
-    Horizontal::new([
-        Spatial3DView::new("Scene").with_origin("/world").into(),
-        plots.into(),
-    ])
-    .with_column_shares([0.55, 0.45])
-    .with_name("Episode")
-    .into()
+    );
+    let plots = Vertical::new(series);
+    let scene: ContainerLike = if layout.camera {
+        Vertical::new([
+            Spatial3DView::new("Scene").with_origin("/world").into(),
+            Spatial2DView::new("Camera").with_origin("/camera").into(),
+        ])
+        .with_row_shares([0.6, 0.4])
+        .into()
+    } else {
+        Spatial3DView::new("Scene").with_origin("/world").into()
+    };
+    Horizontal::new([scene, plots.into()])
+        .with_column_shares([0.55, 0.45])
+        .with_name("Episode")
+        .into()
 }
 
 /// Learning curves.
@@ -241,10 +286,10 @@ pub fn run_blueprint() -> Blueprint {
 }
 
 /// A run's learning curves, and its evaluation episodes (`dexlfd eval`) in a second tab.
-pub fn run_with_eval_blueprint() -> Blueprint {
+pub fn run_with_eval_blueprint(layout: Layout) -> Blueprint {
     with_quiet_panels(Blueprint::new(Tabs::new([
         run_container(),
-        episode_container(),
+        episode_container(layout),
     ])))
 }
 
@@ -521,11 +566,22 @@ impl<'a> LiveView<'a> {
         urdf_path: &Path,
         env_config: &serde_json::Value,
     ) -> Result<Self, ViewerError> {
-        episode_blueprint(false)
+        let layout = Layout {
+            joints: true,
+            goal: false,
+            camera: false,
+        };
+        episode_blueprint(false, layout)
             .send(rec, rerun::blueprint::BlueprintActivation::default())
             .map_err(rr)?;
         let half = block_half_extent(Some(&env_config.to_string()));
-        let logger = StepLogger::new(rec, urdf.map(|u| (u, urdf_path)), true, half)?;
+        let logger = StepLogger::new(
+            rec,
+            urdf.map(|u| (u, urdf_path)),
+            GoalStyle::Block {
+                half_extent_m: half,
+            },
+        )?;
         Ok(LiveView {
             rec,
             logger,
@@ -561,18 +617,45 @@ pub struct StepLogger {
     links: Vec<String>,
     joint_names: Vec<String>,
     tf: Tf,
-    half_extent: f32,
-    shadow: bool,
+    goals: GoalStyle,
+    goal_series: bool,
+    camera: bool,
+}
+
+/// How the achieved and desired goals are drawn, in the scene's frame and at true scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GoalStyle {
+    /// The Shadow tasks: the block and its goal orientation as boxes of the block's size.
+    Block { half_extent_m: f64 },
+    /// Position goals: the achieved goal as a point, the desired goal as a point inside a
+    /// translucent sphere of the success threshold's radius (when known).
+    Position { threshold_m: Option<f64> },
+    /// Pose goals (position and orientation): both as axis triads of `size_m`.
+    Pose { size_m: f64 },
+}
+
+const ACHIEVED_RGB: [u8; 3] = [230, 140, 50];
+const DESIRED_RGB: [u8; 3] = [60, 200, 255];
+
+fn rgb(c: [u8; 3]) -> rerun::Color {
+    rerun::Color::from_rgb(c[0], c[1], c[2])
+}
+
+fn f32s(v: [f64; 3]) -> [f32; 3] {
+    [v[0] as f32, v[1] as f32, v[2] as f32]
+}
+
+fn quat(q: [f64; 4]) -> rerun::Quaternion {
+    rerun::Quaternion::from_xyzw([q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32])
 }
 
 impl StepLogger {
-    /// Logs the static parts: the robot from `urdf` (its path resolves relative meshes), the
-    /// world's up axis and the series names. `block_half_extent_m` sizes the block and goal.
+    /// Logs the static parts: the robot or scene from `urdf` (its path resolves relative
+    /// meshes), the world's up axis and the series names. `goals` says how goals are drawn.
     pub fn new(
         rec: &RecordingStream,
         robot: Option<(&str, &Path)>,
-        shadow: bool,
-        block_half_extent_m: f64,
+        goals: GoalStyle,
     ) -> Result<Self, ViewerError> {
         let mut links = Vec::new();
         let mut joint_names: Vec<String> = Vec::new();
@@ -599,9 +682,19 @@ impl StepLogger {
             links,
             joint_names,
             tf: Tf::default(),
-            half_extent: block_half_extent_m as f32,
-            shadow,
+            goals,
+            goal_series: !matches!(goals, GoalStyle::Block { .. }),
+            camera: false,
         })
+    }
+
+    /// The panels this logger fills.
+    pub fn layout(&self) -> Layout {
+        Layout {
+            joints: !self.joint_names.is_empty(),
+            goal: self.goal_series,
+            camera: self.camera,
+        }
     }
 
     /// Robot links logged.
@@ -622,27 +715,15 @@ impl StepLogger {
         if let Some(f) = f {
             self.log_viz(rec, f)?;
         }
-        if !self.shadow && s.achieved_goal.len() >= 2 {
-            // Goal spaces without poses (point tasks): achieved and desired as points.
-            let p = |g: &[f64]| {
-                [
-                    g[0] as f32,
-                    g[1] as f32,
-                    g.get(2).copied().unwrap_or(0.0) as f32,
-                ]
-            };
-            rec.log(
-                "world/achieved",
-                &rerun::Points3D::new([p(&s.achieved_goal)]).with_radii([0.01]),
-            )
-            .map_err(rr)?;
-            rec.log(
-                "world/desired",
-                &rerun::Points3D::new([p(&s.desired_goal)])
-                    .with_radii([0.01])
-                    .with_colors([rerun::Color::from_rgb(60, 200, 255)]),
-            )
-            .map_err(rr)?;
+        let has_goal_poses = f.is_some_and(|f| f.achieved_goal.is_some());
+        if !has_goal_poses && s.achieved_goal.len() >= 2 {
+            // Goal spaces without recorded poses (point tasks, datasets recorded before
+            // scenes): the first three goal numbers as positions.
+            let p = |g: &[f64]| [g[0], g[1], g.get(2).copied().unwrap_or(0.0)];
+            self.log_position_goals(rec, p(&s.achieved_goal), p(&s.desired_goal))?;
+        }
+        if self.goal_series {
+            self.log_goal_series(rec, &s.achieved_goal, &s.desired_goal)?;
         }
         for (i, a) in s.action.iter().enumerate() {
             rec.log(format!("plots/action/{i}"), &rerun::Scalars::single(*a))
@@ -674,6 +755,19 @@ impl StepLogger {
 
     fn log_viz(&mut self, rec: &RecordingStream, f: &VizFrame) -> Result<(), ViewerError> {
         self.tf.update(f);
+        if let Some(img) = &f.image {
+            let media = if img.format == "png" {
+                rerun::MediaType::png()
+            } else {
+                rerun::MediaType::jpeg()
+            };
+            rec.log(
+                "camera",
+                &rerun::EncodedImage::from_file_contents(img.data.clone()).with_media_type(media),
+            )
+            .map_err(rr)?;
+            self.camera = true;
+        }
         for l in &self.links {
             if let Some(t) = self.tf.world_from(l) {
                 rec.log(format!("world/robot/{l}"), &transform(&t))
@@ -711,42 +805,141 @@ impl StepLogger {
                 }
             }
         }
-        let h = self.half_extent;
-        for (ent, pose, solid) in [
-            ("world/block", &f.achieved_goal, true),
-            ("world/goal", &f.desired_goal, false),
-        ] {
-            let Some(p) = pose else { continue };
-            let q = p.orientation_xyzw;
-            let c = if solid {
-                rerun::Color::from_rgb(230, 140, 50)
-            } else {
-                rerun::Color::from_rgb(60, 200, 255)
-            };
+        let (Some(a), Some(d)) = (&f.achieved_goal, &f.desired_goal) else {
+            return Ok(());
+        };
+        match self.goals {
+            GoalStyle::Block { half_extent_m } => {
+                let h = half_extent_m as f32;
+                for (ent, p, solid) in [("world/block", a, true), ("world/goal", d, false)] {
+                    rec.log(
+                        ent,
+                        &rerun::Boxes3D::from_centers_and_half_sizes(
+                            [f32s(p.position)],
+                            [[h, h, h]],
+                        )
+                        .with_quaternions([quat(p.orientation_xyzw)])
+                        .with_colors([rgb(if solid { ACHIEVED_RGB } else { DESIRED_RGB })])
+                        .with_fill_mode(if solid {
+                            rerun::FillMode::Solid
+                        } else {
+                            rerun::FillMode::MajorWireframe
+                        }),
+                    )
+                    .map_err(rr)?;
+                }
+            }
+            GoalStyle::Position { .. } => self.log_position_goals(rec, a.position, d.position)?,
+            GoalStyle::Pose { size_m } => {
+                for (ent, p, c) in [
+                    ("world/achieved", a, ACHIEVED_RGB),
+                    ("world/desired", d, DESIRED_RGB),
+                ] {
+                    let r = iso(p.position, p.orientation_xyzw).rotation;
+                    let axes: Vec<[f32; 3]> = [
+                        nalgebra::Vector3::x(),
+                        nalgebra::Vector3::y(),
+                        nalgebra::Vector3::z(),
+                    ]
+                    .iter()
+                    .map(|v| {
+                        let w = r * v * size_m;
+                        [w.x as f32, w.y as f32, w.z as f32]
+                    })
+                    .collect();
+                    let o = f32s(p.position);
+                    rec.log(
+                        ent,
+                        &rerun::Arrows3D::from_vectors(axes)
+                            .with_origins([o, o, o])
+                            .with_colors([
+                                rerun::Color::from_rgb(220, 60, 60),
+                                rerun::Color::from_rgb(60, 200, 80),
+                                rerun::Color::from_rgb(60, 110, 230),
+                            ])
+                            .with_radii([0.002]),
+                    )
+                    .map_err(rr)?;
+                    rec.log(
+                        format!("{ent}/center"),
+                        &rerun::Points3D::new([o])
+                            .with_radii([0.004])
+                            .with_colors([rgb(c)]),
+                    )
+                    .map_err(rr)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The achieved goal as a point; the desired one as a point in a translucent sphere of
+    /// the success threshold's radius.
+    fn log_position_goals(
+        &self,
+        rec: &RecordingStream,
+        achieved: [f64; 3],
+        desired: [f64; 3],
+    ) -> Result<(), ViewerError> {
+        rec.log(
+            "world/achieved",
+            &rerun::Points3D::new([f32s(achieved)])
+                .with_radii([0.008])
+                .with_colors([rgb(ACHIEVED_RGB)]),
+        )
+        .map_err(rr)?;
+        rec.log(
+            "world/desired",
+            &rerun::Points3D::new([f32s(desired)])
+                .with_radii([0.008])
+                .with_colors([rgb(DESIRED_RGB)]),
+        )
+        .map_err(rr)?;
+        if let GoalStyle::Position {
+            threshold_m: Some(t),
+        } = self.goals
+        {
             rec.log(
-                ent,
-                &rerun::Boxes3D::from_centers_and_half_sizes(
-                    [[
-                        p.position[0] as f32,
-                        p.position[1] as f32,
-                        p.position[2] as f32,
-                    ]],
-                    [[h, h, h]],
-                )
-                .with_quaternions([rerun::Quaternion::from_xyzw([
-                    q[0] as f32,
-                    q[1] as f32,
-                    q[2] as f32,
-                    q[3] as f32,
-                ])])
-                .with_colors([c])
-                .with_fill_mode(if solid {
-                    rerun::FillMode::Solid
-                } else {
-                    rerun::FillMode::MajorWireframe
-                }),
+                "world/desired/threshold",
+                &rerun::Ellipsoids3D::from_centers_and_radii([f32s(desired)], [t as f32])
+                    .with_colors([rerun::Color::from_unmultiplied_rgba(60, 200, 255, 70)])
+                    .with_fill_mode(rerun::FillMode::Solid),
             )
             .map_err(rr)?;
+        }
+        Ok(())
+    }
+
+    /// `plots/goal/distance` (of the goals' first three numbers), and `plots/goal/height`
+    /// (the achieved goal's z: the object, or the gripper in FetchReach) for 3-number goals
+    /// or `plots/goal/angle` (radians between the orientations) for 7-number pose goals.
+    fn log_goal_series(
+        &self,
+        rec: &RecordingStream,
+        a: &[f64],
+        d: &[f64],
+    ) -> Result<(), ViewerError> {
+        if !matches!(a.len(), 2 | 3 | 7) || a.len() != d.len() {
+            return Ok(());
+        }
+        let n = a.len().min(3);
+        let dist = a[..n]
+            .iter()
+            .zip(&d[..n])
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum::<f64>()
+            .sqrt();
+        rec.log("plots/goal/distance", &rerun::Scalars::single(dist))
+            .map_err(rr)?;
+        if a.len() == 3 {
+            rec.log("plots/goal/height", &rerun::Scalars::single(a[2]))
+                .map_err(rr)?;
+        }
+        if a.len() == 7 {
+            let dot: f64 = a[3..].iter().zip(&d[3..]).map(|(x, y)| x * y).sum();
+            let angle = 2.0 * dot.abs().min(1.0).acos();
+            rec.log("plots/goal/angle", &rerun::Scalars::single(angle))
+                .map_err(rr)?;
         }
         Ok(())
     }
@@ -785,18 +978,38 @@ pub fn log_episode(
             path: path.to_path_buf(),
         });
     }
+    let goal_dim = episode.steps.first().map_or(0, |s| s.desired_goal.len());
+    let goals = if shadow {
+        GoalStyle::Block {
+            half_extent_m: block_half_extent(episode.env_config_json.as_deref()),
+        }
+    } else if goal_dim == 7 {
+        GoalStyle::Pose { size_m: 0.08 }
+    } else {
+        GoalStyle::Position {
+            threshold_m: episode
+                .meta
+                .extra
+                .get(GOAL_THRESHOLD_KEY)
+                .and_then(|t| t.parse().ok()),
+        }
+    };
     let mut logger = StepLogger::new(
         rec,
         robot.as_ref().map(|(u, p)| (u.as_str(), p.as_path())),
-        shadow,
-        block_half_extent(episode.env_config_json.as_deref()),
+        goals,
     )?;
+    // Gymnasium-Robotics episodes recorded before dexlfd wrote their scene models.
+    let note = (episode.task.starts_with("gym:") && robot.is_none()).then(|| {
+        "the scene is unavailable: this episode was recorded without a scene model (before dexlfd recorded the Gymnasium-Robotics scenes); only the goals are drawn. Record it again (dexlfd rollout, eval or expert) to see the scene".to_string()
+    });
     let title = path.file_name().unwrap_or_default().to_string_lossy();
-    rec.log_static(
-        "info",
-        &rerun::TextDocument::from_markdown(episode_markdown(&title, &episode)),
-    )
-    .map_err(rr)?;
+    let mut md = episode_markdown(&title, &episode);
+    if let Some(n) = &note {
+        md.push_str(&format!("\n> **Note:** {n}.\n"));
+    }
+    rec.log_static("info", &rerun::TextDocument::from_markdown(md))
+        .map_err(rr)?;
     for (k, s) in episode.steps.iter().enumerate() {
         logger.log_step(rec, k, s, viz.get(k))?;
     }
@@ -805,6 +1018,8 @@ pub fn log_episode(
         steps: episode.steps.len().saturating_sub(1),
         links: logger.link_count(),
         curves: 0,
+        layout: logger.layout(),
+        note,
     })
 }
 

@@ -47,6 +47,8 @@ pub struct RolloutOptions {
     /// First environment seed (episodes use seed, seed + 1, ...).
     pub seed: u64,
     pub workers: usize,
+    /// Record the environment's camera frames too (`--render`; `gym:` tasks).
+    pub render: bool,
 }
 
 /// What a rollout kept.
@@ -80,7 +82,7 @@ pub fn rollout(
     let mut envs = make_envs(&cfg.task, &task_config, o.workers)?;
     let spec = envs.spec()?;
     check_sizes(&agent, &spec, &cfg.task)?;
-    let mut writer = DemoWriter::create_or_append(out, &spec, &task_config)?;
+    let mut writer = DemoWriter::create_or_append(out, &spec, &task_config, o.render)?;
     let source = run_dir_of(policy).display().to_string();
     progress.start(o.episodes as u64, 0, "successes");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(o.seed);
@@ -127,12 +129,14 @@ pub struct EvalSummary {
 
 /// Records `episodes` deterministic episodes of the run's policy (the run's own test seeds
 /// first, so the first `test_episodes` are those of its evaluation) as a new dataset `out`,
-/// successful or not; each episode's success is in the dataset index.
+/// successful or not; each episode's success is in the dataset index. `render` records the
+/// environment's camera frames too (`gym:` tasks).
 pub fn evaluate(
     run_dir: &Path,
     out: &Path,
     episodes: usize,
     workers: usize,
+    render: bool,
     progress: &mut dyn Progress,
 ) -> Result<EvalSummary, TrainError> {
     if episodes == 0 {
@@ -151,7 +155,7 @@ pub fn evaluate(
     check_sizes(&agent, &spec, &cfg.task)?;
     // The trainer's test seeds, continued past its test count.
     let seeds = crate::trainer::test_seeds(cfg.train.seed, episodes);
-    let mut writer = DemoWriter::create_or_append(out, &spec, &task_config)?;
+    let mut writer = DemoWriter::create_or_append(out, &spec, &task_config, render)?;
     let source = run_dir_of(run_dir).display().to_string();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(cfg.train.seed);
     progress.start(episodes as u64, 0, "episodes");
