@@ -131,7 +131,10 @@ class _Scene:
         if t == _GEOM_SPHERE:
             return f'<sphere radius="{s[0]:.9g}"/>'
         if t == _GEOM_ELLIPSOID:
-            return f'<sphere radius="{max(s[:3]):.9g}"/>'
+            # URDF has no ellipsoid: a unit sphere mesh scaled by the radii.
+            self.meshes.setdefault("meshes/_unit_sphere.stl", _unit_sphere_stl())
+            return (f'<mesh filename="meshes/_unit_sphere.stl" '
+                    f'scale="{s[0]:.9g} {s[1]:.9g} {s[2]:.9g}"/>')
         if t == _GEOM_CYLINDER:
             return f'<cylinder radius="{s[0]:.9g}" length="{2 * s[1]:.9g}"/>'
         if t == _GEOM_CAPSULE:
@@ -145,6 +148,26 @@ class _Scene:
                 self.meshes[file] = _stl_bytes(m.mesh_vert[v0:v0 + nv], m.mesh_face[f0:f0 + nf])
             return f'<mesh filename="{file}" scale="1 1 1"/>'
         return None  # height fields and SDFs are not drawn
+
+
+def _unit_sphere_stl(rings=16, segments=32):
+    """A UV sphere of radius 1 as binary STL."""
+    import numpy as np
+
+    th = np.linspace(0.0, np.pi, rings + 1)
+    ph = np.linspace(0.0, 2.0 * np.pi, segments, endpoint=False)
+    v = np.array([[np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)]
+                  for t in th for p in ph])
+    faces = []
+    for i in range(rings):
+        for j in range(segments):
+            a, b = i * segments + j, i * segments + (j + 1) % segments
+            c, d = a + segments, b + segments
+            if i > 0:
+                faces.append([a, c, b])
+            if i < rings - 1:
+                faces.append([b, c, d])
+    return _stl_bytes(v, np.array(faces))
 
 
 def _zaxis(quat_wxyz):

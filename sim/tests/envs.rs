@@ -309,3 +309,47 @@ fn gym_hand_block_rotate_rewards_match_the_env() {
         .collect();
     assert_eq!(ours, theirs);
 }
+
+/// The scene model of a gym task: a URDF our reader loads, meshes that exist, one pose per
+/// non-world link; and reading poses (which runs the env's render callback) never changes the
+/// simulation: two envs on one seed, one of them read after every step, stay equal bit for bit.
+fn scene_model_and_poses_leave_the_simulation_alone(id: &str) {
+    let cache = std::env::temp_dir().join(format!("dexlfd-scene-test-{}-{id}", std::process::id()));
+    let mut env = gym::GymEnv::new(id).unwrap();
+    let model = env
+        .write_scene(&cache)
+        .unwrap()
+        .expect("gym tasks have a scene model");
+    let robot = dexlfd_robot::urdf::load_urdf(&model.urdf).unwrap();
+    let dir = model.urdf.parent().unwrap();
+    for link in &robot.links {
+        for v in &link.visuals {
+            if let dexlfd_robot::Shape::Mesh { filename, .. } = &v.shape {
+                assert!(dir.join(filename).is_file(), "{filename} missing");
+            }
+        }
+    }
+    // Written once: a second call finds the same entry.
+    assert_eq!(env.write_scene(&cache).unwrap().unwrap(), model);
+    let mut plain = gym::GymEnv::new(id).unwrap();
+    let (a, b) = (env.reset(3).unwrap(), plain.reset(3).unwrap());
+    assert_eq!(a, b);
+    let links = robot.links.iter().filter(|l| l.name != "world").count();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..10 {
+        let poses = env.scene_poses().unwrap();
+        assert_eq!(poses.len(), links);
+        let action: Vec<f64> = (0..env.spec().action_dim)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect();
+        assert_eq!(env.step(&action).unwrap(), plain.step(&action).unwrap());
+    }
+    let _ = std::fs::remove_dir_all(&cache);
+}
+
+#[test]
+fn gym_scene_models_fetch_and_hand_egg() {
+    scene_model_and_poses_leave_the_simulation_alone("FetchPush-v4");
+    // The egg is an ellipsoid: a scaled sphere mesh.
+    scene_model_and_poses_leave_the_simulation_alone("HandManipulateEggRotate-v1");
+}

@@ -717,10 +717,17 @@ impl StepLogger {
         }
         let has_goal_poses = f.is_some_and(|f| f.achieved_goal.is_some());
         if !has_goal_poses && s.achieved_goal.len() >= 2 {
-            // Goal spaces without recorded poses (point tasks, datasets recorded before
-            // scenes): the first three goal numbers as positions.
-            let p = |g: &[f64]| [g[0], g[1], g.get(2).copied().unwrap_or(0.0)];
-            self.log_position_goals(rec, p(&s.achieved_goal), p(&s.desired_goal))?;
+            // Goal spaces without recorded poses (point tasks, HandReach's five fingertips,
+            // datasets recorded before scenes): points of three numbers each, or one point
+            // of two (z = 0).
+            let points = |g: &[f64]| -> Vec<[f64; 3]> {
+                if g.len() % 3 == 0 {
+                    g.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
+                } else {
+                    vec![[g[0], g[1], g.get(2).copied().unwrap_or(0.0)]]
+                }
+            };
+            self.log_position_goals(rec, &points(&s.achieved_goal), &points(&s.desired_goal))?;
         }
         if self.goal_series {
             self.log_goal_series(rec, &s.achieved_goal, &s.desired_goal)?;
@@ -829,7 +836,9 @@ impl StepLogger {
                     .map_err(rr)?;
                 }
             }
-            GoalStyle::Position { .. } => self.log_position_goals(rec, a.position, d.position)?,
+            GoalStyle::Position { .. } => {
+                self.log_position_goals(rec, &[a.position], &[d.position])?
+            }
             GoalStyle::Pose { size_m } => {
                 for (ent, p, c) in [
                     ("world/achieved", a, ACHIEVED_RGB),
@@ -873,35 +882,37 @@ impl StepLogger {
         Ok(())
     }
 
-    /// The achieved goal as a point; the desired one as a point in a translucent sphere of
-    /// the success threshold's radius.
+    /// The achieved goal as points; the desired one as points, a single one inside a
+    /// translucent sphere of the success threshold's radius (a threshold on several points'
+    /// joint distance has no sphere to draw).
     fn log_position_goals(
         &self,
         rec: &RecordingStream,
-        achieved: [f64; 3],
-        desired: [f64; 3],
+        achieved: &[[f64; 3]],
+        desired: &[[f64; 3]],
     ) -> Result<(), ViewerError> {
-        rec.log(
-            "world/achieved",
-            &rerun::Points3D::new([f32s(achieved)])
-                .with_radii([0.008])
-                .with_colors([rgb(ACHIEVED_RGB)]),
-        )
-        .map_err(rr)?;
-        rec.log(
-            "world/desired",
-            &rerun::Points3D::new([f32s(desired)])
-                .with_radii([0.008])
-                .with_colors([rgb(DESIRED_RGB)]),
-        )
-        .map_err(rr)?;
-        if let GoalStyle::Position {
-            threshold_m: Some(t),
-        } = self.goals
+        for (ent, pts, c) in [
+            ("world/achieved", achieved, ACHIEVED_RGB),
+            ("world/desired", desired, DESIRED_RGB),
+        ] {
+            rec.log(
+                ent,
+                &rerun::Points3D::new(pts.iter().map(|p| f32s(*p)))
+                    .with_radii([0.008])
+                    .with_colors([rgb(c)]),
+            )
+            .map_err(rr)?;
+        }
+        if let (
+            GoalStyle::Position {
+                threshold_m: Some(t),
+            },
+            [d],
+        ) = (self.goals, desired)
         {
             rec.log(
                 "world/desired/threshold",
-                &rerun::Ellipsoids3D::from_centers_and_radii([f32s(desired)], [t as f32])
+                &rerun::Ellipsoids3D::from_centers_and_radii([f32s(*d)], [t as f32])
                     .with_colors([rerun::Color::from_unmultiplied_rgba(60, 200, 255, 70)])
                     .with_fill_mode(rerun::FillMode::Solid),
             )
