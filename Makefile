@@ -20,7 +20,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan egl fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-chapter3 check-deps clean
+.PHONY: setup vulkan egl fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -130,6 +130,11 @@ reproduce-point-push: build
 # The FetchPush study (REPRODUCTION.md, thesis Tables 4.1-4.2): about 7.5 hours; resumable.
 reproduce-fetchpush: build
 	bash scripts/reproduce-fetchpush.sh
+
+# The teleop study (REPRODUCTION.md, "teleop", thesis Table 4.3): demos from hand video, RL
+# demos, four methods on both; resumable.
+reproduce-teleop: build
+	bash scripts/reproduce-teleop.sh
 
 # The chapter 3 study (REPRODUCTION.md): GDP, MEP, PSES, PL-CGS against HER; resumable.
 reproduce-chapter3: build
