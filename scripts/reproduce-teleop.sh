@@ -13,6 +13,7 @@
 #    at a time, then the stage tables against HER and of Goal-SGAIL against Goal-GAIL
 #    (thesis Table 4.3). Everything resumes: finished stages and runs are skipped.
 #
+# STOP_AFTER=demos stops after step 3 (the demo sets, without training the four methods).
 # SWEEP, RES, TASK_CONFIG and the variables above point it elsewhere (the reduced CI version in
 # tests/teleop_study.rs); the sweep file's [demos] must be "$RES/demos/teleop" (and rl).
 set -euo pipefail
@@ -83,6 +84,10 @@ fi
 
 # 3. The demo sets side by side (thesis Fig. 4.6).
 "$BIN" demos compare "${compare_sets[@]}" --png "$RES/demos_compare.png" | tee "$RES/demos_compare.txt"
+if [ "${STOP_AFTER:-}" = demos ]; then
+  echo "teleop study: demo sets done in $(( ($(date +%s) - start) / 60 )) min (STOP_AFTER=demos)"
+  exit 0
+fi
 
 # 4. The four methods, then the stage tables.
 "$BIN" sweep --config "$SWEEP" --parallel "$PARALLEL" | tee "$RES/stages-vs-her.md"
