@@ -58,7 +58,10 @@ fn the_teleop_study_runs_every_stage() {
     )
     .unwrap();
     let episodes = index["episodes"].as_array().unwrap();
-    assert!(!episodes.is_empty(), "the synthetic video gave no demos: {recording}");
+    assert!(
+        !episodes.is_empty(),
+        "the synthetic video gave no demos: {recording}"
+    );
     assert!(episodes.iter().all(|e| e["hindsight_goals"] == true));
     let demos = std::fs::read_to_string(res.join("demos_compare.txt")).unwrap();
     assert!(demos.contains("demos/teleop"), "{demos}");
@@ -67,7 +70,12 @@ fn the_teleop_study_runs_every_stage() {
     for m in ["her", "ddpgfd", "goal-gail", "goal-sgail"] {
         let metrics = res.join(format!("runs/shadow-block-rotate-z/{m}-s0/metrics.csv"));
         let rows = std::fs::read_to_string(&metrics).unwrap().lines().count();
-        assert_eq!(rows, 3, "{m}: a header and 2 epochs in {}", metrics.display());
+        assert_eq!(
+            rows,
+            3,
+            "{m}: a header and 2 epochs in {}",
+            metrics.display()
+        );
     }
     let vs_her = std::fs::read_to_string(res.join("stages-vs-her.md")).unwrap();
     assert!(vs_her.contains("goal-sgail"), "{vs_her}");
