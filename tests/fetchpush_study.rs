@@ -3,8 +3,9 @@
 //! both qualities side by side, one seed of the four methods on the coverage demos, both
 //! stage tables. The study's results are in REPRODUCTION.md, not asserted here.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
+
+use common::run_study_script;
 
 #[test]
 fn the_fetchpush_study_runs_every_stage() {
@@ -25,21 +26,16 @@ fn the_fetchpush_study_runs_every_stage() {
          [demos]\ncoverage = \"res/demos/coverage\"\n",
     )
     .unwrap();
-    let checkout = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o = Command::new("bash")
-        .arg(checkout.join("scripts/reproduce-fetchpush.sh"))
-        .env("DEXLFD_BIN", env!("CARGO_BIN_EXE_dexlfd"))
-        .env("DEXLFD_DATA_DIR", dir)
-        .env("SWEEP", dir.join("sweep.toml"))
-        .env("RES", dir.join("res"))
-        .env("DEMO_EPISODES", "3")
-        .output()
-        .unwrap();
-    let (out, err) = (
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr),
+    let (sweep, res) = (dir.join("sweep.toml"), dir.join("res"));
+    run_study_script(
+        "reproduce-fetchpush.sh",
+        &[
+            ("DEXLFD_DATA_DIR", dir.as_os_str()),
+            ("SWEEP", sweep.as_os_str()),
+            ("RES", res.as_os_str()),
+            ("DEMO_EPISODES", "3".as_ref()),
+        ],
     );
-    assert!(o.status.success(), "{out}\n{err}");
 
     // The demo sets: the coverage set's goals are the nearer ones.
     let demos = std::fs::read_to_string(dir.join("res/demos_compare.txt")).unwrap();

@@ -11,7 +11,7 @@ use std::collections::BTreeSet;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use common::{bright_fraction, ok, rrd_contents};
+use common::{assert_entities, bright_fraction, ok, rrd_contents};
 
 /// `dexlfd` in `dir`, with its data directory (the scene cache) there too.
 fn dexlfd(dir: &Path, args: &[&str]) -> Output {
@@ -90,12 +90,7 @@ fn check_scene(dir: &Path, ds: &str, task_id: &str, moving: &[&str], expected: &
             assert!(entities.contains(&e), "{e} missing from {entities:?}");
         }
     }
-    for e in expected {
-        assert!(
-            entities.iter().any(|x| x == e),
-            "{e} missing from {entities:?}"
-        );
-    }
+    assert_entities(&entities, expected);
     assert!(
         !entities.iter().any(|e| e.starts_with("/plots/joints")),
         "a task without joint targets has no joint series"
@@ -387,15 +382,13 @@ fn a_dataset_without_a_scene_model_opens_with_a_note() {
         "{out}"
     );
     let (entities, _, _) = rrd_contents(&dir.join("old.rrd"));
-    for e in [
-        "/world/achieved",
-        "/world/desired",
-        "/plots/goal/distance",
-        "/info",
-    ] {
-        assert!(
-            entities.iter().any(|x| x == e),
-            "{e} missing from {entities:?}"
-        );
-    }
+    assert_entities(
+        &entities,
+        &[
+            "/world/achieved",
+            "/world/desired",
+            "/plots/goal/distance",
+            "/info",
+        ],
+    );
 }

@@ -5,8 +5,9 @@
 //! left out here (`RL_DEMO_EPISODES=0`: a policy trained this briefly has no successes to roll
 //! out). The study's results are in REPRODUCTION.md, not asserted here.
 
-use std::path::Path;
-use std::process::Command;
+mod common;
+
+use common::run_study_script;
 
 #[test]
 fn the_teleop_study_runs_every_stage() {
@@ -30,24 +31,20 @@ fn the_teleop_study_runs_every_stage() {
          [demos]\nteleop = \"res/demos/teleop\"\n",
     )
     .unwrap();
-    let checkout = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let o = Command::new("bash")
-        .arg(checkout.join("scripts/reproduce-teleop.sh"))
-        .env("DEXLFD_BIN", env!("CARGO_BIN_EXE_dexlfd"))
-        .env("DEXLFD_DATA_DIR", dir.join("data"))
-        .env("SWEEP", dir.join("sweep.toml"))
-        .env("RES", dir.join("res"))
-        .env("TASK_CONFIG", r#"{"horizon": 20}"#)
-        .env("VIDEO_SECS", "6")
-        .env("REAL_VIDEO", dir.join("no-real-video.mp4"))
-        .env("RL_DEMO_EPISODES", "0")
-        .output()
-        .unwrap();
-    let (out, err) = (
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr),
+    let (data, sweep, res) = (dir.join("data"), dir.join("sweep.toml"), dir.join("res"));
+    let no_video = dir.join("no-real-video.mp4");
+    run_study_script(
+        "reproduce-teleop.sh",
+        &[
+            ("DEXLFD_DATA_DIR", data.as_os_str()),
+            ("SWEEP", sweep.as_os_str()),
+            ("RES", res.as_os_str()),
+            ("TASK_CONFIG", r#"{"horizon": 20}"#.as_ref()),
+            ("VIDEO_SECS", "6".as_ref()),
+            ("REAL_VIDEO", no_video.as_os_str()),
+            ("RL_DEMO_EPISODES", "0".as_ref()),
+        ],
     );
-    assert!(o.status.success(), "{out}\n{err}");
     let res = dir.join("res");
 
     // What the video gave, and the teleop set made of its successful episodes.

@@ -6,7 +6,9 @@ mod common;
 
 use std::path::Path;
 
-use common::{bright_fraction, dexlfd_in, fails_with, ok, rrd_contents as contents};
+use common::{
+    assert_entities, bright_fraction, dexlfd_in, fails_with, ok, rrd_contents as contents,
+};
 
 /// A small teleop dataset: Leap Motion frames of the synthetic motion (no MediaPipe) as
 /// hindsight demos (3 of the 4 complete episodes keep the block, measured here).
@@ -60,28 +62,26 @@ fn a_dataset_becomes_a_recording_with_the_scene_and_the_series_and_renders() {
         blueprint,
         "the default blueprint is saved with the recording"
     );
-    for e in [
-        "/world/robot/palm",
-        "/world/robot/ffdistal",
-        "/world/robot/palm/visual_0",
-        "/world/human/keypoints",
-        "/world/human/bones",
-        "/world/block",
-        "/world/goal",
-        "/plots/task/reward",
-        "/plots/task/success",
-        "/plots/action/0",
-        "/plots/joints/FFJ3/target",
-        "/plots/joints/FFJ3/position",
-        "/info",
-        "/dataset/returns",
-        "/dataset/goal_distance",
-    ] {
-        assert!(
-            entities.iter().any(|x| x == e),
-            "{e} missing from {entities:?}"
-        );
-    }
+    assert_entities(
+        &entities,
+        &[
+            "/world/robot/palm",
+            "/world/robot/ffdistal",
+            "/world/robot/palm/visual_0",
+            "/world/human/keypoints",
+            "/world/human/bones",
+            "/world/block",
+            "/world/goal",
+            "/plots/task/reward",
+            "/plots/task/success",
+            "/plots/action/0",
+            "/plots/joints/FFJ3/target",
+            "/plots/joints/FFJ3/position",
+            "/info",
+            "/dataset/returns",
+            "/dataset/goal_distance",
+        ],
+    );
     for t in ["step", "sim_time"] {
         assert!(
             timelines.iter().any(|x| x == t),

@@ -378,6 +378,16 @@ fn pose(p: &Pose) -> foxglove::Pose {
     }
 }
 
+/// Adds `topic` with the protobuf `schema` (its self-contained descriptor set).
+fn protobuf_channel<W: std::io::Write + std::io::Seek>(
+    w: &mut mcap::Writer<W>,
+    topic: &str,
+    schema: &str,
+) -> Result<u16, mcap::McapError> {
+    let sid = w.add_schema(schema, "protobuf", &schema::descriptor_set_for(schema))?;
+    w.add_channel(sid, topic, "protobuf", &BTreeMap::new())
+}
+
 impl EpisodeWriter {
     /// Starts `final_path` (written as `final_path.partial` until [`Self::finish`]).
     pub fn create(final_path: &Path, header: EpisodeHeader) -> Result<Self, DatasetError> {
@@ -397,17 +407,13 @@ impl EpisodeWriter {
         let mut w = opts
             .create(HashingFile::new(file))
             .map_err(DatasetError::mcap(&partial))?;
-        let channel = |w: &mut mcap::Writer<_>, topic: &str, schema: &str| {
-            let sid = w.add_schema(schema, "protobuf", &schema::descriptor_set_for(schema))?;
-            w.add_channel(sid, topic, "protobuf", &BTreeMap::new())
-        };
         let channels = (|| -> Result<Channels, mcap::McapError> {
-            let step = channel(&mut w, "/step", "dexlfd.v1.Step")?;
-            let tf = channel(&mut w, "/viz/tf", "foxglove.FrameTransforms")?;
-            let keypoints = channel(&mut w, "/viz/keypoints", "foxglove.PosesInFrame")?;
-            let achieved = channel(&mut w, "/viz/achieved_goal", "foxglove.PoseInFrame")?;
-            let desired = channel(&mut w, "/viz/desired_goal", "foxglove.PoseInFrame")?;
-            let log = channel(&mut w, "/log", "foxglove.Log")?;
+            let step = protobuf_channel(&mut w, "/step", "dexlfd.v1.Step")?;
+            let tf = protobuf_channel(&mut w, "/viz/tf", "foxglove.FrameTransforms")?;
+            let keypoints = protobuf_channel(&mut w, "/viz/keypoints", "foxglove.PosesInFrame")?;
+            let achieved = protobuf_channel(&mut w, "/viz/achieved_goal", "foxglove.PoseInFrame")?;
+            let desired = protobuf_channel(&mut w, "/viz/desired_goal", "foxglove.PoseInFrame")?;
+            let log = protobuf_channel(&mut w, "/log", "foxglove.Log")?;
             let robot = match &header.urdf {
                 Some(_) => {
                     let sid = w.add_schema(
@@ -454,6 +460,14 @@ impl EpisodeWriter {
         Ok(me)
     }
 
+    /// The MCAP writer, until [`Self::finish`] takes it.
+    fn open_writer(&mut self) -> Result<&mut mcap::Writer<HashingFile>, DatasetError> {
+        self.writer.as_mut().ok_or_else(|| DatasetError::Corrupt {
+            path: self.partial.clone(),
+            message: "writer already finished".into(),
+        })
+    }
+
     fn put(&mut self, channel: u16, log_time: u64, data: &[u8]) -> Result<(), DatasetError> {
         let header = mcap::records::MessageHeader {
             channel_id: channel,
@@ -462,10 +476,7 @@ impl EpisodeWriter {
             publish_time: log_time,
         };
         self.sequence += 1;
-        let w = self.writer.as_mut().ok_or_else(|| DatasetError::Corrupt {
-            path: self.partial.clone(),
-            message: "writer already finished".into(),
-        })?;
+        let w = self.open_writer()?;
         w.write_to_known_channel(&header, data)
             .map_err(DatasetError::mcap(&self.partial))
     }
@@ -565,16 +576,8 @@ impl EpisodeWriter {
             let ch = match self.channels.camera {
                 Some(ch) => ch,
                 None => {
-                    let w = self.writer.as_mut().ok_or_else(|| DatasetError::Corrupt {
-                        path: self.partial.clone(),
-                        message: "writer already finished".into(),
-                    })?;
-                    let name = "foxglove.CompressedImage";
-                    let ch = w
-                        .add_schema(name, "protobuf", &schema::descriptor_set_for(name))
-                        .and_then(|sid| {
-                            w.add_channel(sid, "/camera/image", "protobuf", &BTreeMap::new())
-                        })
+                    let w = self.open_writer()?;
+                    let ch = protobuf_channel(w, "/camera/image", "foxglove.CompressedImage")
                         .map_err(DatasetError::mcap(&self.partial))?;
                     self.channels.camera = Some(ch);
                     ch

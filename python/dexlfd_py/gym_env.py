@@ -338,7 +338,7 @@ class GymEnv:
 
 
     def scene_poses(self):
-        """World poses of the scene's links now: [[link, x, y, z, qx, qy, qz, qw], ...]. The env's
+        """World poses of the scene's links now: [(link, (x, y, z), (qx, qy, qz, qw)), ...]. The env's
         render callback (which puts the target where the goal is) runs on a copy of the state that
         is then put back, so reading poses never changes the simulation."""
         import mujoco
@@ -355,8 +355,8 @@ class GymEnv:
         out = []
         for b, lname in sc.bodies:
             p, q = d.xpos[b], d.xquat[b]
-            out.append([lname, float(p[0]), float(p[1]), float(p[2]),
-                        float(q[1]), float(q[2]), float(q[3]), float(q[0])])
+            out.append((lname, (float(p[0]), float(p[1]), float(p[2])),
+                        (float(q[1]), float(q[2]), float(q[3]), float(q[0]))))
         if callback is not None:
             mujoco.mj_copyData(d, m, self._saved)
         return out

@@ -210,26 +210,16 @@ impl GoalEnv for GymEnv {
     }
 
     fn scene_poses(&mut self) -> Result<Vec<LinkPose>, SimError> {
-        let rows: Vec<(String, [f64; 7])> =
+        let rows: Vec<(String, [f64; 3], [f64; 4])> =
             with_python(&format!("{} scene poses", self.spec.name), |py| {
-                let rows: Vec<Vec<Bound<'_, PyAny>>> =
-                    self.env.bind(py).call_method0("scene_poses")?.extract()?;
-                rows.iter()
-                    .map(|r| {
-                        let mut v = [0.0; 7];
-                        for (i, x) in v.iter_mut().enumerate() {
-                            *x = r[i + 1].extract()?;
-                        }
-                        Ok((r[0].extract()?, v))
-                    })
-                    .collect()
+                self.env.bind(py).call_method0("scene_poses")?.extract()
             })?;
         Ok(rows
             .into_iter()
-            .map(|(link, v)| LinkPose {
+            .map(|(link, position, orientation_xyzw)| LinkPose {
                 link,
-                position: [v[0], v[1], v[2]],
-                orientation_xyzw: [v[3], v[4], v[5], v[6]],
+                position,
+                orientation_xyzw,
             })
             .collect())
     }

@@ -194,3 +194,34 @@ pub fn bright_fraction(png_path: &Path) -> f64 {
     }
     bright as f64 / n as f64
 }
+
+/// Asserts that every one of `expected` is among the recording's `entities`.
+#[allow(dead_code)]
+pub fn assert_entities(entities: &[String], expected: &[&str]) {
+    for e in expected {
+        assert!(
+            entities.iter().any(|x| x == e),
+            "{e} missing from {entities:?}"
+        );
+    }
+}
+
+/// Runs a study script (`scripts/<name>`) with the test build's binary and `envs`, and returns
+/// its stdout; panics with stdout and stderr when it fails.
+#[allow(dead_code)]
+pub fn run_study_script(name: &str, envs: &[(&str, &std::ffi::OsStr)]) -> String {
+    let checkout = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut cmd = Command::new("bash");
+    cmd.arg(checkout.join("scripts").join(name))
+        .env("DEXLFD_BIN", env!("CARGO_BIN_EXE_dexlfd"));
+    for (k, v) in envs {
+        cmd.env(k, v);
+    }
+    let o = cmd.output().unwrap();
+    let (out, err) = (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert!(o.status.success(), "{out}\n{err}");
+    out
+}
