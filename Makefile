@@ -9,6 +9,10 @@
 #   make ray     Ray for `dexlfd sweep --engine ray` (own venv, .venv-ray; make test needs it)
 #   make test-slurm   a sweep's Slurm array submitted to a single-node Slurm cluster
 #   make check-deps   the crate dependency rules of ARCHITECTURE.md
+#   make python  `import dexlfd` in .venv (also done by make build and make demo)
+#   make test-sb3    Stable-Baselines3's HER on a dexlfd Gymnasium env (.venv-bench, several GB)
+#   make lerobot     LeRobot for `dexlfd dataset export --format lerobot` (own venv, several GB)
+#   make test-lerobot   that export read back by LeRobot's LeRobotDataset
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -20,7 +24,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan egl fonts ray build build-dev test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
+.PHONY: setup vulkan egl fonts ray lerobot test-lerobot build build-dev python test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -94,6 +98,10 @@ $(RAY_STAMP): python/requirements-ray.txt
 
 build: setup
 	$(CARGO) build --release --workspace
+	@bash scripts/install-python-package.sh target/release $(VENV)
+
+# `import dexlfd` in .venv (python/dexlfd-py): the release build's extension module, linked in.
+python: build
 
 build-dev: setup
 	$(CARGO) build --workspace --all-targets
@@ -159,6 +167,30 @@ $(BENCH_VENV)/.dexlfd-bench: python/bench/requirements-sb3.txt
 	@[ -x $(BENCH_VENV)/bin/python ] || { echo "creating $(BENCH_VENV)"; $(PYTHON) -m venv $(BENCH_VENV); }
 	$(BENCH_VENV)/bin/python -m pip --disable-pip-version-check -q install -r python/bench/requirements-sb3.txt
 	@touch $@
+
+# LeRobot for `dexlfd dataset export --format lerobot`, in its own venv (.venv-lerobot, several
+# GB: LeRobot needs numpy 2 and torch, which .venv cannot hold beside MediaPipe's numpy 1).
+LEROBOT_VENV := .venv-lerobot
+LEROBOT_STAMP := $(LEROBOT_VENV)/.dexlfd-lerobot
+lerobot: $(LEROBOT_STAMP)
+$(LEROBOT_STAMP): python/requirements-lerobot.txt
+	@[ -x $(LEROBOT_VENV)/bin/python ] || { echo "creating $(LEROBOT_VENV)"; $(PYTHON) -m venv $(LEROBOT_VENV); }
+	@echo "installing the pinned LeRobot into $(LEROBOT_VENV) (first time: several GB)"
+	$(LEROBOT_VENV)/bin/python -m pip --disable-pip-version-check -q install -r python/requirements-lerobot.txt
+	$(LEROBOT_VENV)/bin/python -c "import lerobot.datasets.lerobot_dataset" >/dev/null
+	@touch $@
+
+# The LeRobot export, read back by LeRobot's LeRobotDataset. Not part of `make test`: the venv
+# is several GB to download.
+test-lerobot: build $(LEROBOT_STAMP)
+	bash scripts/install-python-package.sh target/release $(LEROBOT_VENV)
+	$(LEROBOT_VENV)/bin/python python/dexlfd-py/pytests/lerobot_check.py target/release/dexlfd
+
+# Stable-Baselines3's DDPG + HER trains on dexlfd/PointReach-v0 through `import dexlfd`. Not
+# part of `make test`: .venv-bench (torch with its CUDA libraries) is several GB to download.
+test-sb3: build $(BENCH_VENV)/.dexlfd-bench
+	bash scripts/install-python-package.sh target/release $(BENCH_VENV)
+	$(BENCH_VENV)/bin/python python/dexlfd-py/pytests/sb3_her.py 500
 
 bench-sb3: build $(BENCH_VENV)/.dexlfd-bench
 	@for i in 1 2 3; do \

@@ -255,3 +255,53 @@ fn an_invalid_dataset_fails_validate_with_an_error_that_names_it() {
         );
     }
 }
+
+#[test]
+fn exports_without_their_venv_or_to_an_existing_folder_fail_clearly() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let ds = d.join("ds");
+    let s = ds.to_str().unwrap();
+    common::ok(dexlfd(
+        &[
+            "dataset",
+            "synth",
+            "--out",
+            s,
+            "--episodes",
+            "1",
+            "--steps",
+            "5",
+        ],
+        d,
+    ));
+    let lr = d.join("lr");
+    let o = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
+        .args(["dataset", "export", s, "--format", "lerobot", "--out"])
+        .arg(&lr)
+        .env("DEXLFD_DATA_DIR", d)
+        .env("DEXLFD_LEROBOT_VENV", d.join("no-venv"))
+        .output()
+        .unwrap();
+    common::fails_with(o, "run `make lerobot`");
+    assert!(!lr.exists(), "nothing is written");
+    let o = dexlfd(
+        &[
+            "dataset", "import", "x/y-v0", "--format", "lerobot", "--root", s, "--out", "z",
+        ],
+        d,
+    );
+    common::fails_with(o, "LeRobot is export only");
+    // Minari: a second export of the same id is refused.
+    let m = d.join("minari");
+    let m = m.to_str().unwrap();
+    common::ok(dexlfd(
+        &["dataset", "export", s, "--format", "minari", "--out", m],
+        d,
+    ));
+    let o = dexlfd(
+        &["dataset", "export", s, "--format", "minari", "--out", m],
+        d,
+    );
+    common::fails_with(o, "already there");
+}

@@ -93,6 +93,10 @@ pub fn use_venv(venv: &Path) -> Result<(), PythonError> {
 }
 
 fn start() -> Result<RuntimeInfo, PythonError> {
+    // SAFETY: Py_IsInitialized may be called at any time, with or without the GIL.
+    if unsafe { pyo3::ffi::Py_IsInitialized() } != 0 {
+        return adopt_running();
+    }
     let venv = match CHOSEN_VENV.get() {
         Some(v) if v.join("pyvenv.cfg").is_file() => v.clone(),
         Some(v) => {
@@ -149,6 +153,40 @@ fn start() -> Result<RuntimeInfo, PythonError> {
         venv,
         version: info.0,
         prefix: PathBuf::from(info.1),
+    })
+}
+
+/// The extension case (`import dexlfd`): the interpreter that loaded us is the one dexlfd
+/// uses, with its own `sys.path`; its `sys.prefix` stands for the venv. No second interpreter
+/// is ever started, and a venv chosen with [`use_venv`] must be that one.
+fn adopt_running() -> Result<RuntimeInfo, PythonError> {
+    let (version, prefix) = Python::attach(|py| -> PyResult<(String, String)> {
+        let sys = py.import("sys")?;
+        Ok((
+            sys.getattr("version")?.extract()?,
+            sys.getattr("prefix")?.extract()?,
+        ))
+    })
+    .map_err(|e| PythonError::Init {
+        venv: PathBuf::new(),
+        message: e.to_string(),
+    })?;
+    let prefix = PathBuf::from(prefix);
+    if let Some(chosen) = CHOSEN_VENV.get() {
+        if *chosen != prefix {
+            return Err(PythonError::Init {
+                venv: chosen.clone(),
+                message: format!(
+                    "this process's interpreter already runs on {}",
+                    prefix.display()
+                ),
+            });
+        }
+    }
+    Ok(RuntimeInfo {
+        venv: prefix.clone(),
+        version,
+        prefix,
     })
 }
 

@@ -51,6 +51,21 @@ impl Default for FilterConfig {
     }
 }
 
+/// The filters by name, with their default settings: `one-euro`, `low-pass` (3 Hz), `none`.
+impl std::str::FromStr for FilterConfig {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "one-euro" => Ok(FilterConfig::OneEuro(OneEuroConfig::default())),
+            "low-pass" => Ok(FilterConfig::LowPass { cutoff_hz: 3.0 }),
+            "none" => Ok(FilterConfig::None),
+            other => Err(format!(
+                "unknown filter '{other}' (one-euro, low-pass, none)"
+            )),
+        }
+    }
+}
+
 /// A first-order low-pass filter.
 #[derive(Debug, Clone)]
 pub struct LowPass {

@@ -75,6 +75,19 @@ pub enum WristMode {
     FromOrientation,
 }
 
+impl std::str::FromStr for WristMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "neutral" => Ok(WristMode::Neutral),
+            "from-orientation" => Ok(WristMode::FromOrientation),
+            other => Err(format!(
+                "unknown wrist mode '{other}' (neutral, from-orientation)"
+            )),
+        }
+    }
+}
+
 /// What to do with a frame whose keypoints are missing, non-finite or degenerate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]

@@ -14,7 +14,9 @@
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::env::{clip_action, EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Obs, SimError, Step};
+use crate::env::{
+    clip_action, EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, Obs, SimError, Step,
+};
 
 /// Settings of the point tasks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -176,6 +178,79 @@ impl PointEnv {
 impl GoalEnv for PointEnv {
     fn spec(&self) -> &EnvSpec {
         &self.spec
+    }
+
+    /// A top view of the arena `[-1, 1]^2` (x to the right, y up): the goal as a red ring of
+    /// the success threshold's radius, the puck as a blue disc of the contact distance's
+    /// radius (point-push), the point as a black dot.
+    fn render(&mut self, width: usize, height: usize) -> Result<Image, SimError> {
+        if width == 0 || height == 0 {
+            return Err(SimError::Config {
+                task: self.spec.name.clone(),
+                field: "render size".into(),
+                message: format!("{width} x {height} has no pixels"),
+            });
+        }
+        let mut img = Image {
+            width,
+            height,
+            rgb: vec![255; width * height * 3],
+        };
+        // Square pixels, a margin of 5% around the arena.
+        let side = width.min(height) as f64 / 2.1;
+        let (cx, cy) = (width as f64 / 2.0, height as f64 / 2.0);
+        let px = |p: [f64; 2]| (cx + p[0] * side, cy - p[1] * side);
+        let disc = |img: &mut Image, p: [f64; 2], r: f64, inner: f64, rgb: [u8; 3]| {
+            let (x0, y0) = px(p);
+            let (r, inner) = (r * side, inner * side);
+            let xs =
+                ((x0 - r).floor().max(0.0) as usize)..((x0 + r).ceil().min(width as f64) as usize);
+            let ys =
+                ((y0 - r).floor().max(0.0) as usize)..((y0 + r).ceil().min(height as f64) as usize);
+            for y in ys {
+                for x in xs.clone() {
+                    let d = ((x as f64 + 0.5 - x0).powi(2) + (y as f64 + 0.5 - y0).powi(2)).sqrt();
+                    if d <= r && d >= inner {
+                        let i = 3 * (y * width + x);
+                        img.rgb[i..i + 3].copy_from_slice(&rgb);
+                    }
+                }
+            }
+        };
+        // The arena's border.
+        let (ax0, ay0) = px([-1.0, 1.0]);
+        let (ax1, ay1) = px([1.0, -1.0]);
+        for y in (ay0.max(0.0) as usize)..(ay1.min(height as f64 - 1.0) as usize + 1) {
+            for x in (ax0.max(0.0) as usize)..(ax1.min(width as f64 - 1.0) as usize + 1) {
+                let edge = x == ax0 as usize
+                    || x == ax1 as usize
+                    || y == ay0 as usize
+                    || y == ay1 as usize;
+                let i = 3 * (y * width + x);
+                let c = if edge { 120 } else { 235 };
+                img.rgb[i..i + 3].copy_from_slice(&[c, c, c]);
+            }
+        }
+        let ring = (1.5 / side).max(0.01);
+        let t = self.cfg.threshold;
+        disc(
+            &mut img,
+            self.goal,
+            t.max(ring),
+            (t - ring).max(0.0),
+            [220, 40, 40],
+        );
+        if self.task == PointTask::Push {
+            disc(
+                &mut img,
+                self.puck,
+                self.cfg.contact_distance / 2.0,
+                0.0,
+                [40, 90, 220],
+            );
+        }
+        disc(&mut img, self.agent, 0.03, 0.0, [20, 20, 20]);
+        Ok(img)
     }
 
     fn reset(&mut self, seed: u64) -> Result<Obs, SimError> {

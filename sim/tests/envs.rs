@@ -70,6 +70,36 @@ fn point_push_moves_the_puck_only_by_contact() {
 }
 
 #[test]
+fn point_push_renders_a_top_view_of_point_puck_and_goal() {
+    let mut env = make("point-push", &serde_json::Value::Null).unwrap();
+    let o = env.reset(11).unwrap();
+    let (w, h) = (210, 210);
+    let img = env.render(w, h).unwrap();
+    assert_eq!((img.width, img.height, img.rgb.len()), (w, h, w * h * 3));
+    // The view: [-1, 1]^2 in 200 pixels, y up, centred.
+    let pixel = |p: &[f64]| {
+        let (x, y) = (105.0 + p[0] * 100.0, 105.0 - p[1] * 100.0);
+        let i = 3 * (y as usize * w + x as usize);
+        [img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]]
+    };
+    assert_eq!(
+        pixel(&o.observation[0..2]),
+        [20, 20, 20],
+        "the point, black"
+    );
+    assert_eq!(pixel(&o.achieved_goal), [40, 90, 220], "the puck, blue");
+    // The goal's ring of the 0.05 threshold: red on the ring, not at the centre.
+    let g = &o.desired_goal;
+    assert_eq!(pixel(&[g[0] + 0.05 - 0.005, g[1]]), [220, 40, 40]);
+    assert_ne!(pixel(g), [220, 40, 40]);
+    // Rendering changes nothing.
+    let after = env.step(&[0.5, 0.5]).unwrap();
+    let mut twin = make("point-push", &serde_json::Value::Null).unwrap();
+    twin.reset(11).unwrap();
+    assert_eq!(twin.step(&[0.5, 0.5]).unwrap(), after);
+    assert!(env.render(0, 10).is_err());
+}
+#[test]
 fn bad_actions_and_configs_are_clear_errors() {
     let mut env = make("point-reach", &serde_json::Value::Null).unwrap();
     let e = env.step(&[0.0, 0.0]).unwrap_err().to_string();

@@ -16,6 +16,15 @@ pub struct DatasetArgs {
     command: DatasetCommand,
 }
 
+/// The formats `dexlfd dataset export|import` write and read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Format {
+    /// Minari (arrow storage).
+    Minari,
+    /// LeRobot (v3.0: parquet, meta/), export only.
+    Lerobot,
+}
+
 #[derive(Debug, Subcommand)]
 enum DatasetCommand {
     /// What dataset.json says: task, episodes, success rate, mean return.
@@ -88,6 +97,44 @@ enum DatasetCommand {
         step_delay_ms: u64,
         #[arg(long, default_value_t = 0)]
         seed: u64,
+    },
+    /// Writes the dataset in another format: `minari` (a Minari dataset, arrow storage, under
+    /// the --out folder as Minari's datasets folder; load it with `MINARI_DATASETS_PATH=OUT`
+    /// and `minari.load_dataset(ID)`), or `lerobot` (a LeRobot v3.0 dataset in the new folder
+    /// --out, written by LeRobot in `.venv-lerobot` (`make lerobot`); load it with
+    /// `LeRobotDataset(ID, root=OUT)`; ID defaults to `dexlfd/<out folder name>`).
+    Export {
+        dir: PathBuf,
+        #[arg(long)]
+        format: Format,
+        /// Minari: the datasets folder to write into; LeRobot: the new dataset's folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// The dataset id: Minari `namespace/name-vN` (default `dexlfd/<dataset folder name>-v0`),
+        /// LeRobot `user/name` (default `dexlfd/<out folder name>`).
+        #[arg(long)]
+        id: Option<String>,
+    },
+    /// Reads a dataset of another format into a new dexlfd dataset: `minari` (the episodes'
+    /// goal-env observations and actions; rewards and successes are the task's own).
+    Import {
+        /// The dataset id in the source format.
+        id: String,
+        #[arg(long)]
+        format: Format,
+        /// The source's datasets folder (Minari: `MINARI_DATASETS_PATH`).
+        #[arg(long)]
+        root: PathBuf,
+        /// The dexlfd task the episodes are of; default: from the source's environment
+        /// (`dexlfd/...` Gymnasium ids).
+        #[arg(long)]
+        task: Option<String>,
+        /// The task's configuration (JSON), as the episodes were made with it.
+        #[arg(long)]
+        task_config: Option<String>,
+        /// The new dataset.
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -234,6 +281,28 @@ pub fn run(args: DatasetArgs) -> anyhow::Result<()> {
             .with_context(|| format!("dataset {}", out.display()))?;
             bar.finish_and_clear();
             println!("{n} synthetic episodes -> {}", out.display());
+        }
+        DatasetCommand::Export {
+            dir,
+            format,
+            out,
+            id,
+        } => match format {
+            Format::Minari => super::minari::export(&dir, &out, id)?,
+            Format::Lerobot => super::lerobot::export(&dir, &out, id)?,
+        },
+        DatasetCommand::Import {
+            id,
+            format,
+            root,
+            task,
+            task_config,
+            out,
+        } => {
+            if format != Format::Minari {
+                bail!("dexlfd dataset import reads Minari datasets (--format minari); LeRobot is export only");
+            }
+            super::minari::import(&id, &root, task, task_config.as_deref(), &out)?
         }
     }
     Ok(())

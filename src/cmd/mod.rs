@@ -7,6 +7,8 @@ mod demos;
 mod doctor;
 mod env;
 mod fixtures;
+mod lerobot;
+mod minari;
 mod record;
 mod retarget;
 mod robot;

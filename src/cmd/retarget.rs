@@ -2,9 +2,8 @@
 
 use std::path::PathBuf;
 
-use anyhow::bail;
 use clap::Args;
-use dexlfd_retarget::filter::{FilterConfig, OneEuroConfig};
+use dexlfd_retarget::filter::FilterConfig;
 use dexlfd_retarget::retargeter::WristMode;
 use dexlfd_retarget::{Method, RetargetConfig};
 use dexlfd_teleop::keypoints::HandednessRule;
@@ -50,20 +49,11 @@ pub struct RetargetArgs {
 }
 
 pub fn filter_config(name: &str) -> anyhow::Result<FilterConfig> {
-    Ok(match name {
-        "one-euro" => FilterConfig::OneEuro(OneEuroConfig::default()),
-        "low-pass" => FilterConfig::LowPass { cutoff_hz: 3.0 },
-        "none" => FilterConfig::None,
-        other => bail!("unknown filter '{other}' (one-euro, low-pass, none)"),
-    })
+    name.parse().map_err(anyhow::Error::msg)
 }
 
 pub fn run(args: RetargetArgs) -> anyhow::Result<()> {
-    let wrist = match args.wrist.as_str() {
-        "neutral" => WristMode::Neutral,
-        "from-orientation" => WristMode::FromOrientation,
-        other => bail!("unknown wrist mode '{other}' (neutral, from-orientation)"),
-    };
+    let wrist: WristMode = args.wrist.parse().map_err(anyhow::Error::msg)?;
     let settings = OfflineSettings {
         handedness: args.options.handedness,
         retarget: RetargetConfig {

@@ -1,0 +1,5 @@
+include!("../../build/python_rpath.rs");
+
+fn main() {
+    python_rpath();
+}
