@@ -50,13 +50,17 @@ fn checkout() -> PathBuf {
 }
 
 /// A Ray head on 127.0.0.1 (`ray start --head --block` from `.venv-ray`), stopped on drop.
+/// Ray 2.61 requires token authentication by default, so the head gets a token of its own
+/// (`RAY_AUTH_TOKEN_PATH`, a file in the test's directory), which every driver connecting to
+/// it must be given too, as on a real cluster.
 struct RayHead {
     child: Child,
     address: String,
+    token: PathBuf,
 }
 
 impl RayHead {
-    fn start() -> RayHead {
+    fn start(dir: &Path) -> RayHead {
         let ray = checkout().join(".venv-ray/bin/ray");
         assert!(
             ray.exists(),
@@ -69,6 +73,8 @@ impl RayHead {
             .unwrap()
             .port();
         let address = format!("127.0.0.1:{port}");
+        let token = dir.join("ray-auth-token");
+        std::fs::write(&token, random_hex(32)).unwrap();
         let child = Command::new(&ray)
             .args(["start", "--head", "--block", "--node-ip-address=127.0.0.1"])
             .arg(format!("--port={port}"))
@@ -78,6 +84,7 @@ impl RayHead {
                 "--disable-usage-stats",
             ])
             .env("RAY_USAGE_STATS_ENABLED", "0")
+            .env("RAY_AUTH_TOKEN_PATH", &token)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::null())
@@ -87,6 +94,7 @@ impl RayHead {
         loop {
             let up = Command::new(&ray)
                 .args(["status", "--address", &address])
+                .env("RAY_AUTH_TOKEN_PATH", &token)
                 .stdout(Stdio::null())
                 .stderr(Stdio::null())
                 .status()
@@ -100,8 +108,35 @@ impl RayHead {
             );
             std::thread::sleep(Duration::from_millis(500));
         }
-        RayHead { child, address }
+        RayHead {
+            child,
+            address,
+            token,
+        }
     }
+
+    /// `dexlfd sweep ARGS` in `dir` as a driver of this head (with its token).
+    fn sweep(&self, dir: &Path, args: &[&str]) -> Command {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_dexlfd"));
+        c.args(args)
+            .current_dir(dir)
+            .env("DEXLFD_DATA_DIR", dir)
+            .env("RAY_AUTH_TOKEN_PATH", &self.token);
+        c
+    }
+}
+
+/// `bytes` random bytes as hex (from the standard library's randomly keyed hasher).
+fn random_hex(bytes: usize) -> String {
+    use std::hash::{BuildHasher, Hasher};
+    let mut out = String::new();
+    while out.len() < 2 * bytes {
+        let mut h = std::collections::hash_map::RandomState::new().build_hasher();
+        h.write_usize(out.len());
+        out.push_str(&format!("{:016x}", h.finish()));
+    }
+    out.truncate(2 * bytes);
+    out
 }
 
 impl Drop for RayHead {
@@ -140,7 +175,7 @@ fn ray_sweep_equals_the_local_pool_resumes_after_ctrl_c_and_reports_a_failed_run
         &["sweep", "--config", "local.toml", "--parallel", "2"],
     ));
 
-    let head = RayHead::start();
+    let head = RayHead::start(dir);
     // Stopped (SIGINT, as Ctrl-C sends) once a run has finished its first epoch.
     let ray_sweep = [
         "sweep",
@@ -151,10 +186,8 @@ fn ray_sweep_equals_the_local_pool_resumes_after_ctrl_c_and_reports_a_failed_run
         "--address",
         &head.address,
     ];
-    let sweep = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
-        .args(ray_sweep)
-        .current_dir(dir)
-        .env("DEXLFD_DATA_DIR", dir)
+    let sweep = head
+        .sweep(dir, &ray_sweep)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -202,7 +235,7 @@ fn ray_sweep_equals_the_local_pool_resumes_after_ctrl_c_and_reports_a_failed_run
     );
 
     // Again: the finished runs are skipped, the others resumed or started.
-    let again = ok(dexlfd_in(dir, &ray_sweep));
+    let again = ok(head.sweep(dir, &ray_sweep).output().unwrap());
     let err = stderr(&again);
     assert!(
         err.contains(&format!(
