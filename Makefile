@@ -159,6 +159,8 @@ bench: build
 	target/release/dexlfd bench env --task gym:FetchPush-v4
 	target/release/dexlfd bench train
 	target/release/dexlfd bench train --engine burn
+	target/release/dexlfd bench train --task point-push --batch 5120 --cycles 1 --updates 40 --threads 1
+	target/release/dexlfd bench train --task point-push --batch 5120 --cycles 1 --updates 40 --threads 2
 
 # The Stable-Baselines3 anchor of `dexlfd bench train`, in its own venv (torch is several GB and
 # stays out of .venv). Alternates the two, three times each, one thread each.

@@ -23,8 +23,31 @@
 //! float tolerance over hundreds of updates of every method.
 
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use crate::nets::LayerParams;
+
+/// Threads for the fused engine's matrix products (1, the default: one trainer per core is
+/// what the studies run; see [`set_threads`]).
+static THREADS: AtomicUsize = AtomicUsize::new(1);
+
+/// Products below this many multiply-adds stay on one thread even with [`set_threads`] above
+/// 1: splitting them costs more than it gains (gemm's own threshold for burn-flex is 192^3).
+const PARALLEL_MIN_MACS: usize = 192 * 192 * 192;
+
+/// Sets the threads of the fused engine's matrix products for the whole process (as
+/// `torch.set_num_threads` does): 1 runs every product on the calling thread; more splits
+/// the large products (at least 192^3 multiply-adds, the thesis's batch of 5120 in every
+/// layer) over rayon's pool. The products' results do not depend on it beyond float
+/// rounding. 0 is read as 1.
+pub fn set_threads(n: usize) {
+    THREADS.store(n.max(1), Ordering::Relaxed);
+}
+
+/// The threads set by [`set_threads`].
+pub fn threads() -> usize {
+    THREADS.load(Ordering::Relaxed)
+}
 
 /// `dst (m x n, row stride dst_rs) = [dst +] lhs (m x k) * rhs (k x n)`; `lhs` and `rhs` are
 /// strided views `(data, row stride, column stride)`, so transposes cost nothing.
@@ -63,6 +86,13 @@ fn mm(
         last(k, n, rhs.1, rhs.2) < rhs.0.len(),
         "gemm: rhs too small"
     );
+    let threads = threads();
+    let parallelism = if threads > 1 && m.saturating_mul(n).saturating_mul(k) >= PARALLEL_MIN_MACS
+    {
+        gemm::Parallelism::Rayon(threads)
+    } else {
+        gemm::Parallelism::None
+    };
     // SAFETY: the three views stay inside their slices (asserted above), and `dst` is borrowed
     // mutably, so it aliases neither input.
     unsafe {
@@ -85,7 +115,7 @@ fn mm(
             false,
             false,
             false,
-            gemm::Parallelism::None,
+            parallelism,
         );
     }
 }

@@ -239,3 +239,63 @@ fn every_method_updates_the_same_on_the_fused_and_the_burn_engine() {
 fn untrained_actor(trained: &Agent) -> Vec<LayerParams> {
     Agent::new(&spec(), trained.params.clone(), 7).layers(Role::Actor)
 }
+
+/// The thesis-scale update's products (batch 5120, 3 x 256) on two threads
+/// (`fused::set_threads(2)`, `dexlfd bench train --threads 2`) give what one thread gives, to
+/// float tolerance: a forward and a backward pass with weight and input gradients.
+#[test]
+fn fused_products_on_two_threads_match_one_thread() {
+    use dexlfd_imitation::fused::{self, Cache, Net};
+    use rand::Rng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let sizes = [35usize, 256, 256, 256, 1];
+    let layers: Vec<LayerParams> = sizes
+        .windows(2)
+        .map(|w| LayerParams {
+            d_in: w[0],
+            d_out: w[1],
+            weight: (0..w[0] * w[1])
+                .map(|_| rng.random_range(-0.1f32..0.1))
+                .collect(),
+            bias: (0..w[1]).map(|_| rng.random_range(-0.1f32..0.1)).collect(),
+            weight_id: 0,
+            bias_id: 0,
+        })
+        .collect();
+    let net = Net::from_layers(&layers);
+    let rows = 5120;
+    let x: Vec<f32> = (0..rows * sizes[0])
+        .map(|_| rng.random_range(-1.0f32..1.0))
+        .collect();
+    let dout: Vec<f32> = (0..rows).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    let pass = |threads: usize| {
+        fused::set_threads(threads);
+        assert_eq!(fused::threads(), threads);
+        let mut cache = Cache::default();
+        net.forward(&x, rows, &mut cache);
+        let out = cache.output_of(&net).to_vec();
+        let mut grads = vec![0.0f32; net.params.len()];
+        let mut dx = Vec::new();
+        net.backward(&mut cache, &dout, Some(&mut grads), Some((31..35, &mut dx)));
+        fused::set_threads(1);
+        (out, grads, dx)
+    };
+    let one = pass(1);
+    let two = pass(2);
+    let close = |a: &[f32], b: &[f32], what: &str| {
+        assert_eq!(a.len(), b.len());
+        let scale = a.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-6);
+        let worst = a
+            .iter()
+            .zip(b)
+            .fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+        assert!(
+            worst <= 1e-5 * scale,
+            "{what}: two threads differ from one by {worst} (largest value {scale})"
+        );
+    };
+    close(&one.0, &two.0, "output");
+    close(&one.1, &two.1, "weight gradients");
+    close(&one.2, &two.2, "input gradients");
+    assert!(one.1.iter().any(|g| *g != 0.0), "the backward pass gave no gradient");
+}

@@ -58,9 +58,13 @@ enum BenchCommand {
         /// Transitions per update (the thesis's: 5120, 20 workers x 256).
         #[arg(long, default_value_t = 256)]
         batch: usize,
-        /// JSON: {task, engine, hidden, batch_size, replay_k, updates, updates_per_sec,
-        /// env_steps, end_to_end_steps_per_sec, matmul_256_gflops, gflop_per_update,
-        /// update_gflops, ceiling_updates_per_sec}.
+        /// Threads of the fused engine's matrix products (1: one trainer per core, as the
+        /// studies run; 2 with `--batch 5120` is the thesis-scale update on both cores).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// JSON: {task, engine, hidden, batch_size, replay_k, updates, threads,
+        /// updates_per_sec, env_steps, end_to_end_steps_per_sec, update_share,
+        /// matmul_256_gflops, gflop_per_update, update_gflops, ceiling_updates_per_sec}.
         #[arg(long)]
         json: bool,
     },
@@ -147,6 +151,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             engine,
             hidden,
             batch,
+            threads,
             json,
         } => {
             let engine = match engine.as_str() {
@@ -154,23 +159,37 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 "burn" => dexlfd_imitation::engine::EngineKind::Burn,
                 other => anyhow::bail!("--engine {other}: use fused or burn"),
             };
+            if threads != 1 && engine == dexlfd_imitation::engine::EngineKind::Burn {
+                anyhow::bail!(
+                    "--threads {threads}: only the fused engine's products take a thread count; \
+                     burn's run on one"
+                );
+            }
             let b = dexlfd_imitation::experiment::speed::train_speed(
-                &task, cycles, updates, engine, &hidden, batch,
+                &task, cycles, updates, engine, &hidden, batch, threads,
             )?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
                 println!(
-                    "{} (DDPG + HER, {:?} networks, batch {}, k = {}, {} engine)",
-                    b.task, b.hidden, b.batch_size, b.replay_k, b.engine
+                    "{} (DDPG + HER, {:?} networks, batch {}, k = {}, {} engine, {} thread{})",
+                    b.task,
+                    b.hidden,
+                    b.batch_size,
+                    b.replay_k,
+                    b.engine,
+                    b.threads,
+                    if b.threads == 1 { "" } else { "s" }
                 );
                 println!(
                     "  gradient updates:  {:>8.1} /s ({} updates; {:.2} GFLOP each, {:.0} GFLOP/s)",
                     b.updates_per_sec, b.updates, b.gflop_per_update, b.update_gflops
                 );
                 println!(
-                    "  end to end:        {:>8.1} env steps/s ({} steps, 40 updates per 2 episodes)",
-                    b.end_to_end_steps_per_sec, b.env_steps
+                    "  end to end:        {:>8.1} env steps/s ({} steps, 40 updates per 2 episodes; updates {:.0}% of the time)",
+                    b.end_to_end_steps_per_sec,
+                    b.env_steps,
+                    100.0 * b.update_share
                 );
                 println!(
                     "  backend matmul:    {:>8.1} GFLOP/s (256 x 256 x 256, f32): ceiling {:.0} updates/s",

@@ -19,9 +19,16 @@ pub struct TrainBench {
     pub batch_size: usize,
     pub replay_k: usize,
     pub updates: usize,
+    /// Threads of the fused engine's matrix products ([`crate::fused::set_threads`]).
+    pub threads: usize,
     pub updates_per_sec: f64,
     pub env_steps: usize,
     pub end_to_end_steps_per_sec: f64,
+    /// The share of the end-to-end time the updates take, at `updates_per_sec`; the rest is
+    /// collection (env steps, the policy's forward passes), HER sampling and the test
+    /// episode. Overlapping collection with the updates on a second core could speed the
+    /// end-to-end rate up by at most `1 / max(share, 1 - share)`.
+    pub update_share: f64,
     /// The backend's 256 x 256 x 256 f32 matrix product alone.
     pub matmul_256_gflops: f64,
     /// Matrix-product work of one update (both networks' forward and backward passes and the
@@ -49,7 +56,7 @@ pub fn update_flops(sizes_actor: &[usize], sizes_critic: &[usize], rows: usize) 
 
 /// DDPG + HER as the SB3 comparison runs it: one environment, networks 3 x 256 (or `hidden`),
 /// batch 256 (or `batch`; the thesis's is 5120), k = 4, 2 episodes then 40 updates per cycle;
-/// one thread; on `engine`.
+/// on `engine`, its matrix products on `threads` threads (the fused engine; burn's stay on one).
 pub fn train_speed(
     task: &str,
     cycles: usize,
@@ -57,7 +64,9 @@ pub fn train_speed(
     engine: EngineKind,
     hidden: &[usize],
     batch: usize,
+    threads: usize,
 ) -> Result<TrainBench, TrainError> {
+    crate::fused::set_threads(threads);
     let mut envs = Envs::Local(vec![dexlfd_sim::make(task, &serde_json::Value::Null)?]);
     let mut config = TrainConfig {
         epochs: 1,
@@ -84,6 +93,7 @@ pub fn train_speed(
     let gflop = update_flops(&sizes(x, hidden, ad), &sizes(x + ad, hidden, 1), batch) / 1e9;
     let matmul = crate::nets::matmul_gflops(256);
     let updates_per_sec = updates as f64 / secs;
+    let update_share = (m.updates as f64 / updates_per_sec / m.wall_secs).min(1.0);
     Ok(TrainBench {
         task: task.into(),
         engine: engine.name().into(),
@@ -91,9 +101,11 @@ pub fn train_speed(
         batch_size: batch,
         replay_k: 4,
         updates,
+        threads: crate::fused::threads(),
         updates_per_sec,
         env_steps: m.env_steps,
         end_to_end_steps_per_sec: m.env_steps as f64 / m.wall_secs,
+        update_share,
         matmul_256_gflops: matmul,
         gflop_per_update: gflop,
         update_gflops: updates_per_sec * gflop,
