@@ -32,14 +32,14 @@ use crate::nets::LayerParams;
 static THREADS: AtomicUsize = AtomicUsize::new(1);
 
 /// Products below this many multiply-adds stay on one thread even with [`set_threads`] above
-/// 1: splitting them costs more than it gains (gemm's own threshold for burn-flex is 192^3).
+/// 1: splitting them costs more than it gains (burn-flex's threshold for gemm's threads).
 const PARALLEL_MIN_MACS: usize = 192 * 192 * 192;
 
 /// Sets the threads of the fused engine's matrix products for the whole process (as
-/// `torch.set_num_threads` does): 1 runs every product on the calling thread; more splits
-/// the large products (at least 192^3 multiply-adds, the thesis's batch of 5120 in every
-/// layer) over rayon's pool. The products' results do not depend on it beyond float
-/// rounding. 0 is read as 1.
+/// `torch.set_num_threads` does): 1 runs every product on the calling thread; `n` splits
+/// each large product (at least 192^3 multiply-adds: every hidden layer at the thesis's
+/// batch of 5120) into `n` blocks of output rows, one per scoped thread. The products'
+/// results do not depend on it beyond float rounding. 0 is read as 1.
 pub fn set_threads(n: usize) {
     THREADS.store(n.max(1), Ordering::Relaxed);
 }
@@ -50,9 +50,54 @@ pub fn threads() -> usize {
 }
 
 /// `dst (m x n, row stride dst_rs) = [dst +] lhs (m x k) * rhs (k x n)`; `lhs` and `rhs` are
-/// strided views `(data, row stride, column stride)`, so transposes cost nothing.
+/// strided views `(data, row stride, column stride)`, so transposes cost nothing. With
+/// [`set_threads`] above 1, a large product's output rows are split into that many blocks,
+/// each computed on its own thread (`lhs`'s rows with it; `rhs` is shared).
 #[allow(clippy::too_many_arguments)]
 fn mm(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    accumulate: bool,
+    lhs: (&[f32], usize, usize),
+    rhs: (&[f32], usize, usize),
+) {
+    let threads = threads();
+    if threads < 2 || m < 2 * threads || m.saturating_mul(n).saturating_mul(k) < PARALLEL_MIN_MACS
+    {
+        return mm_serial(m, n, k, dst, dst_rs, accumulate, lhs, rhs);
+    }
+    assert!(n <= dst_rs, "gemm: rows of the destination overlap");
+    let block = m.div_ceil(threads);
+    std::thread::scope(|scope| {
+        let mut rest = dst;
+        let mut r0 = 0;
+        while r0 < m {
+            let rows = block.min(m - r0);
+            let last = r0 + rows == m;
+            let mine = if last {
+                std::mem::take(&mut rest)
+            } else {
+                let (mine, tail) = std::mem::take(&mut rest).split_at_mut(rows * dst_rs);
+                rest = tail;
+                mine
+            };
+            let l = (&lhs.0[(r0 * lhs.1).min(lhs.0.len())..], lhs.1, lhs.2);
+            if last {
+                mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs);
+            } else {
+                scope.spawn(move || mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs));
+            }
+            r0 += rows;
+        }
+    });
+}
+
+/// [`mm`] on the calling thread.
+#[allow(clippy::too_many_arguments)]
+fn mm_serial(
     m: usize,
     n: usize,
     k: usize,
@@ -86,13 +131,6 @@ fn mm(
         last(k, n, rhs.1, rhs.2) < rhs.0.len(),
         "gemm: rhs too small"
     );
-    let threads = threads();
-    let parallelism = if threads > 1 && m.saturating_mul(n).saturating_mul(k) >= PARALLEL_MIN_MACS
-    {
-        gemm::Parallelism::Rayon(threads)
-    } else {
-        gemm::Parallelism::None
-    };
     // SAFETY: the three views stay inside their slices (asserted above), and `dst` is borrowed
     // mutably, so it aliases neither input.
     unsafe {
@@ -115,7 +153,7 @@ fn mm(
             false,
             false,
             false,
-            parallelism,
+            gemm::Parallelism::None,
         );
     }
 }
