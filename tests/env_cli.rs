@@ -1,4 +1,4 @@
-//! End-to-end: `dexlfd env check|render|list` and `dexlfd bench env`.
+//! End-to-end: `dexlfd env check|render|list`, `dexlfd bench env` and `dexlfd bench train`.
 
 use std::process::{Command, Output};
 
@@ -131,4 +131,43 @@ fn bench_refuses_to_measure_a_debug_build() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("release builds only"), "{err}");
+}
+
+#[test]
+fn bench_train_reports_threads_and_the_updates_share() {
+    let tmp = tempfile::tempdir().unwrap();
+    let small = [
+        "bench",
+        "train",
+        "--debug-build",
+        "--task",
+        "point-push",
+        "--hidden",
+        "8",
+        "--batch",
+        "16",
+        "--cycles",
+        "1",
+        "--updates",
+        "5",
+        "--json",
+    ];
+    let mut two = small.to_vec();
+    two.extend(["--threads", "2"]);
+    let v = json(&dexlfd(&two, tmp.path()));
+    assert_eq!(v["threads"], 2);
+    assert_eq!(v["engine"], "fused");
+    let share = v["update_share"].as_f64().unwrap();
+    assert!(share > 0.0 && share <= 1.0, "update share {share}");
+    assert!(v["updates_per_sec"].as_f64().unwrap() > 0.0);
+    // burn's products take no thread count: refused before anything runs.
+    let mut burn = two.clone();
+    burn.extend(["--engine", "burn"]);
+    let o = dexlfd(&burn, tmp.path());
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--threads 2") && err.contains("fused engine"),
+        "{err}"
+    );
 }

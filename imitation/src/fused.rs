@@ -65,8 +65,7 @@ fn mm(
     rhs: (&[f32], usize, usize),
 ) {
     let threads = threads();
-    if threads < 2 || m < 2 * threads || m.saturating_mul(n).saturating_mul(k) < PARALLEL_MIN_MACS
-    {
+    if threads < 2 || m < 2 * threads || m.saturating_mul(n).saturating_mul(k) < PARALLEL_MIN_MACS {
         return mm_serial(m, n, k, dst, dst_rs, accumulate, lhs, rhs);
     }
     assert!(n <= dst_rs, "gemm: rows of the destination overlap");

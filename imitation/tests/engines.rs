@@ -285,10 +285,7 @@ fn fused_products_on_two_threads_match_one_thread() {
     let close = |a: &[f32], b: &[f32], what: &str| {
         assert_eq!(a.len(), b.len());
         let scale = a.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-6);
-        let worst = a
-            .iter()
-            .zip(b)
-            .fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+        let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
         assert!(
             worst <= 1e-5 * scale,
             "{what}: two threads differ from one by {worst} (largest value {scale})"
@@ -297,5 +294,8 @@ fn fused_products_on_two_threads_match_one_thread() {
     close(&one.0, &two.0, "output");
     close(&one.1, &two.1, "weight gradients");
     close(&one.2, &two.2, "input gradients");
-    assert!(one.1.iter().any(|g| *g != 0.0), "the backward pass gave no gradient");
+    assert!(
+        one.1.iter().any(|g| *g != 0.0),
+        "the backward pass gave no gradient"
+    );
 }
