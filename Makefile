@@ -84,15 +84,21 @@ $(STAMP): python/requirements.txt python/constraints.txt python/requirements-vie
 	$(VPY) -c "import cv2, mediapipe, pybullet, mujoco, gymnasium_robotics, mcap, rerun" 2>/dev/null >/dev/null
 	@touch $(STAMP)
 
+# $(call side_venv,VENV,REQUIREMENTS,WHAT): VENV created if missing, the pinned REQUIREMENTS
+# installed into it (the venvs kept out of .venv's pins: Ray, Stable-Baselines3, LeRobot).
+define side_venv
+@[ -x $(1)/bin/python ] || { echo "creating $(1)"; $(PYTHON) -m venv $(1); }
+@echo "installing the pinned $(3) into $(1)"
+$(1)/bin/python -m pip --disable-pip-version-check -q install -r $(2)
+endef
+
 # Ray for `dexlfd sweep --engine ray`, in its own venv (about 300 MB, 30 s from the package
 # registry): the sweep's driver process embeds its interpreter instead of .venv's.
 RAY_VENV := .venv-ray
 RAY_STAMP := $(RAY_VENV)/.dexlfd-ray
 ray: $(RAY_STAMP)
 $(RAY_STAMP): python/requirements-ray.txt
-	@[ -x $(RAY_VENV)/bin/python ] || { echo "creating $(RAY_VENV)"; $(PYTHON) -m venv $(RAY_VENV); }
-	@echo "installing the pinned Ray into $(RAY_VENV)"
-	$(RAY_VENV)/bin/python -m pip --disable-pip-version-check -q install -r python/requirements-ray.txt
+	$(call side_venv,$(RAY_VENV),python/requirements-ray.txt,Ray)
 	$(RAY_VENV)/bin/python -c "import ray" >/dev/null
 	@touch $@
 
@@ -166,8 +172,7 @@ bench: build
 # stays out of .venv). Alternates the two, three times each, one thread each.
 BENCH_VENV := .venv-bench
 $(BENCH_VENV)/.dexlfd-bench: python/bench/requirements-sb3.txt
-	@[ -x $(BENCH_VENV)/bin/python ] || { echo "creating $(BENCH_VENV)"; $(PYTHON) -m venv $(BENCH_VENV); }
-	$(BENCH_VENV)/bin/python -m pip --disable-pip-version-check -q install -r python/bench/requirements-sb3.txt
+	$(call side_venv,$(BENCH_VENV),python/bench/requirements-sb3.txt,Stable-Baselines3 (several GB the first time))
 	@touch $@
 
 # LeRobot for `dexlfd dataset export --format lerobot`, in its own venv (.venv-lerobot, several
@@ -176,9 +181,7 @@ LEROBOT_VENV := .venv-lerobot
 LEROBOT_STAMP := $(LEROBOT_VENV)/.dexlfd-lerobot
 lerobot: $(LEROBOT_STAMP)
 $(LEROBOT_STAMP): python/requirements-lerobot.txt
-	@[ -x $(LEROBOT_VENV)/bin/python ] || { echo "creating $(LEROBOT_VENV)"; $(PYTHON) -m venv $(LEROBOT_VENV); }
-	@echo "installing the pinned LeRobot into $(LEROBOT_VENV) (first time: several GB)"
-	$(LEROBOT_VENV)/bin/python -m pip --disable-pip-version-check -q install -r python/requirements-lerobot.txt
+	$(call side_venv,$(LEROBOT_VENV),python/requirements-lerobot.txt,LeRobot (several GB the first time))
 	$(LEROBOT_VENV)/bin/python -c "import lerobot.datasets.lerobot_dataset" >/dev/null
 	@touch $@
 

@@ -19,7 +19,7 @@
 pub mod paths;
 pub mod runtime;
 
-pub use paths::{data_dir, find_venv, VenvError};
+pub use paths::{data_dir, find_venv, side_venv, VenvError};
 pub use runtime::{
     check_packages, import_module, installed_distributions, runtime, use_venv, with_python, Module,
     PackageInfo, PythonError, RuntimeInfo,

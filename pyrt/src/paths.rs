@@ -25,6 +25,17 @@ fn ancestors_venv(start: &Path) -> Option<PathBuf> {
         .find(|v| is_venv(v))
 }
 
+/// The virtual environment of one optional tool kept out of `.venv`'s pins (Ray, LeRobot):
+/// `$env_var` if set, else `name` beside the project's `.venv` ([`find_venv`]). Whether it
+/// is installed is the caller's to check (each names its own `make` target).
+pub fn side_venv(env_var: &str, name: &str) -> Result<PathBuf, VenvError> {
+    if let Some(v) = std::env::var_os(env_var) {
+        return Ok(PathBuf::from(v));
+    }
+    let main = find_venv()?;
+    Ok(main.parent().unwrap_or(Path::new(".")).join(name))
+}
+
 /// Finds the virtual environment, in this order: `$DEXLFD_VENV`; `$VIRTUAL_ENV`; a `.venv`
 /// in the current directory or one of its parents; a `.venv` beside or above the running
 /// executable (so `target/release/dexlfd` finds the checkout's); the checkout the binary

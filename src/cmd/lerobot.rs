@@ -12,7 +12,7 @@
 //! was retargeted from, as the video feature `observation.images.hand`.
 
 use std::io::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 use anyhow::{bail, Context as _};
@@ -21,18 +21,6 @@ use dexlfd_datasets::DatasetReader;
 use super::progress;
 
 const SCRIPT: &str = include_str!("../../python/dexlfd_py/lerobot_export.py");
-
-/// `$DEXLFD_LEROBOT_VENV`, else `.venv-lerobot` beside the project's `.venv`.
-fn lerobot_venv() -> anyhow::Result<PathBuf> {
-    if let Some(v) = std::env::var_os("DEXLFD_LEROBOT_VENV") {
-        return Ok(PathBuf::from(v));
-    }
-    let venv = dexlfd_python::paths::find_venv()?;
-    Ok(venv
-        .parent()
-        .map(|p| p.join(".venv-lerobot"))
-        .unwrap_or_else(|| PathBuf::from(".venv-lerobot")))
-}
 
 fn write_f64(path: &Path, data: &[f64]) -> anyhow::Result<()> {
     let mut f = std::io::BufWriter::new(
@@ -55,7 +43,7 @@ pub fn export(dir: &Path, out: &Path, repo_id: Option<String>) -> anyhow::Result
         format!("dexlfd/{name}")
     });
     let repo_id = repo_id.as_str();
-    let venv = lerobot_venv()?;
+    let venv = dexlfd_python::side_venv("DEXLFD_LEROBOT_VENV", ".venv-lerobot")?;
     let python = venv.join("bin/python");
     if !python.is_file() {
         bail!(

@@ -44,13 +44,7 @@ pub struct RayOptions {
 }
 
 fn ray_venv() -> anyhow::Result<PathBuf> {
-    let venv = match std::env::var_os(RAY_VENV_ENV) {
-        Some(v) => PathBuf::from(v),
-        None => {
-            let main = dexlfd_python::find_venv()?;
-            main.parent().unwrap_or(Path::new(".")).join(".venv-ray")
-        }
-    };
+    let venv = dexlfd_python::side_venv(RAY_VENV_ENV, ".venv-ray")?;
     if !venv.join("pyvenv.cfg").is_file() {
         bail!(
             "Ray is not installed at {}: `make ray` installs the pinned Ray there (or set {RAY_VENV_ENV} to a Python 3.11 venv made from python/requirements-ray.txt)",
