@@ -10,9 +10,10 @@
 #   make test-slurm   a sweep's Slurm array submitted to a single-node Slurm cluster
 #   make check-deps   the crate dependency rules of ARCHITECTURE.md
 #   make python  `import dexlfd` in .venv (also done by make build and make demo)
-#   make test-sb3    Stable-Baselines3's HER on a dexlfd Gymnasium env (.venv-bench, several GB)
-#   make lerobot     LeRobot for `dexlfd dataset export --format lerobot` (own venv, several GB)
-#   make test-lerobot   that export read back by LeRobot's LeRobotDataset
+#   make lerobot     LeRobot and Stable-Baselines3 (own venv, .venv-lerobot, several GB; make
+#                    test creates it while the workspace builds)
+#   make test-sb3    Stable-Baselines3's HER on a dexlfd Gymnasium env (release build)
+#   make test-lerobot   the LeRobot export read back by LeRobot's LeRobotDataset (release build)
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -112,12 +113,19 @@ python: build
 build-dev: setup
 	$(CARGO) build --workspace --all-targets
 
+# cargo nextest when it is installed, else cargo test.
+TEST_RUN = $(shell $(CARGO) nextest --version >/dev/null 2>&1 && echo "nextest run" || echo test)
+
+# .venv-lerobot (torch, LeRobot, Stable-Baselines3: several GB from the package registry) is
+# created in the background while the workspace builds: two of the tests run in it.
 test: setup ray check-deps
-	@if $(CARGO) nextest --version >/dev/null 2>&1; then \
-	  $(CARGO) nextest run --workspace --no-fail-fast; \
-	else \
-	  $(CARGO) test --workspace --no-fail-fast; \
-	fi
+	@mkdir -p out
+	@echo "make lerobot in the background while the workspace builds (log: out/venv-lerobot.log)"
+	@$(MAKE) --no-print-directory lerobot > out/venv-lerobot.log 2>&1 & venv=$$!; \
+	  $(CARGO) $(TEST_RUN) --workspace --no-run; built=$$?; \
+	  wait $$venv || { echo "error: make lerobot failed:"; tail -n 20 out/venv-lerobot.log; exit 1; }; \
+	  exit $$built
+	$(CARGO) $(TEST_RUN) --workspace --no-fail-fast
 	$(CARGO) test --workspace --doc
 	@# The binary the tests just built (`cargo run` alone would resolve features differently
 	@# and rebuild burn).
@@ -176,7 +184,8 @@ $(BENCH_VENV)/.dexlfd-bench: python/bench/requirements-sb3.txt
 	@touch $@
 
 # LeRobot for `dexlfd dataset export --format lerobot`, in its own venv (.venv-lerobot, several
-# GB: LeRobot needs numpy 2 and torch, which .venv cannot hold beside MediaPipe's numpy 1).
+# GB: LeRobot needs numpy 2 and torch, which .venv cannot hold beside MediaPipe's numpy 1), with
+# Stable-Baselines3 for the SB3 check on the same torch.
 LEROBOT_VENV := .venv-lerobot
 LEROBOT_STAMP := $(LEROBOT_VENV)/.dexlfd-lerobot
 lerobot: $(LEROBOT_STAMP)
@@ -185,17 +194,17 @@ $(LEROBOT_STAMP): python/requirements-lerobot.txt
 	$(LEROBOT_VENV)/bin/python -c "import lerobot.datasets.lerobot_dataset" >/dev/null
 	@touch $@
 
-# The LeRobot export, read back by LeRobot's LeRobotDataset. Not part of `make test`: the venv
-# is several GB to download.
+# The LeRobot export of the release build, read back by LeRobot's LeRobotDataset (make test
+# runs it on the test build).
 test-lerobot: build $(LEROBOT_STAMP)
 	bash scripts/install-python-package.sh target/release $(LEROBOT_VENV)
 	$(LEROBOT_VENV)/bin/python python/dexlfd-py/pytests/lerobot_check.py target/release/dexlfd
 
-# Stable-Baselines3's DDPG + HER trains on dexlfd/PointReach-v0 through `import dexlfd`. Not
-# part of `make test`: .venv-bench (torch with its CUDA libraries) is several GB to download.
-test-sb3: build $(BENCH_VENV)/.dexlfd-bench
-	bash scripts/install-python-package.sh target/release $(BENCH_VENV)
-	$(BENCH_VENV)/bin/python python/dexlfd-py/pytests/sb3_her.py 500
+# Stable-Baselines3's DDPG + HER trains on dexlfd/PointReach-v0 through `import dexlfd`, on the
+# release build, in .venv-lerobot (make test runs it on the test build).
+test-sb3: build $(LEROBOT_STAMP)
+	bash scripts/install-python-package.sh target/release $(LEROBOT_VENV)
+	$(LEROBOT_VENV)/bin/python python/dexlfd-py/pytests/sb3_her.py 500
 
 bench-sb3: build $(BENCH_VENV)/.dexlfd-bench
 	@for i in 1 2 3; do \

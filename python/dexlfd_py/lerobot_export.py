@@ -3,7 +3,8 @@
 
     python lerobot_export.py STAGE OUT
 
-STAGE holds manifest.json and one raw little-endian float64 file per episode and array. The
+STAGE holds manifest.json, one raw little-endian float64 file per episode and array, and each
+`--render` episode's camera frames as their recorded JPEG (or PNG) bytes, one after another. The
 dataset is written by LeRobot's own LeRobotDataset.create / add_frame / save_episode /
 finalize; on any error the partial OUT is removed.
 """
@@ -15,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-BOOL = {"next.success"}
+BOOL = {"next.success", "observation.hand_detected"}
 VIDEO = "observation.images.hand"
+CAMERA = "observation.images.camera"
 
 
 def _sha256(path: Path) -> str:
@@ -78,15 +80,48 @@ class _Frames:
         return self.cv2.cvtColor(self.frame, self.cv2.COLOR_BGR2RGB)
 
 
+def _camera_frames(stage: Path, camera):
+    """The episode's camera frames (recorded JPEG or PNG bytes), decoded to RGB."""
+    import cv2
+
+    data = (stage / camera["file"]).read_bytes()
+    frames, at = [], 0
+    for n in camera["sizes"]:
+        bgr = cv2.imdecode(np.frombuffer(data[at:at + n], dtype=np.uint8), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise SystemExit(f"a camera frame of {camera['file']} does not decode")
+        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+        at += n
+    return frames
+
+
 def main(stage: Path, out: Path) -> None:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     m = json.loads((stage / "manifest.json").read_text())
-    first = m["episodes"][0]["arrays"]
+    # Every array any episode has; an episode without one gets NaN (false) rows for it.
+    widths = {}
+    for ep in m["episodes"]:
+        for name, a in ep["arrays"].items():
+            if widths.setdefault(name, a["shape"][1]) != a["shape"][1]:
+                raise SystemExit(f"episodes differ in the width of {name}")
+    filled = sum(set(ep["arrays"]) != set(widths) for ep in m["episodes"])
+    if filled:
+        print(f"note: {filled} episodes lack some of the arrays {sorted(widths)}; NaN (false) there",
+              file=sys.stderr)
     features = {}
-    for name, a in first.items():
+    for name, width in widths.items():
         dtype = "bool" if name in BOOL else "float64"
-        features[name] = {"dtype": dtype, "shape": (a["shape"][1],), "names": None}
+        features[name] = {"dtype": dtype, "shape": (width,), "names": None}
+    cameras = [ep.get("camera") for ep in m["episodes"]]
+    camera_shape = None
+    if all(cameras):
+        first = _camera_frames(stage, {"file": cameras[0]["file"], "sizes": cameras[0]["sizes"][:1]})[0]
+        camera_shape = first.shape
+        features[CAMERA] = {"dtype": "video", "shape": camera_shape, "names": ["height", "width", "channels"]}
+    elif any(cameras):
+        print(f"note: {sum(map(bool, cameras))} of {len(cameras)} episodes have camera frames; exported without them",
+              file=sys.stderr)
     video = _video_source(m["episodes"])
     frames = None
     if video is not None:
@@ -97,21 +132,28 @@ def main(stage: Path, out: Path) -> None:
         fps=max(1, round(m["fps"])),
         root=out,
         features=features,
-        use_videos=frames is not None,
+        use_videos=frames is not None or camera_shape is not None,
     )
     task = f"dexlfd {m['task']}"
     for ep in m["episodes"]:
-        if set(ep["arrays"]) != set(first):
-            raise SystemExit(f"episodes differ in their arrays: {sorted(ep['arrays'])} vs {sorted(first)}")
         arrays = {}
-        for name, a in ep["arrays"].items():
-            x = np.fromfile(stage / a["file"], dtype="<f8").reshape(a["shape"])
-            arrays[name] = x.astype(bool) if name in BOOL else x
+        for name, width in widths.items():
+            a = ep["arrays"].get(name)
+            if a is None:
+                x = np.full((ep["steps"], width), np.nan)
+            else:
+                x = np.fromfile(stage / a["file"], dtype="<f8").reshape(a["shape"])
+            arrays[name] = np.nan_to_num(x, nan=0.0).astype(bool) if name in BOOL else x
+        camera = _camera_frames(stage, ep["camera"]) if camera_shape is not None else None
         for t in range(ep["steps"]):
             frame = {name: x[t] for name, x in arrays.items()}
             frame["task"] = task
             if frames is not None:
                 frame[VIDEO] = frames.at(ep["video"]["times"][t])
+            if camera is not None:
+                if camera[t].shape != camera_shape:
+                    raise SystemExit(f"camera frames differ in size: {camera[t].shape} vs {camera_shape}")
+                frame[CAMERA] = camera[t]
             ds.add_frame(frame)
         ds.save_episode()
     ds.finalize()

@@ -9,14 +9,19 @@
 //! and `observation.desired_goal` (the goal in force), `action`, `next.reward`, `next.success`,
 //! the joint targets where the episode has them, and for datasets recorded from a hand video
 //! that is still at its recorded path (and has its recorded sha256) the video frame each step
-//! was retargeted from, as the video feature `observation.images.hand`.
+//! was retargeted from, as the video feature `observation.images.hand`. Teleop recordings also
+//! give the tracked hand (`observation.hand_keypoints`, 21 x 3 numbers in metres, NaN where no
+//! hand was found, and `observation.hand_detected`), and datasets recorded with `--render` the
+//! environment's camera frame of each observation (`observation.images.camera`). An array that
+//! only some episodes have (a merged dataset) is NaN (or false) in the others. The viewer's
+//! scene poses (`/viz/tf`) stay in the MCAP files: LeRobot has no feature for them.
 
 use std::io::Write as _;
 use std::path::Path;
 use std::process::Command;
 
 use anyhow::{bail, Context as _};
-use dexlfd_datasets::DatasetReader;
+use dexlfd_datasets::{read_episode_with_viz, DatasetReader};
 
 use super::progress;
 
@@ -72,8 +77,17 @@ pub fn export(dir: &Path, out: &Path, repo_id: Option<String>) -> anyhow::Result
         .context("a staging folder beside --out")?;
     let bar = progress(reader.len() as u64, "episodes");
     let mut episodes = Vec::new();
-    for (i, ep) in reader.episodes().enumerate() {
-        let ep = ep?;
+    for (i, entry) in index.episodes.iter().enumerate() {
+        let path = dir.join(&entry.file);
+        let (ep, viz) = read_episode_with_viz(&path)?;
+        if ep.steps.len() != entry.steps + 1 {
+            bail!(
+                "{}: dataset.json says {} steps, the file has {}",
+                path.display(),
+                entry.steps,
+                ep.steps.len() - 1
+            );
+        }
         let a = ep.to_arrays()?;
         let t = a.len();
         let steps = &ep.steps[1..];
@@ -119,6 +133,51 @@ pub fn export(dir: &Path, out: &Path, repo_id: Option<String>) -> anyhow::Result
                 24,
             )?;
         }
+        if ep.steps[..t].iter().any(|s| s.human_keypoints.is_some()) {
+            fn tracked(s: &dexlfd_datasets::StepRecord) -> Option<&Vec<f32>> {
+                s.human_keypoints.as_ref().filter(|k| k.len() == 63)
+            }
+            put(
+                "observation.hand_keypoints",
+                ep.steps[..t]
+                    .iter()
+                    .flat_map(|s| match tracked(s) {
+                        Some(k) => k.iter().map(|&x| f64::from(x)).collect::<Vec<_>>(),
+                        None => vec![f64::NAN; 63],
+                    })
+                    .collect(),
+                63,
+            )?;
+            put(
+                "observation.hand_detected",
+                ep.steps[..t]
+                    .iter()
+                    .map(|s| tracked(s).is_some() as u8 as f64)
+                    .collect(),
+                1,
+            )?;
+        }
+        // The camera frame of each observation (`--render`), as the recorded JPEG/PNG bytes.
+        let camera = match viz[..t.min(viz.len())]
+            .iter()
+            .map(|f| f.image.as_ref())
+            .collect::<Option<Vec<_>>>()
+        {
+            Some(images) if images.len() == t => {
+                let file = format!("{i:06}-camera.bin");
+                let bytes: Vec<u8> = images
+                    .iter()
+                    .flat_map(|im| im.data.iter().copied())
+                    .collect();
+                std::fs::write(stage.path().join(&file), bytes)
+                    .with_context(|| format!("writing {file}"))?;
+                serde_json::json!({
+                    "file": file,
+                    "sizes": images.iter().map(|im| im.data.len()).collect::<Vec<_>>(),
+                })
+            }
+            _ => serde_json::Value::Null,
+        };
         // The hand video of a teleop recording: step k used the video's latest frame at
         // `start_t_secs + k dt` (the session's sample-and-hold).
         let video = match (
@@ -142,6 +201,7 @@ pub fn export(dir: &Path, out: &Path, repo_id: Option<String>) -> anyhow::Result
             "seed": ep.meta.seed,
             "source_kind": ep.meta.source_kind,
             "video": video,
+            "camera": camera,
         }));
         bar.inc(1);
     }

@@ -1,6 +1,7 @@
 """`dexlfd dataset export --format lerobot`, read back by LeRobot's own LeRobotDataset (the
-numbers, and a teleop recording's hand video). Run by
-`make test-lerobot` in .venv-lerobot (LeRobot with torch; not in .venv):
+numbers; a teleop recording's hand video, tracked keypoints and `--render` camera frames). Run
+by `make test` (python/dexlfd-py/tests/python_package.rs) and `make test-lerobot` in
+.venv-lerobot (LeRobot with torch; not in .venv):
 
     python lerobot_check.py DEXLFD_BIN
 """
@@ -62,11 +63,22 @@ with tempfile.TemporaryDirectory() as tmp:
     run = lambda *a: subprocess.run([exe, *map(str, a)], check=True, capture_output=True, cwd=tmp)  # noqa: E731
     run("hand-video", "--out", "v.mp4", "--seconds", "6")
     run("record", "--video", "v.mp4", "--task", "shadow-block-rotate-z", "--task-config", '{"horizon": 20}',
-        "--hindsight-goals", "--out", "tele")
+        "--hindsight-goals", "--render", "--out", "tele")
     run("dataset", "export", "tele", "--format", "lerobot", "--out", "lr-tele")
     ours = dexlfd.Dataset(tmp / "tele")
     lr = LeRobotDataset("dexlfd/lr-tele", root=tmp / "lr-tele", video_backend="pyav")
-    assert lr.meta.video_keys == ["observation.images.hand"], lr.meta.video_keys
+    assert sorted(lr.meta.video_keys) == ["observation.images.camera", "observation.images.hand"], lr.meta.video_keys
+    # The tracked hand: the stored columns are the recording's keypoints (NaN where no hand).
+    files = sorted((tmp / "lr-tele" / "data").rglob("*.parquet"))
+    stored = pa.concat_tables([pq.read_table(f) for f in files]).sort_by("index").to_pylist()
+    i = 0
+    for e in ours:
+        kp = e.keypoints.reshape(len(e) + 1, 63)
+        for t in range(len(e)):
+            np.testing.assert_array_equal(stored[i]["observation.hand_keypoints"], kp[t])
+            assert np.ravel(stored[i]["observation.hand_detected"]).tolist() == [not np.isnan(kp[t]).any()]
+            i += 1
+    assert any(np.ravel(s["observation.hand_detected"]).all() for s in stored), "the hand was tracked in some frames"
     import cv2
 
     cap, frames = cv2.VideoCapture(str(tmp / "v.mp4")), []
@@ -85,4 +97,22 @@ with tempfile.TemporaryDirectory() as tmp:
                 checked += 1
             i += 1
     assert i == lr.num_frames
-print(f"and {checked} video frames of a teleop recording match the frames their steps were retargeted from")
+    # The camera frame of each observation (`--render`): each frame of the video LeRobot
+    # encoded (lossy) is nearest to the recorded frame it came from, of the episode's frames.
+    i, cam_checked, own, other = 0, 0, [], []
+    for k, e in enumerate(ours):
+        cam = ours.camera(k).astype(np.float32)
+        for t in range(len(e)):
+            if t % 4 == 0:
+                img = lr[i]["observation.images.camera"].numpy().transpose(1, 2, 0) * 255
+                assert img.shape == cam[t].shape, (img.shape, cam[t].shape)
+                err = np.abs(img[None] - cam[: len(e)]).mean(axis=(1, 2, 3))
+                # Nearest to its own frame (within 0.5 grey level: a still hand renders alike).
+                assert err[t] < 8 and err[t] <= err.min() + 0.5, (i, t, err[t], err.min())
+                own.append(err[t])
+                other.append(np.delete(err, t).min())
+                cam_checked += 1
+            i += 1
+print(f"and {checked} video frames of a teleop recording match the frames their steps were retargeted from; "
+      f"{cam_checked} camera frames match the recorded ones (mean abs error {np.mean(own):.2f} grey levels; "
+      f"{np.mean(other):.2f} to the nearest other frame)")

@@ -1,6 +1,7 @@
 """Stable-Baselines3's DDPG + HER on dexlfd/PointReach-v0: the env is a drop-in Gymnasium goal
-env for SB3's HerReplayBuffer (which relabels with env.compute_reward). Run by
-`make test-sb3` in .venv-bench (SB3 and torch; not in .venv).
+env for SB3's HerReplayBuffer (which relabels with env.compute_reward). Run by `make test`
+(python/dexlfd-py/tests/python_package.rs) and `make test-sb3` in .venv-lerobot (SB3 and
+torch beside LeRobot; not in .venv).
 
     python sb3_her.py [STEPS]
 """

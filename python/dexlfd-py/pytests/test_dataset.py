@@ -53,3 +53,35 @@ def test_a_missing_dataset_raises_the_clis_message(tmp_path, dexlfd_cli):
         dexlfd.Dataset(tmp_path / "nothing")
     cli = dexlfd_cli("dataset", "info", tmp_path / "nothing", check=False)
     assert cli.returncode != 0 and str(err.value) in cli.stderr, (str(err.value), cli.stderr)
+
+
+def test_camera_frames_are_the_recorded_jpegs_decoded(tmp_path, dexlfd_cli):
+    import cv2
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    dexlfd_cli("lmc", "synth", "--out", tmp_path / "frames.jsonl", "--seconds", "2")
+    dexlfd_cli("record", "--lmc-log", tmp_path / "frames.jsonl", "--task", "shadow-block-rotate-z",
+               "--task-config", '{"horizon": 20}', "--hindsight-goals", "--keep-failures", "--render",
+               "--out", tmp_path / "ds")
+    ds = dexlfd.Dataset(tmp_path / "ds")
+    cam = ds.camera(0)
+    assert cam.dtype == np.uint8 and cam.shape == (len(ds[0]) + 1, 240, 320, 3), cam.shape
+    assert ds.camera(-1).shape[0] == len(ds[-1]) + 1
+    # The official MCAP reader's /camera/image messages, decoded by OpenCV (another JPEG
+    # decoder: equal up to rounding): each of our frames is nearest to its own.
+    with open(tmp_path / "ds" / ds[0].metadata["file"], "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        theirs = [cv2.cvtColor(cv2.imdecode(np.frombuffer(m.data, np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+                  for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/image"])]
+    assert len(theirs) == len(cam)
+    for k, ref in enumerate(theirs):
+        err = np.abs(cam.astype(float) - ref).mean(axis=(1, 2, 3))
+        assert err[k] < 1.0 and err[k] == err.min(), (k, err[k], err.min())
+    assert not np.array_equal(cam[0], cam[-1]), "the frames change over the episode"
+    with pytest.raises(IndexError):
+        ds.camera(len(ds))
+
+
+def test_an_episode_without_camera_frames_has_none(synth):
+    assert dexlfd.Dataset(synth).camera(0) is None

@@ -14,7 +14,7 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyTuple};
 
-use dexlfd_datasets::{DatasetReader, Episode};
+use dexlfd_datasets::{read_episode_with_viz, DatasetReader, Episode};
 use dexlfd_retarget::filter::FilterConfig;
 use dexlfd_retarget::retargeter::{InvalidFramePolicy, WristMode};
 use dexlfd_retarget::{HandKeypoints, Handedness, Method, RetargetConfig, Retargeter};
@@ -187,6 +187,59 @@ impl Dataset {
         }
         let ep = self.reader.episode(i).map_err(dataset_err)?;
         episode_dict(py, &ep)
+    }
+
+    /// Episode `i`'s camera frames (`--render`), decoded: `(bytearray of RGB bytes,
+    /// [steps + 1, height, width, 3])`, or `None` when the episode was recorded without them.
+    fn camera<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Option<Bound<'py, PyTuple>>> {
+        let entry = self.reader.index().episodes.get(i).ok_or_else(|| {
+            pyo3::exceptions::PyIndexError::new_err(format!(
+                "episode {i} out of range (the dataset has {})",
+                self.reader.len()
+            ))
+        })?;
+        let path = self.reader.dir().join(&entry.file);
+        let (_, viz) = read_episode_with_viz(&path).map_err(dataset_err)?;
+        let recorded = viz.iter().filter(|f| f.image.is_some()).count();
+        if recorded == 0 {
+            return Ok(None);
+        }
+        if recorded != viz.len() {
+            return Err(dataset_err(format!(
+                "{}: camera frames at {recorded} of {} steps",
+                path.display(),
+                viz.len()
+            )));
+        }
+        let mut rgb = Vec::new();
+        let mut size = None;
+        for (k, f) in viz.iter().enumerate() {
+            let im = f.image.as_ref().expect("counted above");
+            let frame = image::load_from_memory(&im.data)
+                .map_err(|e| {
+                    dataset_err(format!(
+                        "{}: camera frame {k} ({}): {e}",
+                        path.display(),
+                        im.format
+                    ))
+                })?
+                .to_rgb8();
+            let dims = frame.dimensions();
+            if *size.get_or_insert(dims) != dims {
+                return Err(dataset_err(format!(
+                    "{}: camera frame {k} is {} x {}, the first {} x {}",
+                    path.display(),
+                    dims.0,
+                    dims.1,
+                    size.unwrap().0,
+                    size.unwrap().1
+                )));
+            }
+            rgb.extend_from_slice(frame.as_raw());
+        }
+        let (w, h) = size.expect("at least one frame");
+        let shape = vec![viz.len(), h as usize, w as usize, 3];
+        Ok(Some((PyByteArray::new(py, &rgb), shape).into_pyobject(py)?))
     }
 }
 

@@ -99,5 +99,15 @@ class Dataset:
         for i in range(len(self)):
             yield self[i]
 
+    def camera(self, i: int) -> np.ndarray | None:
+        """Episode ``i``'s camera frames, one per observation, decoded: uint8 RGB of shape
+        (T+1, height, width, 3); ``None`` for an episode recorded without ``--render``."""
+        n = len(self)
+        i = int(i) + (n if int(i) < 0 else 0)
+        if not 0 <= i < n:
+            raise IndexError(f"episode index out of range (the dataset has {n})")
+        pair = self._native.camera(i)
+        return None if pair is None else _array(pair, np.uint8)
+
     def __repr__(self) -> str:
         return f"Dataset({self.path!r}: {self.task}, {len(self)} episodes)"
