@@ -10,6 +10,8 @@
 #   make test-slurm   a sweep's Slurm array submitted to a single-node Slurm cluster
 #   make check-deps   the crate dependency rules of ARCHITECTURE.md
 #   make python  `import dexlfd` in .venv (also done by make build and make demo)
+#   make wheel   the `dexlfd` Python package as a wheel (maturin) in target/wheels
+#   make test-wheel   that wheel installed into a new venv and used from outside the checkout
 #   make lerobot     LeRobot and Stable-Baselines3 (own venv, .venv-lerobot, several GB; make
 #                    test creates it while the workspace builds)
 #   make test-sb3    Stable-Baselines3's HER on a dexlfd Gymnasium env (release build)
@@ -25,7 +27,7 @@ CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
 
-.PHONY: setup vulkan egl fonts ray lerobot test-lerobot build build-dev python test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
+.PHONY: setup vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -109,6 +111,19 @@ build: setup
 
 # `import dexlfd` in .venv (python/dexlfd-py): the release build's extension module, linked in.
 python: build
+
+# The `dexlfd` Python package as a wheel (maturin, release profile) in target/wheels, to
+# `pip install` into another venv of this machine's Python (python/dexlfd-py/pyproject.toml).
+# The first build takes minutes: building the package alone resolves its dependencies'
+# features apart from the workspace's.
+MATURIN := maturin==1.16.0
+wheel: setup
+	@$(VENV)/bin/maturin --version 2>/dev/null | grep -q "$(subst ==, ,$(MATURIN))" || { echo "installing $(MATURIN) into $(VENV)"; $(PIP) install $(MATURIN); }
+	$(VENV)/bin/maturin build --release -m python/dexlfd-py/Cargo.toml -i $(VPY) --out target/wheels
+
+# That wheel installed into a new venv and used from outside the checkout.
+test-wheel: wheel build
+	bash scripts/check-wheel.sh
 
 build-dev: setup
 	$(CARGO) build --workspace --all-targets
