@@ -488,6 +488,26 @@ impl DatasetReader {
 
     /// Episode `i` (random access), checked against the index.
     pub fn episode(&self, i: usize) -> Result<Episode, DatasetError> {
+        let path = self.episode_path(i)?;
+        let ep = read_episode(&path)?;
+        self.check_steps(i, path, &ep)?;
+        Ok(ep)
+    }
+
+    /// Episode `i` with what its viewer channels show at each step
+    /// ([`crate::read_episode_with_viz`]: scene poses, keypoints, goals, camera frames),
+    /// checked against the index as [`DatasetReader::episode`] is.
+    pub fn episode_with_viz(
+        &self,
+        i: usize,
+    ) -> Result<(Episode, Vec<crate::episode::VizFrame>), DatasetError> {
+        let path = self.episode_path(i)?;
+        let (ep, viz) = crate::episode::read_episode_with_viz(&path)?;
+        self.check_steps(i, path, &ep)?;
+        Ok((ep, viz))
+    }
+
+    fn episode_path(&self, i: usize) -> Result<PathBuf, DatasetError> {
         let entry = self
             .index
             .episodes
@@ -497,19 +517,22 @@ impl DatasetReader {
                 field: "episodes".into(),
                 message: format!("no episode {i} (the dataset has {})", self.len()),
             })?;
-        let path = self.dir.join(&entry.file);
-        let ep = read_episode(&path)?;
-        if ep.steps.len() != entry.steps + 1 {
+        Ok(self.dir.join(&entry.file))
+    }
+
+    fn check_steps(&self, i: usize, path: PathBuf, ep: &Episode) -> Result<(), DatasetError> {
+        let steps = self.index.episodes[i].steps;
+        if ep.steps.len() != steps + 1 {
             return Err(DatasetError::Corrupt {
                 path,
                 message: format!(
                     "dataset.json says {} steps, the file has {}",
-                    entry.steps,
+                    steps,
                     ep.steps.len() - 1
                 ),
             });
         }
-        Ok(ep)
+        Ok(())
     }
 
     /// The learning arrays of every episode, in index order, read by `threads` threads

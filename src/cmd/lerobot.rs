@@ -21,7 +21,7 @@ use std::path::Path;
 use std::process::Command;
 
 use anyhow::{bail, Context as _};
-use dexlfd_datasets::{read_episode_with_viz, DatasetReader};
+use dexlfd_datasets::DatasetReader;
 
 use super::progress;
 
@@ -77,17 +77,8 @@ pub fn export(dir: &Path, out: &Path, repo_id: Option<String>) -> anyhow::Result
         .context("a staging folder beside --out")?;
     let bar = progress(reader.len() as u64, "episodes");
     let mut episodes = Vec::new();
-    for (i, entry) in index.episodes.iter().enumerate() {
-        let path = dir.join(&entry.file);
-        let (ep, viz) = read_episode_with_viz(&path)?;
-        if ep.steps.len() != entry.steps + 1 {
-            bail!(
-                "{}: dataset.json says {} steps, the file has {}",
-                path.display(),
-                entry.steps,
-                ep.steps.len() - 1
-            );
-        }
+    for i in 0..reader.len() {
+        let (ep, viz) = reader.episode_with_viz(i)?;
         let a = ep.to_arrays()?;
         let t = a.len();
         let steps = &ep.steps[1..];

@@ -14,7 +14,7 @@ use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict, PyTuple};
 
-use dexlfd_datasets::{read_episode_with_viz, DatasetReader, Episode};
+use dexlfd_datasets::{DatasetReader, Episode};
 use dexlfd_retarget::filter::FilterConfig;
 use dexlfd_retarget::retargeter::{InvalidFramePolicy, WristMode};
 use dexlfd_retarget::{HandKeypoints, Handedness, Method, RetargetConfig, Retargeter};
@@ -192,14 +192,14 @@ impl Dataset {
     /// Episode `i`'s camera frames (`--render`), decoded: `(bytearray of RGB bytes,
     /// [steps + 1, height, width, 3])`, or `None` when the episode was recorded without them.
     fn camera<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Option<Bound<'py, PyTuple>>> {
-        let entry = self.reader.index().episodes.get(i).ok_or_else(|| {
-            pyo3::exceptions::PyIndexError::new_err(format!(
+        if i >= self.reader.len() {
+            return Err(pyo3::exceptions::PyIndexError::new_err(format!(
                 "episode {i} out of range (the dataset has {})",
                 self.reader.len()
-            ))
-        })?;
-        let path = self.reader.dir().join(&entry.file);
-        let (_, viz) = read_episode_with_viz(&path).map_err(dataset_err)?;
+            )));
+        }
+        let (ep, viz) = self.reader.episode_with_viz(i).map_err(dataset_err)?;
+        let path = &ep.path;
         let recorded = viz.iter().filter(|f| f.image.is_some()).count();
         if recorded == 0 {
             return Ok(None);
