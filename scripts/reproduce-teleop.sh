@@ -27,7 +27,9 @@ RL_DEMO_EPOCHS=${RL_DEMO_EPOCHS:-10}
 RL_DEMO_EPISODES=${RL_DEMO_EPISODES:-50}
 TRAIN=${TRAIN_CONFIG:-experiments/teleop/train.toml}
 TASK=shadow-block-rotate-z
-TASK_CONFIG=${TASK_CONFIG:-'{"horizon": 99}'}
+# The variant of the sweep files' [task_config] (REPRODUCTION.md, "teleop"); recording only
+# uses its physics (the goals of a --hindsight-goals recording are the block's final pose).
+TASK_CONFIG=${TASK_CONFIG:-'{"horizon": 99, "position_gain": 0.02, "relative_target_max_rad": 0.785}'}
 if [ -z "${SWEEP:-}" ]; then
   if [ "$RL_DEMO_EPISODES" = 0 ]; then SWEEP=experiments/teleop/sweep-teleop-only.toml
   else SWEEP=experiments/teleop/sweep.toml; fi

@@ -11,7 +11,7 @@ use common::{
 };
 
 /// A small teleop dataset: Leap Motion frames of the synthetic motion (no MediaPipe) as
-/// hindsight demos (3 of the 4 complete episodes keep the block, measured here).
+/// hindsight demos (all 4 complete episodes keep the block, measured here; 3 did at the earlier joint gain).
 fn dataset(d: &Path) {
     ok(dexlfd_in(
         d,
@@ -54,7 +54,7 @@ fn a_dataset_becomes_a_recording_with_the_scene_and_the_series_and_renders() {
     ));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(
-        out.contains("30 steps") && out.contains("episode 1 of 3"),
+        out.contains("30 steps") && out.contains("episode 1 of 4"),
         "{out}"
     );
     let (entities, timelines, blueprint) = contents(&d.join("ds.rrd"));
@@ -163,7 +163,7 @@ fn runs_and_bad_inputs() {
     dataset(d);
     fails_with(
         dexlfd_in(d, &["view", "ds", "--episode", "9", "--save", "x.rrd"]),
-        "the dataset has 3 episodes",
+        "the dataset has 4 episodes",
     );
     // A mesh gone, then the whole robot description.
     let meshes = d.join("ds/robot/meshes");

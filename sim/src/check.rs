@@ -28,6 +28,13 @@ pub struct EnvReport {
     /// Final-step success of the random-action episodes and of one zero-action episode.
     pub success_rate_random: f64,
     pub success_rate_zero: f64,
+    /// Hindsight relabelling under the thesis's exploration (ALGORITHMS.md: Gaussian noise
+    /// of 0.2 on the action, a uniformly random action with probability 0.3), around the zero
+    /// action: the share of step pairs `(t, t' > t)` of the random-action episodes' seeds
+    /// whose relabelled reward `compute_reward(ag_t, ag_t')` is a success. Near 0, HER has
+    /// almost nothing to learn from (a block flung off the hand keeps tumbling);
+    /// Gymnasium-Robotics' `HandManipulateBlockRotateZ-v1` gives about 0.4.
+    pub relabel_success_exploring: f64,
 }
 
 impl EnvReport {
@@ -72,8 +79,33 @@ fn episode(env: &mut dyn GoalEnv, seed: u64, zero: bool) -> Result<(Vec<Step>, O
     Ok((steps, obs))
 }
 
+/// One episode of the thesis's exploration around the zero action (see
+/// [`EnvReport::relabel_success_exploring`]); its achieved goals, from the reset on.
+fn exploring_episode(env: &mut dyn GoalEnv, seed: u64) -> Result<Vec<Vec<f64>>, SimError> {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(17) + 3);
+    let mut goals = vec![env.reset(seed)?.achieved_goal];
+    let (dim, max) = (env.spec().action_dim, env.spec().max_action);
+    for _ in 0..env.spec().horizon {
+        let a: Vec<f64> = if rng.random_bool(0.3) {
+            (0..dim).map(|_| rng.random_range(-max..=max)).collect()
+        } else {
+            (0..dim)
+                .map(|_| {
+                    // Box-Muller: a standard normal draw.
+                    let (u, v): (f64, f64) = (rng.random_range(f64::EPSILON..1.0), rng.random());
+                    let z = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+                    (0.2 * max * z).clamp(-max, max)
+                })
+                .collect()
+        };
+        goals.push(env.step(&a)?.obs.achieved_goal);
+    }
+    Ok(goals)
+}
+
 /// Checks `env` (freshly made: the first check steps it before any reset) over `episodes`
-/// random-action episodes (seeds 0, 1, ...) and one zero-action episode. An error of the
+/// random-action episodes (seeds 0, 1, ...), one zero-action episode and `episodes`
+/// exploring ones. An error of the
 /// environment itself (a crashed simulator) is returned as it is; a broken rule is a failed
 /// check in the report.
 pub fn check_env(env: &mut dyn GoalEnv, episodes: usize) -> Result<EnvReport, SimError> {
@@ -160,6 +192,16 @@ pub fn check_env(env: &mut dyn GoalEnv, episodes: usize) -> Result<EnvReport, Si
     let deterministic = first.as_ref() == Some(&again);
     let (zero, _) = episode(env, 100, true)?;
     let success_rate_zero = zero.last().is_some_and(|s| s.info.is_success) as u8 as f64;
+    let (mut pairs, mut relabelled) = (0usize, 0usize);
+    for e in 0..episodes.max(1) {
+        let goals = exploring_episode(env, e as u64)?;
+        for (t, a) in goals.iter().enumerate() {
+            for g in &goals[t + 1..] {
+                pairs += 1;
+                relabelled += (env.compute_reward(a, g) == 0.0) as usize;
+            }
+        }
+    }
     Ok(EnvReport {
         task: spec.name.clone(),
         spec,
@@ -168,5 +210,6 @@ pub fn check_env(env: &mut dyn GoalEnv, episodes: usize) -> Result<EnvReport, Si
         checks,
         success_rate_random: succ as f64 / episodes.max(1) as f64,
         success_rate_zero,
+        relabel_success_exploring: relabelled as f64 / pairs.max(1) as f64,
     })
 }

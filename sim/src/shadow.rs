@@ -94,6 +94,13 @@ pub struct ShadowConfig {
     /// Constraint solver iterations per physics step.
     pub solver_iterations: usize,
     /// PyBullet position-motor gains (dimensionless) and joint damping (N m s/rad).
+    /// `position_gain` 0.02 is the largest gain (of 0.01-0.1 tried) at which the thesis's
+    /// exploration noise (Gaussian 0.2, 30% random actions) leaves the block in the palm in 20
+    /// of 20 episodes of 99 steps, as Gymnasium-Robotics' MuJoCo hand does (20 of 20); a
+    /// joint's response to a new target is then somewhat slower than the MJCF actuators' (first
+    /// finger's MCP joint: 26%, 48%, 65% of the way after 1, 2, 3 steps, MuJoCo 33%, 66%,
+    /// 82%). At the earlier 0.1 the block left the palm in 8 of 8 such episodes, within 2-31
+    /// steps (REPRODUCTION.md, "teleop").
     pub position_gain: f64,
     pub velocity_gain: f64,
     pub joint_damping: f64,
@@ -103,6 +110,13 @@ pub struct ShadowConfig {
     pub settle_steps: usize,
     /// Block-rotate success threshold, radians (thesis: 0.1).
     pub rotation_threshold_rad: f64,
+    /// `shadow-block-rotate-z` only. 0 (the default): the target yaw is uniform over the full
+    /// circle and independent of the start, as in Gymnasium-Robotics' `RotateZ`; the block
+    /// settles tilted by the palm (about 0.15-0.3 rad), so success needs it levelled as well as
+    /// turned. `r > 0`: the target is the settled block turned about its own z axis (the palm
+    /// normal) by an angle uniform in `[-r, r]`, so only the turn is asked for and `r` sets how
+    /// far (a narrower goal range; REPRODUCTION.md, "teleop").
+    pub relative_target_max_rad: f64,
     /// Reach success threshold on the 15-dim fingertip difference, metres.
     pub reach_threshold_m: f64,
     /// Where the block is dropped in the world: x, y of the palm centre and the height of
@@ -127,12 +141,13 @@ impl Default for ShadowConfig {
             timestep_secs: 0.004,
             substeps: 10,
             solver_iterations: 30,
-            position_gain: 0.1,
+            position_gain: 0.02,
             velocity_gain: 1.0,
             joint_damping: 0.1,
             horizon: 0,
             settle_steps: 10,
             rotation_threshold_rad: 0.1,
+            relative_target_max_rad: 0.0,
             reach_threshold_m: 0.02,
             block_x: 1.0,
             block_y: 0.87,
@@ -191,6 +206,21 @@ impl ShadowEnv {
                 task,
                 "block_half_extent_m/block_mass_kg",
                 "must be positive",
+            ));
+        }
+        let r = cfg.relative_target_max_rad;
+        if !(0.0..=std::f64::consts::PI).contains(&r) {
+            return Err(config_err(
+                task,
+                "relative_target_max_rad",
+                "must be in [0, pi] (0: the full-circle target of Gymnasium-Robotics' RotateZ)",
+            ));
+        }
+        if r > 0.0 && task != ShadowTask::BlockRotate(RotateVariant::Z) {
+            return Err(config_err(
+                task,
+                "relative_target_max_rad",
+                "applies to shadow-block-rotate-z only",
             ));
         }
         let model = shadow_model(&ModelSource {
@@ -620,7 +650,17 @@ impl GoalEnv for ShadowEnv {
         self.targets = neutral;
         self.desired = match self.task {
             ShadowTask::BlockRotate(v) => {
-                let target = sample_orientation(v, &mut rng);
+                let r = self.cfg.relative_target_max_rad;
+                let target = if r > 0.0 {
+                    // State: block position 48..51, orientation (x, y, z, w) 51..55.
+                    let s = &self.state[51..55];
+                    let settled =
+                        UnitQuaternion::from_quaternion(Quaternion::new(s[3], s[0], s[1], s[2]));
+                    let turn = rng.random_range(-r..=r);
+                    settled * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn)
+                } else {
+                    sample_orientation(v, &mut rng)
+                };
                 let p = &self.state[48..51];
                 vec![p[0], p[1], p[2], target.w, target.i, target.j, target.k]
             }

@@ -76,4 +76,30 @@ fn a_lax_environment_fails_the_protocol_checks() {
             "step_after_horizon_is_an_error"
         ]
     );
+    assert_eq!(
+        r.relabel_success_exploring, 1.0,
+        "an achieved goal that never moves is reached from every step"
+    );
+}
+
+/// Hindsight relabelling has successes to learn from on the Shadow block task under the
+/// thesis's exploration noise, as on Gymnasium-Robotics' MuJoCo block task; with the earlier
+/// position gain (0.1) the block was flung off the hand and almost none were left.
+#[test]
+fn exploration_leaves_hindsight_successes_on_the_block_task_as_in_mujoco() {
+    let relabel = |task: &str, config: serde_json::Value| {
+        let mut env = make(task, &config).unwrap();
+        check_env(env.as_mut(), 2)
+            .unwrap()
+            .relabel_success_exploring
+    };
+    let mujoco = relabel("gym:HandManipulateBlockRotateZ-v1", serde_json::Value::Null);
+    let ours = relabel("shadow-block-rotate-z", serde_json::Value::Null);
+    let stiff = relabel(
+        "shadow-block-rotate-z",
+        serde_json::json!({"position_gain": 0.1}),
+    );
+    assert!(mujoco > 0.15, "MuJoCo reference {mujoco}");
+    assert!(ours > 0.15, "ours {ours} (MuJoCo {mujoco})");
+    assert!(stiff < 0.05, "position gain 0.1: {stiff} (ours {ours})");
 }

@@ -1,7 +1,7 @@
 //! The environments: determinism, rewards against compute_reward, bad input, coupling,
 //! the block at rest, Gymnasium-Robotics round trips.
 
-use dexlfd_sim::shadow::{RotateVariant, ShadowConfig, ShadowEnv, ShadowTask};
+use dexlfd_sim::shadow::{goal_rotation, RotateVariant, ShadowConfig, ShadowEnv, ShadowTask};
 use dexlfd_sim::*;
 use rand::{Rng, SeedableRng};
 
@@ -382,4 +382,85 @@ fn gym_scene_models_fetch_and_hand_egg() {
     scene_model_and_poses_leave_the_simulation_alone("FetchPush-v4");
     // The egg is an ellipsoid: a scaled sphere mesh.
     scene_model_and_poses_leave_the_simulation_alone("HandManipulateEggRotate-v1");
+}
+
+#[test]
+fn relative_targets_turn_the_settled_block_about_its_own_z_axis() {
+    let task = ShadowTask::BlockRotate(RotateVariant::Z);
+    let r = 0.5;
+    let cfg = ShadowConfig {
+        relative_target_max_rad: r,
+        ..ShadowConfig::default()
+    };
+    let mut rel = ShadowEnv::new(task, cfg.clone()).unwrap();
+    let mut full = shadow(task);
+    let (mut d_rel, mut d_full) = (Vec::new(), Vec::new());
+    for seed in 0..8 {
+        let o = rel.reset(seed).unwrap();
+        let d = rel.spec().distance(&o.achieved_goal, &o.desired_goal);
+        assert!(d <= r + 1e-9, "seed {seed}: target {d} rad from the start");
+        // The target is the start turned about the block's own z axis: the block's z axis
+        // (the palm normal once settled) is the same in both.
+        let (a, g) = (
+            goal_rotation(&o.achieved_goal).unwrap(),
+            goal_rotation(&o.desired_goal).unwrap(),
+        );
+        let z = nalgebra::Vector3::z();
+        assert!(((a * z) - (g * z)).norm() < 1e-9, "seed {seed}");
+        assert_eq!(o.achieved_goal[..3], o.desired_goal[..3]);
+        d_rel.push(d);
+        let o = full.reset(seed).unwrap();
+        d_full.push(full.spec().distance(&o.achieved_goal, &o.desired_goal));
+    }
+    assert!(
+        d_full.iter().any(|&d| d > 1.0) && d_rel.iter().any(|&d| d > 0.1),
+        "full-circle targets reach far, relative ones are not all trivial: {d_full:?} {d_rel:?}"
+    );
+    // Same seed, same start: the option only changes the target.
+    let (a, b) = (rel.reset(3).unwrap(), full.reset(3).unwrap());
+    assert_eq!(a.observation, b.observation);
+    let bad = |c: ShadowConfig, t: ShadowTask| ShadowEnv::new(t, c).err().unwrap().to_string();
+    let e = bad(cfg.clone(), ShadowTask::BlockRotate(RotateVariant::Xyz));
+    assert!(e.contains("shadow-block-rotate-z only"), "{e}");
+    let e = bad(
+        ShadowConfig {
+            relative_target_max_rad: 4.0,
+            ..cfg
+        },
+        task,
+    );
+    assert!(e.contains("[0, pi]"), "{e}");
+}
+
+#[test]
+fn the_block_stays_in_the_hand_under_exploration_noise() {
+    // The thesis's exploration (ALGORITHMS.md): Gaussian noise of 0.2 on the action and a
+    // uniformly random action 30% of the time, here around the neutral pose. Gymnasium-Robotics'
+    // MuJoCo hand keeps the block under it; the PyBullet scene must too, or no goal is ever
+    // reached and hindsight relabelling has nothing to learn from.
+    let mut env = shadow(ShadowTask::BlockRotate(RotateVariant::Z));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    // Box-Muller: a standard normal draw.
+    let normal = |rng: &mut rand_chacha::ChaCha8Rng| {
+        let (u, v): (f64, f64) = (rng.random_range(f64::EPSILON..1.0), rng.random());
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    for seed in 0..4 {
+        let start = env.reset(seed).unwrap().achieved_goal;
+        for t in 0..99 {
+            let a: Vec<f64> = if rng.random_bool(0.3) {
+                (0..20).map(|_| rng.random_range(-1.0..1.0)).collect()
+            } else {
+                (0..20)
+                    .map(|_| (0.2 * normal(&mut rng)).clamp(-1.0, 1.0))
+                    .collect()
+            };
+            let end = env.step(&a).unwrap().obs.achieved_goal;
+            assert!(
+                end[2] > start[2] - 0.08,
+                "seed {seed}, step {t}: the block left the palm ({:.3} m below its start)",
+                start[2] - end[2]
+            );
+        }
+    }
 }

@@ -25,7 +25,7 @@ enum EnvCommand {
         /// Task configuration as JSON (fields of the task's config; defaults otherwise).
         #[arg(long)]
         config: Option<String>,
-        /// JSON: {task, steps_per_sec, deterministic, spec, checks, success_rate_random, success_rate_zero}.
+        /// JSON: {task, steps_per_sec, deterministic, spec, checks, success_rate_random, success_rate_zero, relabel_success_exploring}.
         #[arg(long)]
         json: bool,
     },
@@ -116,6 +116,10 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
                     "  final-step success: random actions {:.0}%, zero action {:.0}%",
                     100.0 * c.success_rate_random,
                     100.0 * c.success_rate_zero
+                );
+                println!(
+                    "  hindsight relabelling under exploration noise: {:.1}% of step pairs succeed",
+                    100.0 * c.relabel_success_exploring
                 );
             }
             if !ok {

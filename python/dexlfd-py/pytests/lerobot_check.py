@@ -84,7 +84,7 @@ with tempfile.TemporaryDirectory() as tmp:
     cap, frames = cv2.VideoCapture(str(tmp / "v.mp4")), []
     while (ok_frame := cap.read())[0]:
         frames.append(cv2.cvtColor(ok_frame[1], cv2.COLOR_BGR2RGB).astype(np.float32))
-    i, checked = 0, 0
+    i, checked, hand_own, hand_other = 0, 0, [], []
     for e in ours:
         t0 = float(e.metadata["extra"]["start_t_secs"])
         for t in range(len(e)):
@@ -92,11 +92,15 @@ with tempfile.TemporaryDirectory() as tmp:
                 img = lr[i]["observation.images.hand"].numpy().transpose(1, 2, 0) * 255
                 k = int(np.floor((t0 + e.sim_time[t]) * 30 + 1e-6))
                 err = {d: np.abs(img - frames[min(max(k + d, 0), len(frames) - 1)]).mean() for d in range(-6, 7)}
-                # The nearest source frame (AV1 is lossy) is the step's own, not a neighbour.
-                assert min(err, key=err.get) == 0, (i, err)
+                # The nearest source frame (AV1 is lossy) is the step's own, not a neighbour;
+                # where the video holds still, neighbours are alike (within 0.05 grey level).
+                assert err[0] <= min(err.values()) + 0.05, (i, err)
+                hand_own.append(err[0])
+                hand_other.append(min(v for d, v in err.items() if abs(d) >= 2))
                 checked += 1
             i += 1
     assert i == lr.num_frames
+    assert np.mean(hand_own) < np.mean(hand_other), (np.mean(hand_own), np.mean(hand_other))
     # The camera frame of each observation (`--render`): each frame of the video LeRobot
     # encoded (lossy) is nearest to the recorded frame it came from, of the episode's frames.
     i, cam_checked, own, other = 0, 0, [], []
@@ -113,6 +117,7 @@ with tempfile.TemporaryDirectory() as tmp:
                 other.append(np.delete(err, t).min())
                 cam_checked += 1
             i += 1
-print(f"and {checked} video frames of a teleop recording match the frames their steps were retargeted from; "
+print(f"and {checked} video frames of a teleop recording match the frames their steps were retargeted from "
+      f"(mean abs error {np.mean(hand_own):.2f}; {np.mean(hand_other):.2f} two or more frames away); "
       f"{cam_checked} camera frames match the recorded ones (mean abs error {np.mean(own):.2f} grey levels; "
       f"{np.mean(other):.2f} to the nearest other frame)")
