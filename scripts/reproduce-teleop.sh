@@ -5,7 +5,8 @@
 #    seconds) and, when ../shared/data is there, the real hand video at two hand scales; what
 #    each source gave (and why the rest failed) goes to $RES/recording.txt. The teleop set is
 #    every successful episode of them, merged.
-# 2. RL demos: DDPGfD+HER trained on the teleop set (RL_DEMO_EPOCHS epochs), then
+# 2. RL demos: HER trained alone (RL_DEMO_EPOCHS epochs, seed 100; the thesis's "fully
+#    trained RL agent"), then
 #    RL_DEMO_EPISODES successful rollouts of its policy (`dexlfd rollout`); with
 #    RL_DEMO_EPISODES=0 this is skipped and the study runs on the teleop demos alone.
 # 3. The two sets side by side (thesis Fig. 4.6: goal-distance histograms, mean returns).
@@ -23,7 +24,7 @@ PARALLEL=${PARALLEL:-2}
 RES=${RES:-results/teleop}
 VIDEO_SECS=${VIDEO_SECS:-280}
 REAL_VIDEO=${REAL_VIDEO:-../shared/data/human_hand_video.mp4}
-RL_DEMO_EPOCHS=${RL_DEMO_EPOCHS:-10}
+RL_DEMO_EPOCHS=${RL_DEMO_EPOCHS:-20}
 RL_DEMO_EPISODES=${RL_DEMO_EPISODES:-50}
 TRAIN=${TRAIN_CONFIG:-experiments/teleop/train.toml}
 TASK=shadow-block-rotate-z
@@ -65,13 +66,13 @@ if [ ! -f "$RES/demos/teleop/dataset.json" ]; then
   "$BIN" dataset merge --out "$RES/demos/teleop" "${sets[@]}"
 fi
 
-# 2. RL demos: a policy trained on the teleop demos, rolled out.
+# 2. RL demos: a HER policy, rolled out.
 compare_sets=("$RES/demos/teleop")
 if [ "$RL_DEMO_EPISODES" != 0 ]; then
   if [ ! -f "$RES/demos/rl/dataset.json" ] || \
      [ "$("$BIN" dataset info "$RES/demos/rl" --json | sed -n 's/.*"episodes": *\([0-9]*\).*/\1/p')" -lt "$RL_DEMO_EPISODES" ]; then
-    "$BIN" train --task "$TASK" --task-config "$TASK_CONFIG" --method ddpgfd \
-      --demos "$RES/demos/teleop" --config "$TRAIN" --seed 100 --epochs "$RL_DEMO_EPOCHS" \
+    "$BIN" train --task "$TASK" --task-config "$TASK_CONFIG" --method her \
+      --config "$TRAIN" --seed 100 --epochs "$RL_DEMO_EPOCHS" \
       --out "$RES/rl-demo-policy" $( [ -f "$RES/rl-demo-policy/metrics.csv" ] && echo --resume ) \
       > "$RES/rl-demo-policy.log" 2>&1
     "$BIN" rollout --policy "$RES/rl-demo-policy" --episodes "$RL_DEMO_EPISODES" \
