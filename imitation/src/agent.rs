@@ -217,20 +217,13 @@ impl Agent {
     /// Exploration (baselines): `pi + N(0, noise_eps * max_u)`, clipped; with probability
     /// `random_eps` a uniformly random action instead.
     pub fn explore(&self, action: &[f64], rng: &mut impl Rng) -> Vec<f64> {
-        let m = self.max_u;
-        if rng.random::<f64>() < self.params.random_eps {
-            return (0..self.action_dim)
-                .map(|_| rng.random_range(-m..=m))
-                .collect();
-        }
-        action
-            .iter()
-            .map(|a| {
-                let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-300), rng.random());
-                let z = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
-                (a + self.params.noise_eps * m * z).clamp(-m, m)
-            })
-            .collect()
+        dexlfd_sim::explore(
+            action,
+            self.params.noise_eps,
+            self.params.random_eps,
+            self.max_u,
+            rng,
+        )
     }
 
     /// Adds the observations and goals of a batch to the normalisers.

@@ -84,20 +84,10 @@ fn episode(env: &mut dyn GoalEnv, seed: u64, zero: bool) -> Result<(Vec<Step>, O
 fn exploring_episode(env: &mut dyn GoalEnv, seed: u64) -> Result<Vec<Vec<f64>>, SimError> {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed.wrapping_mul(17) + 3);
     let mut goals = vec![env.reset(seed)?.achieved_goal];
-    let (dim, max) = (env.spec().action_dim, env.spec().max_action);
+    let zeros = vec![0.0; env.spec().action_dim];
+    let max = env.spec().max_action;
     for _ in 0..env.spec().horizon {
-        let a: Vec<f64> = if rng.random_bool(0.3) {
-            (0..dim).map(|_| rng.random_range(-max..=max)).collect()
-        } else {
-            (0..dim)
-                .map(|_| {
-                    // Box-Muller: a standard normal draw.
-                    let (u, v): (f64, f64) = (rng.random_range(f64::EPSILON..1.0), rng.random());
-                    let z = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
-                    (0.2 * max * z).clamp(-max, max)
-                })
-                .collect()
-        };
+        let a = crate::explore(&zeros, 0.2, 0.3, max, &mut rng);
         goals.push(env.step(&a)?.obs.achieved_goal);
     }
     Ok(goals)

@@ -26,6 +26,7 @@
 pub mod bench;
 pub mod check;
 pub mod env;
+pub mod explore;
 pub mod gym;
 pub mod point;
 pub mod registry;
@@ -39,4 +40,5 @@ pub use env::{
     EnvSpec, EpisodeClock, GoalDistance, GoalEnv, Image, LinkPose, Obs, SceneModel, SimError, Step,
     StepInfo, CAMERA_SIZE,
 };
+pub use explore::explore;
 pub use registry::{make, TASKS};

@@ -99,7 +99,7 @@ pub struct ShadowConfig {
     /// of 20 episodes of 99 steps, as Gymnasium-Robotics' MuJoCo hand does (20 of 20); a
     /// joint's response to a new target is then somewhat slower than the MJCF actuators' (first
     /// finger's MCP joint: 26%, 48%, 65% of the way after 1, 2, 3 steps, MuJoCo 33%, 66%,
-    /// 82%). At the earlier 0.1 the block left the palm in 8 of 8 such episodes, within 2-31
+    /// 82%). At the earlier 0.1 the block left the palm in 20 of 20 such episodes, after 12-37
     /// steps (REPRODUCTION.md, "teleop").
     pub position_gain: f64,
     pub velocity_gain: f64,
@@ -652,10 +652,8 @@ impl GoalEnv for ShadowEnv {
             ShadowTask::BlockRotate(v) => {
                 let r = self.cfg.relative_target_max_rad;
                 let target = if r > 0.0 {
-                    // State: block position 48..51, orientation (x, y, z, w) 51..55.
-                    let s = &self.state[51..55];
-                    let settled =
-                        UnitQuaternion::from_quaternion(Quaternion::new(s[3], s[0], s[1], s[2]));
+                    let (_, [x, y, z, w]) = self.block_pose().expect("a block task has a block");
+                    let settled = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
                     let turn = rng.random_range(-r..=r);
                     settled * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), turn)
                 } else {

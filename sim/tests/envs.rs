@@ -440,21 +440,10 @@ fn the_block_stays_in_the_hand_under_exploration_noise() {
     // reached and hindsight relabelling has nothing to learn from.
     let mut env = shadow(ShadowTask::BlockRotate(RotateVariant::Z));
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    // Box-Muller: a standard normal draw.
-    let normal = |rng: &mut rand_chacha::ChaCha8Rng| {
-        let (u, v): (f64, f64) = (rng.random_range(f64::EPSILON..1.0), rng.random());
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    };
     for seed in 0..4 {
         let start = env.reset(seed).unwrap().achieved_goal;
         for t in 0..99 {
-            let a: Vec<f64> = if rng.random_bool(0.3) {
-                (0..20).map(|_| rng.random_range(-1.0..1.0)).collect()
-            } else {
-                (0..20)
-                    .map(|_| (0.2 * normal(&mut rng)).clamp(-1.0, 1.0))
-                    .collect()
-            };
+            let a = explore(&[0.0; 20], 0.2, 0.3, 1.0, &mut rng);
             let end = env.step(&a).unwrap().obs.achieved_goal;
             assert!(
                 end[2] > start[2] - 0.08,
