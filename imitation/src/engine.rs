@@ -430,11 +430,10 @@ impl ActorCritic for FusedAc {
             sum_q += q as f64;
             self.d_out.push(2.0 * e / n as f32);
         }
-        self.critic.zero_grads();
-        self.critic.net.backward(
+        self.critic.net.backward_fresh(
             &mut self.critic_cache,
             &self.d_out,
-            Some(&mut self.critic.grads),
+            &mut self.critic.grads,
             None,
         );
         self.critic.step(lr);
@@ -526,11 +525,10 @@ impl ActorCritic for FusedAc {
         for (g, &tv) in self.d_pi.iter_mut().zip(&self.tanh) {
             *g *= mu * (1.0 - tv * tv);
         }
-        self.actor.zero_grads();
-        self.actor.net.backward(
+        self.actor.net.backward_fresh(
             &mut self.actor_cache,
             &self.d_pi,
-            Some(&mut self.actor.grads),
+            &mut self.actor.grads,
             None,
         );
         self.actor.step(lr);

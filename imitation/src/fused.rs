@@ -10,8 +10,8 @@
 //! layout, and a [`Cache`] holds the activations of the last forward pass, sized once for the
 //! largest batch seen, so the passes allocate nothing:
 //!
-//! - forward: each layer's output rows are prefilled with the bias, the product `a W` is
-//!   accumulated into them by `gemm`, and ReLU runs over the same buffer;
+//! - forward: `gemm` writes each layer's product `a W`, and one pass over it adds the bias
+//!   and applies ReLU;
 //! - backward: `dW = a^T dz` and `da = dz W^T` are `gemm` calls on transposed views (strides,
 //!   no copies); the ReLU mask (`a > 0`) and the bias gradient are applied in one pass over
 //!   `da`; the input gradient can be limited to a range of input columns (the critic's action
@@ -166,6 +166,22 @@ fn relu_mask(v: &mut [f32], a: &[f32]) {
     }
 }
 
+/// `x`, or 0 where `x` is subnormal (`|x| < f32::MIN_POSITIVE`), without branches.
+///
+/// For Adam's moments: a parameter whose gradient stays 0 (a dead ReLU unit, an input column
+/// the normaliser maps to 0) has its moments decay geometrically through the subnormal range,
+/// `v` by 0.999 a step (about 16,000 steps from 1e-38 down to 0), and every operation on a
+/// subnormal costs this CPU a microcode assist. Measured (BENCHMARKS.md, 2026-12-17 evening):
+/// Adam went from 3% of the update time to 29% after 1,200 updates. Flushing changes a step by
+/// less than float rounding: with `v` below 1.2e-38, `sqrt(v)` is below 1.1e-19 against an
+/// epsilon term of at least 1e-8 sqrt(1 - 0.999) = 3.2e-10, and an `m` below 1.2e-38 moves a
+/// parameter by under 4e-29 lr.
+#[inline(always)]
+fn flush_subnormal(x: f32) -> f32 {
+    let keep = ((x.abs() >= f32::MIN_POSITIVE) as u32).wrapping_neg();
+    f32::from_bits(x.to_bits() & keep)
+}
+
 /// Grows `v` to at least `n` elements (never shrinks, so buffers settle at the largest batch).
 fn ensure(v: &mut Vec<f32>, n: usize) {
     if v.len() < n {
@@ -270,13 +286,18 @@ impl Net {
             let (a, z) = (&done[l][..rows * i], &mut rest[0]);
             ensure(z, rows * o);
             let z = &mut z[..rows * o];
+            mm(rows, o, i, z, o, false, (a, i, 1), (w, o, 1));
+            // The bias, and ReLU on hidden layers, in one pass over the product.
+            let hidden = l + 1 < self.depth();
             for r in z.chunks_exact_mut(o) {
-                r.copy_from_slice(b);
-            }
-            mm(rows, o, i, z, o, true, (a, i, 1), (w, o, 1));
-            if l + 1 < self.depth() {
-                for v in z.iter_mut() {
-                    *v = v.max(0.0);
+                if hidden {
+                    for (v, &b) in r.iter_mut().zip(b) {
+                        *v = (*v + b).max(0.0);
+                    }
+                } else {
+                    for (v, &b) in r.iter_mut().zip(b) {
+                        *v += b;
+                    }
                 }
             }
         }
@@ -290,8 +311,31 @@ impl Net {
         &self,
         cache: &mut Cache,
         dout: &[f32],
+        grads: Option<&mut [f32]>,
+        dx: Option<(Range<usize>, &mut Vec<f32>)>,
+    ) {
+        self.backward_into(cache, dout, grads, dx, true)
+    }
+
+    /// [`Net::backward`] writing the gradients into `grads` instead of adding them: the same
+    /// values as zeroing `grads` first, without the pass that zeroes it.
+    pub fn backward_fresh(
+        &self,
+        cache: &mut Cache,
+        dout: &[f32],
+        grads: &mut [f32],
+        dx: Option<(Range<usize>, &mut Vec<f32>)>,
+    ) {
+        self.backward_into(cache, dout, Some(grads), dx, false)
+    }
+
+    fn backward_into(
+        &self,
+        cache: &mut Cache,
+        dout: &[f32],
         mut grads: Option<&mut [f32]>,
         dx: Option<(Range<usize>, &mut Vec<f32>)>,
+        add: bool,
     ) {
         let rows = cache.rows;
         let depth = self.depth();
@@ -319,8 +363,11 @@ impl Net {
             if let Some(grads) = grads.as_deref_mut() {
                 let w0 = self.offsets[l];
                 let (gw, gb) = grads[w0..w0 + i * o + o].split_at_mut(i * o);
-                // dW += a^T dz: a^T is a's transposed view (row stride 1, column stride i).
-                mm(i, o, rows, gw, o, true, (a, 1, i), (g, o, 1));
+                // dW (+)= a^T dz: a^T is a's transposed view (row stride 1, column stride i).
+                mm(i, o, rows, gw, o, add, (a, 1, i), (g, o, 1));
+                if !add {
+                    gb.fill(0.0);
+                }
                 for r in g.chunks_exact(o) {
                     for (b, v) in gb.iter_mut().zip(r) {
                         *b += v;
@@ -431,8 +478,8 @@ impl Adam {
             .zip(self.moment_1.iter_mut())
             .zip(self.moment_2.iter_mut())
         {
-            *m = *m * b1 + *g * f1;
-            *v = *v * b2 + *g * *g * f2;
+            *m = flush_subnormal(*m * b1 + *g * f1);
+            *v = flush_subnormal(*v * b2 + *g * *g * f2);
             *p -= (*m * c / (v.sqrt() + eps)) * lr;
         }
     }

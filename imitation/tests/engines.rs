@@ -299,3 +299,49 @@ fn fused_products_on_two_threads_match_one_thread() {
         "the backward pass gave no gradient"
     );
 }
+
+/// The fused Adam keeps no subnormal moments: a parameter whose gradient turns 0 (a dead ReLU
+/// unit) ends with moments of exactly 0 instead of decaying through the subnormal range, which
+/// costs this CPU a microcode assist per operation (BENCHMARKS.md). Every parameter takes the
+/// same steps, bit for bit, as Adam's rule without the flush.
+#[test]
+fn fused_adam_flushes_decayed_moments_and_keeps_the_steps() {
+    use dexlfd_imitation::fused::Adam;
+    let n = 3;
+    let mut adam = Adam::new(n);
+    let mut p = vec![0.5f32, -0.25, 1.0];
+    let (mut m, mut v, mut q) = (vec![0.0f32; n], vec![0.0f32; n], p.clone());
+    let (lr, mut subnormal_steps) = (1e-3f32, 0);
+    for t in 1..=100_000 {
+        // Parameter 0 gets a gradient throughout, 1 only in the first 10 steps, 2 never.
+        let g = [
+            0.1f32 * ((t % 7) as f32 - 3.0),
+            if t <= 10 { 0.3 } else { 0.0 },
+            0.0,
+        ];
+        adam.step(&mut p, &g, lr as f64);
+        // The rule without the flush (fused::Adam::step's order of operations).
+        let bc2 = (1.0 - 0.999f32.powi(t)).sqrt();
+        let c = bc2 / (1.0 - 0.9f32.powi(t));
+        for i in 0..n {
+            m[i] = m[i] * 0.9 + g[i] * (1.0 - 0.9);
+            v[i] = v[i] * 0.999 + g[i] * g[i] * (1.0 - 0.999);
+            q[i] -= (m[i] * c / (v[i].sqrt() + 1e-8 * bc2)) * lr;
+            subnormal_steps += (m[i].is_subnormal() || v[i].is_subnormal()) as usize;
+        }
+        for x in adam.moment_1.iter().chain(&adam.moment_2) {
+            assert!(!x.is_subnormal(), "step {t}: a subnormal moment {x:e}");
+        }
+    }
+    assert!(
+        subnormal_steps > 1000,
+        "the rule without the flush met no subnormals"
+    );
+    assert_eq!(
+        (adam.moment_1[1], adam.moment_2[1]),
+        (0.0, 0.0),
+        "decayed moments not flushed"
+    );
+    assert_eq!(p, q, "the flush changed a step");
+    assert_eq!(p[2], 1.0, "a parameter without gradient moved");
+}
