@@ -89,6 +89,36 @@ fn doctor_reports_the_venv_and_packages() {
     assert!(version("cv2").starts_with("4.11.0"));
 }
 
+/// `dexlfd` runs itself again with glibc's huge-pages tunable (src/main.rs) unless
+/// `DEXLFD_HUGE_PAGES=0`, where the kernel offers transparent huge pages at all.
+#[test]
+fn doctor_reports_huge_pages_on_by_default_and_off_when_told() {
+    let data = tempfile::tempdir().unwrap();
+    let run = |off: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_dexlfd"));
+        c.args(["doctor", "--json"])
+            .env("DEXLFD_DATA_DIR", data.path())
+            .env_remove("GLIBC_TUNABLES")
+            .env_remove("DEXLFD_HUGE_PAGES");
+        if off {
+            c.env("DEXLFD_HUGE_PAGES", "0");
+        }
+        json(&c.output().expect("the dexlfd binary runs"))["huge_pages"].clone()
+    };
+    let thp = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled")
+        .is_ok_and(|m| !m.contains("[never]"));
+    assert_eq!(
+        run(false),
+        serde_json::Value::Bool(thp),
+        "default (kernel offers THP: {thp})"
+    );
+    assert_eq!(
+        run(true),
+        serde_json::Value::Bool(false),
+        "DEXLFD_HUGE_PAGES=0"
+    );
+}
+
 #[test]
 fn a_missing_venv_says_to_run_make_setup() {
     let data = tempfile::tempdir().unwrap();

@@ -41,6 +41,7 @@ pub fn run(args: DoctorArgs) -> anyhow::Result<()> {
             "prefix": info.prefix,
             "packages": packages,
             "non_headless_opencv": gui_opencv,
+            "huge_pages": crate::huge_pages::active(),
         });
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
@@ -52,6 +53,14 @@ pub fn run(args: DoctorArgs) -> anyhow::Result<()> {
         for p in &packages {
             println!("  {:<20} {:<12} {}", p.module, p.version, p.file);
         }
+        println!(
+            "huge pages  {}",
+            if crate::huge_pages::active() {
+                "on (glibc.malloc.hugetlb=1; DEXLFD_HUGE_PAGES=0 turns them off)"
+            } else {
+                "off"
+            }
+        );
     }
     if !gui_opencv.is_empty() {
         anyhow::bail!(
