@@ -28,14 +28,17 @@ fn main() -> std::process::ExitCode {
 /// `DEXLFD_HUGE_PAGES=0` turns it off (the re-run has it at 1); it is also off where the kernel
 /// has transparent huge pages off, and a failed re-run goes on without it.
 mod huge_pages {
+    /// The glibc tunable, `name=value` as `GLIBC_TUNABLES` lists it.
+    pub const TUNABLE: &str = "glibc.malloc.hugetlb=1";
+
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     pub fn enable() {
         use std::os::unix::process::CommandExt;
-        const TUNABLE: &str = "glibc.malloc.hugetlb";
+        let name = TUNABLE.split('=').next().unwrap_or(TUNABLE);
         let tunables = std::env::var("GLIBC_TUNABLES").unwrap_or_default();
         // DEXLFD_HUGE_PAGES set: turned off (0), or this is the re-run (1), which also keeps a
         // loader that drops GLIBC_TUNABLES (setuid) from running it again and again.
-        if tunables.contains(TUNABLE) || std::env::var_os("DEXLFD_HUGE_PAGES").is_some() {
+        if tunables.contains(name) || std::env::var_os("DEXLFD_HUGE_PAGES").is_some() {
             return;
         }
         let thp = std::fs::read_to_string("/sys/kernel/mm/transparent_hugepage/enabled");
@@ -43,9 +46,9 @@ mod huge_pages {
             return;
         }
         let value = if tunables.is_empty() {
-            format!("{TUNABLE}=1")
+            TUNABLE.to_string()
         } else {
-            format!("{tunables}:{TUNABLE}=1")
+            format!("{tunables}:{TUNABLE}")
         };
         let mut args = std::env::args_os();
         let arg0 = args.next().unwrap_or_default();
@@ -64,6 +67,6 @@ mod huge_pages {
     /// Whether this process runs with the tunable (`dexlfd doctor` reports it).
     pub fn active() -> bool {
         cfg!(all(target_os = "linux", target_env = "gnu"))
-            && std::env::var("GLIBC_TUNABLES").is_ok_and(|t| t.contains("glibc.malloc.hugetlb=1"))
+            && std::env::var("GLIBC_TUNABLES").is_ok_and(|t| t.split(':').any(|x| x == TUNABLE))
     }
 }

@@ -53,14 +53,12 @@ pub fn run(args: DoctorArgs) -> anyhow::Result<()> {
         for p in &packages {
             println!("  {:<20} {:<12} {}", p.module, p.version, p.file);
         }
-        println!(
-            "huge pages  {}",
-            if crate::huge_pages::active() {
-                "on (glibc.malloc.hugetlb=1; DEXLFD_HUGE_PAGES=0 turns them off)"
-            } else {
-                "off"
-            }
-        );
+        if crate::huge_pages::active() {
+            let tunable = crate::huge_pages::TUNABLE;
+            println!("huge pages  on ({tunable}; DEXLFD_HUGE_PAGES=0 turns them off)");
+        } else {
+            println!("huge pages  off");
+        }
     }
     if !gui_opencv.is_empty() {
         anyhow::bail!(
