@@ -157,12 +157,119 @@ fn mm_serial(
     }
 }
 
-/// `v <- v` where `a > 0`, else `0` (the ReLU mask of the activations `a`), without branches:
-/// the mask is about half ones and half zeros at random, which a branch mispredicts.
-fn relu_mask(v: &mut [f32], a: &[f32]) {
-    for (v, &x) in v.iter_mut().zip(a) {
-        let keep = ((x > 0.0) as u32).wrapping_neg();
-        *v = f32::from_bits(v.to_bits() & keep);
+/// Defines a function whose body is compiled twice on x86-64: for the build's target (SSE2
+/// unless `-C target-cpu` says more) and for AVX-512 (x86-64-v4), the one to run chosen by
+/// the CPU's features at each call (a cached check). For the element-wise loops of the
+/// update: the compiler vectorises them 4 lanes wide for SSE2 and 16 wide with AVX-512. Both
+/// versions give the same bits: every lane computes what the scalar loop does, in the same
+/// order, and Rust never contracts `a * b + c` into a fused multiply-add.
+macro_rules! wide_fn {
+    ($(#[$meta:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
+        $(#[$meta])*
+        $vis fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn body($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512vl,avx512bw,avx512dq,avx2,fma")]
+                fn v4($($arg: $ty),*) {
+                    body($($arg),*)
+                }
+                if avx512() {
+                    // SAFETY: the CPU has every feature `v4` is compiled for.
+                    return unsafe { v4($($arg),*) };
+                }
+            }
+            body($($arg),*)
+        }
+    };
+}
+
+/// Whether this CPU runs the AVX-512 versions of [`wide_fn!`]'s functions.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+fn avx512() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512vl")
+        && std::arch::is_x86_feature_detected!("avx512bw")
+        && std::arch::is_x86_feature_detected!("avx512dq")
+        && std::arch::is_x86_feature_detected!("avx2")
+        && std::arch::is_x86_feature_detected!("fma")
+}
+
+wide_fn! {
+    /// `v <- v` where `a > 0`, else `0` (the ReLU mask of the activations `a`), without
+    /// branches: the mask is about half ones and half zeros at random, which a branch
+    /// mispredicts.
+    fn relu_mask(v: &mut [f32], a: &[f32]) {
+        for (v, &x) in v.iter_mut().zip(a) {
+            let keep = ((x > 0.0) as u32).wrapping_neg();
+            *v = f32::from_bits(v.to_bits() & keep);
+        }
+    }
+}
+
+wide_fn! {
+    /// `z <- z + b` on every row of `z` (rows of `b.len()`), then `max(., 0)` if `relu`.
+    fn add_bias(z: &mut [f32], b: &[f32], relu: bool) {
+        for r in z.chunks_exact_mut(b.len()) {
+            if relu {
+                for (v, &b) in r.iter_mut().zip(b) {
+                    *v = (*v + b).max(0.0);
+                }
+            } else {
+                for (v, &b) in r.iter_mut().zip(b) {
+                    *v += b;
+                }
+            }
+        }
+    }
+}
+
+wide_fn! {
+    /// `gb (+)= the column sums of g` (rows of `gb.len()`): a bias gradient; written
+    /// (starting from 0) unless `add`.
+    fn column_sums(gb: &mut [f32], g: &[f32], add: bool) {
+        if !add {
+            gb.fill(0.0);
+        }
+        for r in g.chunks_exact(gb.len()) {
+            for (b, v) in gb.iter_mut().zip(r) {
+                *b += v;
+            }
+        }
+    }
+}
+
+wide_fn! {
+    /// Adam's element-wise step (see [`Adam::step`] for the constants).
+    fn adam_step(
+        params: &mut [f32],
+        grads: &[f32],
+        moment_1: &mut [f32],
+        moment_2: &mut [f32],
+        k: [f32; 7],
+    ) {
+        let [b1, b2, f1, f2, c, eps, lr] = k;
+        for (((p, g), m), v) in params
+            .iter_mut()
+            .zip(grads)
+            .zip(moment_1.iter_mut())
+            .zip(moment_2.iter_mut())
+        {
+            *m = flush_subnormal(*m * b1 + *g * f1);
+            *v = flush_subnormal(*v * b2 + *g * *g * f2);
+            *p -= (*m * c / (v.sqrt() + eps)) * lr;
+        }
+    }
+}
+
+wide_fn! {
+    /// `t <- p t + q o` element-wise (Polyak averaging with `p` = polyak, `q` = 1 - polyak).
+    fn polyak_step(t: &mut [f32], o: &[f32], p: f32, q: f32) {
+        for (t, o) in t.iter_mut().zip(o) {
+            *t = *t * p + *o * q;
+        }
     }
 }
 
@@ -288,18 +395,7 @@ impl Net {
             let z = &mut z[..rows * o];
             mm(rows, o, i, z, o, false, (a, i, 1), (w, o, 1));
             // The bias, and ReLU on hidden layers, in one pass over the product.
-            let hidden = l + 1 < self.depth();
-            for r in z.chunks_exact_mut(o) {
-                if hidden {
-                    for (v, &b) in r.iter_mut().zip(b) {
-                        *v = (*v + b).max(0.0);
-                    }
-                } else {
-                    for (v, &b) in r.iter_mut().zip(b) {
-                        *v += b;
-                    }
-                }
-            }
+            add_bias(z, b, l + 1 < self.depth());
         }
     }
 
@@ -365,14 +461,7 @@ impl Net {
                 let (gw, gb) = grads[w0..w0 + i * o + o].split_at_mut(i * o);
                 // dW (+)= a^T dz: a^T is a's transposed view (row stride 1, column stride i).
                 mm(i, o, rows, gw, o, add, (a, 1, i), (g, o, 1));
-                if !add {
-                    gb.fill(0.0);
-                }
-                for r in g.chunks_exact(o) {
-                    for (b, v) in gb.iter_mut().zip(r) {
-                        *b += v;
-                    }
-                }
+                column_sums(gb, g, add);
             }
             if l > 0 {
                 // da = dz W^T (W^T: row stride 1, column stride o), then the ReLU mask.
@@ -403,10 +492,12 @@ impl Net {
     /// `self <- polyak * self + (1 - polyak) * online` (target networks).
     pub fn polyak_toward(&mut self, online: &Net, polyak: f64) {
         assert_eq!(self.params.len(), online.params.len());
-        let (p, q) = (polyak as f32, (1.0 - polyak) as f32);
-        for (t, o) in self.params.iter_mut().zip(&online.params) {
-            *t = *t * p + *o * q;
-        }
+        polyak_step(
+            &mut self.params,
+            &online.params,
+            polyak as f32,
+            (1.0 - polyak) as f32,
+        );
     }
 }
 
@@ -465,23 +556,18 @@ impl Adam {
             "Adam state of the wrong size"
         );
         assert_eq!(grads.len(), params.len());
+        let k = self.constants(lr);
+        adam_step(params, grads, &mut self.moment_1, &mut self.moment_2, k);
+    }
+
+    /// Counts a step and returns its constants for [`adam_step`]:
+    /// `[b1, b2, 1 - b1, 1 - b2, c, eps sqrt(1 - b2^t), lr]`.
+    fn constants(&mut self, lr: f64) -> [f32; 7] {
         self.time += 1;
         let (b1, b2) = (self.beta_1, self.beta_2);
         let bc2 = (1.0 - b2.powi(self.time)).sqrt();
         let c = bc2 / (1.0 - b1.powi(self.time));
-        let eps = self.epsilon * bc2;
-        let lr = lr as f32;
-        let (f1, f2) = (1.0 - b1, 1.0 - b2);
-        for (((p, g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(self.moment_1.iter_mut())
-            .zip(self.moment_2.iter_mut())
-        {
-            *m = flush_subnormal(*m * b1 + *g * f1);
-            *v = flush_subnormal(*v * b2 + *g * *g * f2);
-            *p -= (*m * c / (v.sqrt() + eps)) * lr;
-        }
+        [b1, b2, 1.0 - b1, 1.0 - b2, c, self.epsilon * bc2, lr as f32]
     }
 
     /// The state as bytes: `DXADAM01`, the step count, the length, then both moments

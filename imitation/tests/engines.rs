@@ -345,3 +345,39 @@ fn fused_adam_flushes_decayed_moments_and_keeps_the_steps() {
     assert_eq!(p, q, "the flush changed a step");
     assert_eq!(p[2], 1.0, "a parameter without gradient moved");
 }
+
+/// The fused Adam on a long buffer (the vectorised loop, AVX-512 where the CPU has it, over
+/// every element but a short tail) takes the scalar rule's steps bit for bit, with gradients
+/// of every sign and size, zeros included.
+#[test]
+fn fused_adam_on_a_long_buffer_takes_the_scalar_rule_steps() {
+    use dexlfd_imitation::fused::Adam;
+    use rand::Rng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let n = 4099;
+    let mut adam = Adam::new(n);
+    let mut p: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    let (mut m, mut v, mut q) = (vec![0.0f32; n], vec![0.0f32; n], p.clone());
+    let lr = 1e-3f32;
+    for t in 1..=200 {
+        let g: Vec<f32> = (0..n)
+            .map(|i| match i % 5 {
+                0 => 0.0,
+                1 => rng.random_range(-1e-6f32..1e-6),
+                _ => rng.random_range(-3.0f32..3.0),
+            })
+            .collect();
+        adam.step(&mut p, &g, lr as f64);
+        let bc2 = (1.0 - 0.999f32.powi(t)).sqrt();
+        let c = bc2 / (1.0 - 0.9f32.powi(t));
+        let flush = |x: f32| if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x };
+        for i in 0..n {
+            m[i] = flush(m[i] * 0.9 + g[i] * (1.0 - 0.9));
+            v[i] = flush(v[i] * 0.999 + g[i] * g[i] * (1.0 - 0.999));
+            q[i] -= (m[i] * c / (v[i].sqrt() + 1e-8 * bc2)) * lr;
+        }
+    }
+    assert_eq!(adam.moment_1, m, "first moments differ");
+    assert_eq!(adam.moment_2, v, "second moments differ");
+    assert_eq!(p, q, "parameters differ");
+}

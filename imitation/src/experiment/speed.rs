@@ -73,7 +73,8 @@ pub fn train_speed(
         cycles: cycles.max(1),
         episodes_per_cycle: 2,
         batches_per_cycle: 40,
-        test_episodes: 1,
+        // No test episodes: the Stable-Baselines3 side runs none.
+        test_episodes: 0,
         ..Default::default()
     };
     config.ddpg.hidden = hidden.to_vec();
@@ -82,8 +83,7 @@ pub fn train_speed(
     config.ddpg.engine = engine;
     let spec = envs.spec()?;
     let mut state = TrainState::new(config.clone(), spec.clone(), Vec::new())?;
-    // End to end: collection, normaliser updates, HER sampling, updates, target updates (and
-    // one test episode, counted in the time but not in the steps).
+    // End to end: collection, normaliser updates, HER sampling, updates, target updates.
     let m = state.run_epoch(&mut envs, &mut |_, _| {})?;
     let t = Instant::now();
     state.train_batches(updates);
