@@ -1,9 +1,12 @@
 //! The teleop study (`make reproduce-teleop`, REPRODUCTION.md) in a reduced version: the same
 //! script, every stage it runs without `../shared` (demos from the synthetic hand video
-//! through MediaPipe and `record --hindsight-goals`, the demo sets side by side, the four
-//! methods, both stage tables) at a size CI finishes in a minute or two. The RL-demo stage is
-//! left out here (`RL_DEMO_EPISODES=0`: a policy trained this briefly has no successes to roll
-//! out). The study's results are in REPRODUCTION.md, not asserted here.
+//! through MediaPipe and `record --hindsight-goals`; RL demos from a HER policy trained for
+//! one epoch and rolled out; the two demo sets side by side; the four methods on both sets;
+//! the stage tables against HER and against Goal-GAIL on each set) at a size CI finishes in a
+//! minute or two. Its targets are within 0.05 rad of the settled block and its threshold is
+//! 0.5 rad (the study's variant: pi/4 and 0.1), so that a policy trained this briefly still
+//! has successful episodes to roll out.
+//! The study's results are in REPRODUCTION.md, not asserted here.
 
 mod common;
 
@@ -11,6 +14,8 @@ use common::run_study_script;
 
 #[test]
 fn the_teleop_study_runs_every_stage() {
+    const TASK: &str =
+        r#"{"horizon": 20, "relative_target_max_rad": 0.05, "rotation_threshold_rad": 0.5}"#;
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     std::fs::write(
@@ -27,22 +32,26 @@ fn the_teleop_study_runs_every_stage() {
         "out = \"res/runs\"\ntasks = [\"shadow-block-rotate-z\"]\n\
          methods = [\"her\", \"ddpgfd\", \"goal-gail\", \"goal-sgail\"]\nseeds = [0]\nepochs = 2\n\
          stage_epochs = 1\norder = \"seed\"\ntrain_config = \"train.toml\"\n\
-         [task_config]\nshadow-block-rotate-z = '{\"horizon\": 20}'\n\
-         [demos]\nteleop = \"res/demos/teleop\"\n",
+         [task_config]\nshadow-block-rotate-z = '{TASK}'\n\
+         [demos]\nteleop = \"res/demos/teleop\"\nrl = \"res/demos/rl\"\n"
+            .replace("{TASK}", TASK),
     )
     .unwrap();
     let (data, sweep, res) = (dir.join("data"), dir.join("sweep.toml"), dir.join("res"));
     let no_video = dir.join("no-real-video.mp4");
+    let train = dir.join("train.toml");
     run_study_script(
         "reproduce-teleop.sh",
         &[
             ("DEXLFD_DATA_DIR", data.as_os_str()),
             ("SWEEP", sweep.as_os_str()),
             ("RES", res.as_os_str()),
-            ("TASK_CONFIG", r#"{"horizon": 20}"#.as_ref()),
+            ("TASK_CONFIG", TASK.as_ref()),
+            ("TRAIN_CONFIG", train.as_os_str()),
             ("VIDEO_SECS", "6".as_ref()),
             ("REAL_VIDEO", no_video.as_os_str()),
-            ("RL_DEMO_EPISODES", "0".as_ref()),
+            ("RL_DEMO_EPOCHS", "1".as_ref()),
+            ("RL_DEMO_EPISODES", "2".as_ref()),
         ],
     );
     let res = dir.join("res");
@@ -60,22 +69,49 @@ fn the_teleop_study_runs_every_stage() {
         "the synthetic video gave no demos: {recording}"
     );
     assert!(episodes.iter().all(|e| e["hindsight_goals"] == true));
+    // The RL demos: the HER policy's successful rollouts, and both sets side by side.
+    let rl: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(res.join("demos/rl/dataset.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(rl["episodes"].as_array().unwrap().len(), 2, "{rl}");
+    assert!(res.join("rl-demo-policy/policy.json").is_file());
     let demos = std::fs::read_to_string(res.join("demos_compare.txt")).unwrap();
     assert!(demos.contains("demos/teleop"), "{demos}");
+    assert!(demos.contains("demos/rl"), "{demos}");
+    assert!(res.join("demos_compare.png").is_file());
 
-    // All four methods trained on the teleop demos, and both stage tables.
-    for m in ["her", "ddpgfd", "goal-gail", "goal-sgail"] {
-        let metrics = res.join(format!("runs/shadow-block-rotate-z/{m}-s0/metrics.csv"));
+    // HER, and the three LfD methods on each demo set.
+    let mut labels = vec!["her".to_string()];
+    for m in ["ddpgfd", "goal-gail", "goal-sgail"] {
+        for set in ["teleop", "rl"] {
+            labels.push(format!("{m}-{set}"));
+        }
+    }
+    for label in &labels {
+        let metrics = res.join(format!("runs/shadow-block-rotate-z/{label}-s0/metrics.csv"));
         let rows = std::fs::read_to_string(&metrics).unwrap().lines().count();
         assert_eq!(
             rows,
             3,
-            "{m}: a header and 2 epochs in {}",
+            "{label}: a header and 2 epochs in {}",
             metrics.display()
         );
     }
+    // The stage tables: every LfD run against HER, and Goal-SGAIL against Goal-GAIL on each
+    // set.
     let vs_her = std::fs::read_to_string(res.join("stages-vs-her.md")).unwrap();
-    assert!(vs_her.contains("goal-sgail"), "{vs_her}");
+    for label in &labels[1..] {
+        assert!(vs_her.contains(label.as_str()), "{label} missing: {vs_her}");
+    }
     let vs_gail = std::fs::read_to_string(res.join("stages-vs-goal-gail.md")).unwrap();
-    assert!(vs_gail.contains("goal-sgail"), "{vs_gail}");
+    for set in ["teleop", "rl"] {
+        assert!(
+            vs_gail.contains(&format!("goal-sgail-{set}")),
+            "goal-sgail-{set} missing: {vs_gail}"
+        );
+        assert!(res
+            .join(format!("runs/shadow-block-rotate-z/compare-vs-goal-gail-{set}/stages.md"))
+            .is_file());
+    }
 }
