@@ -189,6 +189,11 @@ fn shadow_block_rotate_is_deterministic_and_consistent() {
     rewards_follow_compute_reward(&ra, &a);
     let rc = rollout(&mut a, 6, 5);
     assert_ne!(ra[..5], rc[..], "another seed, another episode");
+    // An episode does not depend on the scene's history: after other episodes (the block
+    // touched elsewhere, contacts cached), the same seed gives the same trajectory again.
+    let again = rollout(&mut a, 5, 30);
+    let first_diff = ra.iter().zip(&again).position(|(x, y)| x != y);
+    assert_eq!(first_diff, None, "seed 5 again, after seed 6: differs from step {first_diff:?}");
 }
 
 #[test]
