@@ -70,10 +70,9 @@ fn the_teleop_study_runs_every_stage() {
     );
     assert!(episodes.iter().all(|e| e["hindsight_goals"] == true));
     // The RL demos: the HER policy's successful rollouts, and both sets side by side.
-    let rl: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(res.join("demos/rl/dataset.json")).unwrap(),
-    )
-    .unwrap();
+    let rl: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(res.join("demos/rl/dataset.json")).unwrap())
+            .unwrap();
     assert_eq!(rl["episodes"].as_array().unwrap().len(), 2, "{rl}");
     assert!(res.join("rl-demo-policy/policy.json").is_file());
     let demos = std::fs::read_to_string(res.join("demos_compare.txt")).unwrap();
@@ -111,7 +110,9 @@ fn the_teleop_study_runs_every_stage() {
             "goal-sgail-{set} missing: {vs_gail}"
         );
         assert!(res
-            .join(format!("runs/shadow-block-rotate-z/compare-vs-goal-gail-{set}/stages.md"))
+            .join(format!(
+                "runs/shadow-block-rotate-z/compare-vs-goal-gail-{set}/stages.md"
+            ))
             .is_file());
     }
 }

@@ -193,7 +193,10 @@ fn shadow_block_rotate_is_deterministic_and_consistent() {
     // touched elsewhere, contacts cached), the same seed gives the same trajectory again.
     let again = rollout(&mut a, 5, 30);
     let first_diff = ra.iter().zip(&again).position(|(x, y)| x != y);
-    assert_eq!(first_diff, None, "seed 5 again, after seed 6: differs from step {first_diff:?}");
+    assert_eq!(
+        first_diff, None,
+        "seed 5 again, after seed 6: differs from step {first_diff:?}"
+    );
 }
 
 #[test]
