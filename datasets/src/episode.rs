@@ -1099,7 +1099,7 @@ fn walk_step(buf: &[u8], sink: &mut impl StepSink) -> Option<()> {
                 let len = varint(buf, &mut pos)? as usize;
                 let end = pos
                     .checked_add(len)
-                    .filter(|&e| e <= buf.len() && len % 8 == 0)?;
+                    .filter(|&e| e <= buf.len() && len.is_multiple_of(8))?;
                 sink.doubles(field, &buf[pos..end]);
                 pos = end;
             }
@@ -1107,7 +1107,7 @@ fn walk_step(buf: &[u8], sink: &mut impl StepSink) -> Option<()> {
                 let len = varint(buf, &mut pos)? as usize;
                 let end = pos
                     .checked_add(len)
-                    .filter(|&e| e <= buf.len() && len % 4 == 0)?;
+                    .filter(|&e| e <= buf.len() && len.is_multiple_of(4))?;
                 sink.floats(field, &buf[pos..end]);
                 pos = end;
             }

@@ -313,7 +313,7 @@ impl BayesGmm {
 }
 
 fn check(x: &[f64], dim: usize, k: usize) -> Result<usize, GmmError> {
-    if dim == 0 || x.len() % dim != 0 {
+    if dim == 0 || !x.len().is_multiple_of(dim) {
         return Err(GmmError::Shape { len: x.len(), dim });
     }
     let n = x.len() / dim;

@@ -38,7 +38,7 @@ impl Method for DelayedActor {
             mean_q: c.mean_q,
             ..Default::default()
         };
-        if self.n % self.delay == 0 {
+        if self.n.is_multiple_of(self.delay) {
             stats.actor_loss = ctx.agent.step_actor(&c.inputs, &ActorLoss::ddpg()).loss;
             self.actor_steps.fetch_add(1, Ordering::Relaxed);
         }

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 fn frame(i: usize) -> HandFrame {
     let hand = (i % 3 != 2).then(|| HandKeypoints {
         points: std::array::from_fn(|k| Vector3::new(0.01 * k as f64, 0.001 * i as f64, -0.02)),
-        handedness: if i % 2 == 0 {
+        handedness: if i.is_multiple_of(2) {
             Handedness::Right
         } else {
             Handedness::Left

@@ -721,7 +721,7 @@ impl StepLogger {
             // datasets recorded before scenes): points of three numbers each, or one point
             // of two (z = 0).
             let points = |g: &[f64]| -> Vec<[f64; 3]> {
-                if g.len() % 3 == 0 {
+                if g.len().is_multiple_of(3) {
                     g.chunks(3).map(|c| [c[0], c[1], c[2]]).collect()
                 } else {
                     vec![[g[0], g[1], g.get(2).copied().unwrap_or(0.0)]]

@@ -90,7 +90,7 @@ pub fn viz(k: u32) -> VizFrame {
             orientation_xyzw: [0.0, 0.0, 0.0, 1.0],
         }),
         // A camera frame every other step (a real JPEG of a 4 x 2 gradient).
-        image: (k % 2 == 0).then(|| {
+        image: k.is_multiple_of(2).then(|| {
             let rgb: Vec<u8> = (0..24).map(|i| (i * 10 + k) as u8).collect();
             dexlfd_datasets::CameraImage::jpeg(4, 2, &rgb).unwrap()
         }),

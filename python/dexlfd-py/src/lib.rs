@@ -123,7 +123,7 @@ impl Env {
     /// Rewards of `n` goal pairs, given as `n * goal_dim` numbers each (row-major).
     fn compute_rewards(&self, achieved: Vec<f64>, desired: Vec<f64>) -> PyResult<Vec<f64>> {
         let g = self.inner.spec().goal_dim;
-        if achieved.len() != desired.len() || g == 0 || achieved.len() % g != 0 {
+        if achieved.len() != desired.len() || g == 0 || !achieved.len().is_multiple_of(g) {
             return Err(env_err(format!(
                 "compute_reward: {} achieved and {} desired numbers are not pairs of {g}-number goals",
                 achieved.len(),
