@@ -23,7 +23,7 @@
 //! float tolerance over hundreds of updates of every method.
 
 use std::ops::Range;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use crate::nets::LayerParams;
 
@@ -49,6 +49,20 @@ pub fn threads() -> usize {
     THREADS.load(Ordering::Relaxed)
 }
 
+/// Whether products the [`crate::kernel`] handles go to it (the default) or all to the `gemm`
+/// crate (see [`set_own_kernel`]).
+static OWN_KERNEL: AtomicBool = AtomicBool::new(true);
+
+/// Sends the products [`crate::kernel::handles`] (a transposed operand, at least 16 output
+/// rows, a multiple of 32 output columns, an inner dimension of at most 512: the weight and
+/// input gradients of hidden layers at batches up to 512) to
+/// [`crate::kernel`] (`true`, the default, on CPUs with AVX-512) or every product to the `gemm`
+/// crate (`false`; what other CPUs always run): for benchmarks that compare the two. For the
+/// whole process.
+pub fn set_own_kernel(on: bool) {
+    OWN_KERNEL.store(on, Ordering::Relaxed);
+}
+
 /// `dst (m x n, row stride dst_rs) = [dst +] lhs (m x k) * rhs (k x n)`; `lhs` and `rhs` are
 /// strided views `(data, row stride, column stride)`, so transposes cost nothing. With
 /// [`set_threads`] above 1, a large product's output rows are split into that many blocks,
@@ -66,7 +80,7 @@ fn mm(
 ) {
     let threads = threads();
     if threads < 2 || m < 2 * threads || m.saturating_mul(n).saturating_mul(k) < PARALLEL_MIN_MACS {
-        return mm_serial(m, n, k, dst, dst_rs, accumulate, lhs, rhs);
+        return mm_serial(m, n, k, dst, dst_rs, accumulate, lhs, rhs, true);
     }
     assert!(n <= dst_rs, "gemm: rows of the destination overlap");
     let block = m.div_ceil(threads);
@@ -85,16 +99,19 @@ fn mm(
             };
             let l = (&lhs.0[(r0 * lhs.1).min(lhs.0.len())..], lhs.1, lhs.2);
             if last {
-                mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs);
+                mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs, false);
             } else {
-                scope.spawn(move || mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs));
+                scope.spawn(move || mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs, false));
             }
             r0 += rows;
         }
     });
 }
 
-/// [`mm`] on the calling thread.
+/// [`mm`] on the calling thread: on [`crate::kernel`] when `own` and the kernel handles the
+/// product, else on `gemm`. The blocks of a product split across threads stay on `gemm`
+/// (`own` false): each scoped thread would fill packing buffers of its own, the whole right
+/// operand each (5 MB for a weight gradient at the thesis's batch of 5120).
 #[allow(clippy::too_many_arguments)]
 fn mm_serial(
     m: usize,
@@ -105,6 +122,7 @@ fn mm_serial(
     accumulate: bool,
     lhs: (&[f32], usize, usize),
     rhs: (&[f32], usize, usize),
+    own: bool,
 ) {
     if m == 0 || n == 0 {
         return;
@@ -130,6 +148,11 @@ fn mm_serial(
         last(k, n, rhs.1, rhs.2) < rhs.0.len(),
         "gemm: rhs too small"
     );
+    if own && OWN_KERNEL.load(Ordering::Relaxed) && crate::kernel::handles(m, n, k, lhs.2, rhs.2) {
+        // SAFETY: as for `gemm` below.
+        unsafe { crate::kernel::matmul(m, n, k, dst, dst_rs, accumulate, lhs, rhs) };
+        return;
+    }
     // SAFETY: the three views stay inside their slices (asserted above), and `dst` is borrowed
     // mutably, so it aliases neither input.
     unsafe {

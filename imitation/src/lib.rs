@@ -22,6 +22,7 @@ pub mod fused;
 pub mod gmm;
 pub mod goal_gail;
 pub mod goal_sgail;
+pub mod kernel;
 pub mod method;
 pub mod metrics;
 pub mod nets;

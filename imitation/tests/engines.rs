@@ -381,3 +381,80 @@ fn fused_adam_on_a_long_buffer_takes_the_scalar_rule_steps() {
     assert_eq!(adam.moment_2, v, "second moments differ");
     assert_eq!(p, q, "parameters differ");
 }
+
+/// The engine's own AVX-512 product ([`dexlfd_imitation::kernel`]) computes `[C +] A B` on
+/// every layout the engine gives it (row-major operands, `A` or `B` a transposed view, both),
+/// at the edges of its tiles (rows not a multiple of 14, an inner dimension not a multiple of
+/// 16, one step) and with an output row stride wider than the output: each element within
+/// float rounding of a plain f64 loop, and the columns past the output untouched.
+#[test]
+fn own_kernel_matches_a_plain_loop_on_every_layout() {
+    use dexlfd_imitation::kernel;
+    use rand::Rng;
+    if !kernel::fits(256, 256) {
+        eprintln!("no AVX-512 on this CPU: the engine runs every product on gemm");
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for (m, n, k) in [
+        (256, 256, 256),
+        (252, 256, 28),
+        (28, 256, 256),
+        (17, 64, 33),
+        (100, 96, 15),
+        (16, 32, 1),
+    ] {
+        let a: Vec<f32> = (0..m * k).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+        let b: Vec<f32> = (0..k * n).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+        let layouts = [
+            ("A B", (k, 1), (n, 1)),
+            ("A^T B", (1, m), (n, 1)),
+            ("A B^T", (k, 1), (1, k)),
+            ("A^T B^T", (1, m), (1, k)),
+        ];
+        for (name, (ars, acs), (brs, bcs)) in layouts {
+            for accumulate in [false, true] {
+                let stride = n + 3;
+                let before: Vec<f32> = (0..m * stride)
+                    .map(|_| rng.random_range(-1.0f32..1.0))
+                    .collect();
+                let mut c = before.clone();
+                // SAFETY: the views lie inside `a` and `b`, and `c` is another buffer.
+                unsafe {
+                    kernel::matmul(
+                        m,
+                        n,
+                        k,
+                        &mut c,
+                        stride,
+                        accumulate,
+                        (&a, ars, acs),
+                        (&b, brs, bcs),
+                    )
+                };
+                for i in 0..m {
+                    for j in 0..n {
+                        let want: f64 = (0..k)
+                            .map(|kk| a[i * ars + kk * acs] as f64 * b[kk * brs + j * bcs] as f64)
+                            .sum::<f64>()
+                            + if accumulate {
+                                before[i * stride + j] as f64
+                            } else {
+                                0.0
+                            };
+                        let got = c[i * stride + j] as f64;
+                        assert!(
+                            (got - want).abs() <= 1e-5 * (k as f64).sqrt() * (1.0 + want.abs()),
+                            "{name}, {m} x {n} x {k}, accumulate {accumulate}: C[{i}, {j}] = {got}, want {want}"
+                        );
+                    }
+                    assert_eq!(
+                        &c[i * stride + n..(i + 1) * stride],
+                        &before[i * stride + n..(i + 1) * stride],
+                        "{name}: the kernel wrote past the output's columns"
+                    );
+                }
+            }
+        }
+    }
+}
