@@ -89,7 +89,8 @@ thread_local! {
 ///
 /// # Safety
 /// The views must lie inside their slices (the last element of each at
-/// `(rows - 1) * row stride + (cols - 1) * column stride`), and `dst` must not overlap them.
+/// `(rows - 1) * row stride + (cols - 1) * column stride`), `dst` must hold
+/// `(m - 1) * dst_rs + n` elements, and it must not overlap the views.
 #[allow(clippy::too_many_arguments)]
 pub unsafe fn matmul(
     m: usize,
