@@ -208,10 +208,11 @@ macro_rules! wide_fn {
     };
 }
 
-/// Whether this CPU runs the AVX-512 versions of [`wide_fn!`]'s functions.
+/// Whether this CPU runs the AVX-512 versions of [`wide_fn!`]'s functions (and
+/// [`crate::kernel`]).
 #[cfg(target_arch = "x86_64")]
 #[inline]
-fn avx512() -> bool {
+pub(crate) fn avx512() -> bool {
     std::arch::is_x86_feature_detected!("avx512f")
         && std::arch::is_x86_feature_detected!("avx512vl")
         && std::arch::is_x86_feature_detected!("avx512bw")

@@ -55,9 +55,7 @@ pub fn fits(m: usize, n: usize) -> bool {
 }
 
 #[cfg(target_arch = "x86_64")]
-fn avx512() -> bool {
-    std::arch::is_x86_feature_detected!("avx512f")
-}
+use crate::fused::avx512;
 
 #[cfg(not(target_arch = "x86_64"))]
 fn avx512() -> bool {
@@ -109,7 +107,7 @@ pub unsafe fn matmul(
         let (pb, pa) = (pb.get(k * n), pa.get((k + 1) * ROWS + 2));
         // SAFETY: `fits` checked the CPU's features; the caller, the views.
         unsafe {
-            pack_rhs(k, n, rhs, pb);
+            pack_rhs(k, rhs, pb);
             product((m, n, k), (dst, dst_rs, accumulate), lhs, pb, pa);
         }
     });
@@ -157,48 +155,57 @@ fn transpose16(rows: &[__m512; 16]) -> [__m512; 16] {
     out
 }
 
+/// Transposes a block of `rows` (at most 16) rows of 16 values, row `r` at
+/// `src[r * src_stride..]`: value `j` of every row goes to `dst[j * dst_stride..][..16]`, in row
+/// order, rows past `rows` as zeros (16 values are stored for each `j`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+fn transpose_into(src: &[f32], src_stride: usize, rows: usize, dst: &mut [f32], dst_stride: usize) {
+    let mut v = [_mm512_setzero_ps(); 16];
+    for (r, v) in v.iter_mut().enumerate().take(rows) {
+        let at = r * src_stride;
+        // SAFETY: 16 values from `at`, inside `src` (the slice checks the range).
+        *v = unsafe { _mm512_loadu_ps(src[at..at + 16].as_ptr()) };
+    }
+    for (j, col) in transpose16(&v).iter().enumerate() {
+        let at = j * dst_stride;
+        // SAFETY: as above, in `dst`.
+        unsafe { _mm512_storeu_ps(dst[at..at + 16].as_mut_ptr(), *col) };
+    }
+}
+
 /// `pb[panel][kk][t] = rhs[kk, 32 panel + t]`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn pack_rhs(k: usize, n: usize, (b, brs, bcs): (&[f32], usize, usize), pb: &mut [f32]) {
+unsafe fn pack_rhs(k: usize, (b, brs, bcs): (&[f32], usize, usize), pb: &mut [f32]) {
     for (p, panel) in pb.chunks_exact_mut(k * COLS).enumerate() {
         let c0 = p * COLS;
-        if bcs == 1 {
+        let done = if bcs == 1 {
             for (kk, row) in panel.chunks_exact_mut(COLS).enumerate() {
                 let from = kk * brs + c0;
                 row.copy_from_slice(&b[from..from + COLS]);
             }
+            k
         } else if brs == 1 {
             // Columns of the view are contiguous: 16 x 16 blocks (16 columns, 16 steps).
             let blocks = k / 16;
             for half in 0..2 {
                 for kb in 0..blocks {
-                    let mut rows = [_mm512_setzero_ps(); 16];
-                    for (t, v) in rows.iter_mut().enumerate() {
-                        let at = (c0 + 16 * half + t) * bcs + 16 * kb;
-                        *v = _mm512_loadu_ps(b[at..at + 16].as_ptr());
-                    }
-                    let cols = transpose16(&rows);
-                    for (j, v) in cols.iter().enumerate() {
-                        let at = (16 * kb + j) * COLS + 16 * half;
-                        _mm512_store_ps(panel[at..at + 16].as_mut_ptr(), *v);
-                    }
+                    let src = &b[(c0 + 16 * half) * bcs + 16 * kb..];
+                    let dst = &mut panel[16 * kb * COLS + 16 * half..];
+                    transpose_into(src, bcs, 16, dst, COLS);
                 }
             }
-            for kk in 16 * blocks..k {
-                for t in 0..COLS {
-                    panel[kk * COLS + t] = b[kk + (c0 + t) * bcs];
-                }
-            }
+            16 * blocks
         } else {
-            for kk in 0..k {
-                for t in 0..COLS {
-                    panel[kk * COLS + t] = b[kk * brs + (c0 + t) * bcs];
-                }
+            0
+        };
+        for kk in done..k {
+            for t in 0..COLS {
+                panel[kk * COLS + t] = b[kk * brs + (c0 + t) * bcs];
             }
         }
     }
-    debug_assert_eq!(pb.len(), k * n);
 }
 
 /// `pa[kk * 14 + r] = lhs[r0 + r, kk]` for the tile's `rows` rows.
@@ -211,28 +218,16 @@ unsafe fn pack_tile(
     (a, ars, acs): (&[f32], usize, usize),
     pa: &mut [f32],
 ) {
-    if acs == 1 {
-        // Rows of the view are contiguous: 16 steps of every row, transposed in registers
-        // (rows past the tile's as zeros); each step's 14 values stored as 16, the next
-        // step's store overwriting the 2 extra.
+    let done = if acs == 1 {
+        // Rows of the view are contiguous: 16 steps of every row, transposed in registers;
+        // each step's 14 values are stored as 16, the next step's store overwriting the 2
+        // extra.
         let blocks = k / 16;
         for kb in 0..blocks {
-            let mut rows_v = [_mm512_setzero_ps(); 16];
-            for (r, v) in rows_v.iter_mut().enumerate().take(rows) {
-                let at = (r0 + r) * ars + 16 * kb;
-                *v = _mm512_loadu_ps(a[at..at + 16].as_ptr());
-            }
-            let cols = transpose16(&rows_v);
-            for (j, v) in cols.iter().enumerate() {
-                let at = (16 * kb + j) * ROWS;
-                _mm512_storeu_ps(pa[at..at + 16].as_mut_ptr(), *v);
-            }
+            let src = &a[r0 * ars + 16 * kb..];
+            transpose_into(src, ars, rows, &mut pa[16 * kb * ROWS..], ROWS);
         }
-        for kk in 16 * blocks..k {
-            for r in 0..rows {
-                pa[kk * ROWS + r] = a[(r0 + r) * ars + kk];
-            }
-        }
+        16 * blocks
     } else if ars == 1 {
         // Columns of the view are contiguous (`a^T`): the tile's values of each step are
         // adjacent; a masked load reads only those.
@@ -243,11 +238,13 @@ unsafe fn pack_tile(
             let at = kk * ROWS;
             _mm512_storeu_ps(pa[at..at + 16].as_mut_ptr(), v);
         }
+        k
     } else {
-        for kk in 0..k {
-            for r in 0..rows {
-                pa[kk * ROWS + r] = a[(r0 + r) * ars + kk * acs];
-            }
+        0
+    };
+    for kk in done..k {
+        for r in 0..rows {
+            pa[kk * ROWS + r] = a[(r0 + r) * ars + kk * acs];
         }
     }
 }
