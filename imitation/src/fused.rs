@@ -12,10 +12,14 @@
 //!
 //! - forward: `gemm` writes each layer's product `a W`, and one pass over it adds the bias
 //!   and applies ReLU;
-//! - backward: `dW = a^T dz` and `da = dz W^T` are `gemm` calls on transposed views (strides,
-//!   no copies); the ReLU mask (`a > 0`) and the bias gradient are applied in one pass over
-//!   `da`; the input gradient can be limited to a range of input columns (the critic's action
-//!   columns in the actor's step) and the weight gradients skipped (a frozen network);
+//! - backward: `dW = a^T dz` and `da = dz W^T` are products on transposed views (strides,
+//!   no copies); on AVX-512 CPUs [`crate::kernel`] takes them, summing the bias gradient while
+//!   it packs `dz` and applying the ReLU mask (`a > 0`) as it stores `da` (elsewhere both are a
+//!   pass each after `gemm`); the input gradient can be limited to a range of input columns
+//!   (the critic's action columns in the actor's step) and the weight gradients skipped (a
+//!   frozen network);
+//! - products with 1-4 output columns (the value and action layers) go to
+//!   [`crate::kernel::matmul_narrow`] on AVX-512 CPUs;
 //! - Adam (burn's update rule: `p -= lr m c / (sqrt(v) + eps sqrt(1 - b2^t))` with
 //!   `c = sqrt(1 - b2^t) / (1 - b1^t)`) and Polyak averaging are single loops.
 //!
@@ -25,6 +29,7 @@
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
+use crate::kernel::{Also, Product, View};
 use crate::nets::LayerParams;
 
 /// Threads for the fused engine's matrix products (1, the default: one trainer per core is
@@ -63,82 +68,96 @@ pub fn set_own_kernel(on: bool) {
     OWN_KERNEL.store(on, Ordering::Relaxed);
 }
 
-/// `dst (m x n, row stride dst_rs) = [dst +] lhs (m x k) * rhs (k x n)`; `lhs` and `rhs` are
-/// strided views `(data, row stride, column stride)`, so transposes cost nothing. With
-/// [`set_threads`] above 1, a large product's output rows are split into that many blocks,
-/// each computed on its own thread (`lhs`'s rows with it; `rhs` is shared).
-#[allow(clippy::too_many_arguments)]
-fn mm(
-    m: usize,
-    n: usize,
-    k: usize,
-    dst: &mut [f32],
-    dst_rs: usize,
-    accumulate: bool,
-    lhs: (&[f32], usize, usize),
-    rhs: (&[f32], usize, usize),
-) {
+/// `p`'s product (`dst (+)= lhs rhs` on strided views, so transposes cost nothing), then what
+/// `also` asks (a ReLU mask, the right operand's column sums). With [`set_threads`] above 1,
+/// a large product's output rows are split into that many blocks, each computed on its own
+/// thread (`lhs`'s rows and the mask's with it; `rhs` is shared).
+fn mm(p: Product, also: Also) {
     let threads = threads();
+    let (m, n, k) = (p.m, p.n, p.k);
     if threads < 2 || m < 2 * threads || m.saturating_mul(n).saturating_mul(k) < PARALLEL_MIN_MACS {
-        return mm_serial(m, n, k, dst, dst_rs, accumulate, lhs, rhs, true);
+        return mm_serial(p, also, true);
     }
-    assert!(n <= dst_rs, "gemm: rows of the destination overlap");
+    assert!(n <= p.rs, "gemm: rows of the destination overlap");
+    if let Some(sums) = also.rhs_sums {
+        rhs_column_sums(sums, k, p.rhs, p.accumulate);
+    }
+    let (relu_of, lhs, rs) = (also.relu_of, p.lhs, p.rs);
     let block = m.div_ceil(threads);
     std::thread::scope(|scope| {
-        let mut rest = dst;
+        let mut rest = p.dst;
         let mut r0 = 0;
         while r0 < m {
             let rows = block.min(m - r0);
             let last = r0 + rows == m;
-            let mine = if last {
+            let dst = if last {
                 std::mem::take(&mut rest)
             } else {
-                let (mine, tail) = std::mem::take(&mut rest).split_at_mut(rows * dst_rs);
+                let (mine, tail) = std::mem::take(&mut rest).split_at_mut(rows * rs);
                 rest = tail;
                 mine
             };
-            let l = (&lhs.0[(r0 * lhs.1).min(lhs.0.len())..], lhs.1, lhs.2);
+            let mine = Product {
+                m: rows,
+                lhs: (&lhs.0[(r0 * lhs.1).min(lhs.0.len())..], lhs.1, lhs.2),
+                dst,
+                ..p
+            };
+            let also = Also {
+                relu_of: relu_of.map(|r| &r[(r0 * rs).min(r.len())..]),
+                rhs_sums: None,
+            };
             if last {
-                mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs, false);
+                mm_serial(mine, also, false);
             } else {
-                scope.spawn(move || mm_serial(rows, n, k, mine, dst_rs, accumulate, l, rhs, false));
+                scope.spawn(move || mm_serial(mine, also, false));
             }
             r0 += rows;
         }
     });
 }
 
+/// `sums (+)=` the column sums of the `k`-row view `rhs`, each in row order (what
+/// [`column_sums`] computes for a dense row-major `rhs`).
+pub(crate) fn rhs_column_sums(sums: &mut [f32], k: usize, rhs: View, add: bool) {
+    let (b, brs, bcs) = rhs;
+    if bcs == 1 && brs == sums.len() {
+        return column_sums(sums, &b[..k * brs], add);
+    }
+    for (j, s) in sums.iter_mut().enumerate() {
+        let mut v = if add { *s } else { 0.0 };
+        for kk in 0..k {
+            v += b[kk * brs + j * bcs];
+        }
+        *s = v;
+    }
+}
+
 /// [`mm`] on the calling thread: on [`crate::kernel`] when `own` and the kernel handles the
-/// product, else on `gemm`. The blocks of a product split across threads stay on `gemm`
-/// (`own` false): each scoped thread would fill packing buffers of its own, the whole right
-/// operand each (5 MB for a weight gradient at the thesis's batch of 5120).
-#[allow(clippy::too_many_arguments)]
-fn mm_serial(
-    m: usize,
-    n: usize,
-    k: usize,
-    dst: &mut [f32],
-    dst_rs: usize,
-    accumulate: bool,
-    lhs: (&[f32], usize, usize),
-    rhs: (&[f32], usize, usize),
-    own: bool,
-) {
+/// product (its tiles, or its narrow products of 1-4 columns), else on `gemm`, then `also`
+/// in passes of its own. The blocks of a product split across threads stay on `gemm` (`own`
+/// false): each scoped thread would fill packing buffers of its own, the whole right operand
+/// each (5 MB for a weight gradient at the thesis's batch of 5120).
+fn mm_serial(p: Product, also: Also, own: bool) {
+    if let Some(sums) = also.rhs_sums.as_deref() {
+        assert_eq!(sums.len(), p.n, "column sums of the wrong size");
+    }
+    let (m, n, k, lhs, rhs) = (p.m, p.n, p.k, p.lhs, p.rhs);
     if m == 0 || n == 0 {
-        return;
+        return apply_also(p, also);
     }
     let last = |rows: usize, cols: usize, rs: usize, cs: usize| (rows - 1) * rs + (cols - 1) * cs;
     assert!(
-        last(m, n, dst_rs, 1) < dst.len(),
+        last(m, n, p.rs, 1) < p.dst.len(),
         "gemm: destination too small"
     );
     if k == 0 {
-        if !accumulate {
+        if !p.accumulate {
             for r in 0..m {
-                dst[r * dst_rs..r * dst_rs + n].fill(0.0);
+                p.dst[r * p.rs..r * p.rs + n].fill(0.0);
             }
         }
-        return;
+        return apply_also(p, also);
     }
     assert!(
         last(m, k, lhs.1, lhs.2) < lhs.0.len(),
@@ -148,9 +167,12 @@ fn mm_serial(
         last(k, n, rhs.1, rhs.2) < rhs.0.len(),
         "gemm: rhs too small"
     );
-    if own && OWN_KERNEL.load(Ordering::Relaxed) && crate::kernel::handles(m, n, k, lhs.2, rhs.2) {
+    if own
+        && OWN_KERNEL.load(Ordering::Relaxed)
+        && crate::kernel::handles(m, n, k, (lhs.1, lhs.2), (rhs.1, rhs.2))
+    {
         // SAFETY: as for `gemm` below.
-        unsafe { crate::kernel::matmul(m, n, k, dst, dst_rs, accumulate, lhs, rhs) };
+        unsafe { crate::kernel::matmul(p, also) };
         return;
     }
     // SAFETY: the three views stay inside their slices (asserted above), and `dst` is borrowed
@@ -160,10 +182,10 @@ fn mm_serial(
             m,
             n,
             k,
-            dst.as_mut_ptr(),
+            p.dst.as_mut_ptr(),
             1,
-            dst_rs as isize,
-            accumulate,
+            p.rs as isize,
+            p.accumulate,
             lhs.0.as_ptr(),
             lhs.2 as isize,
             lhs.1 as isize,
@@ -177,6 +199,22 @@ fn mm_serial(
             false,
             gemm::Parallelism::None,
         );
+    }
+    apply_also(p, also);
+}
+
+/// `also` after `p`'s product, in passes of its own.
+fn apply_also(p: Product, also: Also) {
+    let (m, n, rs) = (p.m, p.n, p.rs);
+    if let Some(r) = also.relu_of.filter(|_| m > 0 && n > 0) {
+        assert!(r.len() >= (m - 1) * rs + n, "ReLU mask too small");
+        for row in 0..m {
+            let at = row * rs;
+            relu_mask(&mut p.dst[at..at + n], &r[at..at + n]);
+        }
+    }
+    if let Some(sums) = also.rhs_sums {
+        rhs_column_sums(sums, p.k, p.rhs, p.accumulate);
     }
 }
 
@@ -417,7 +455,19 @@ impl Net {
             let (a, z) = (&done[l][..rows * i], &mut rest[0]);
             ensure(z, rows * o);
             let z = &mut z[..rows * o];
-            mm(rows, o, i, z, o, false, (a, i, 1), (w, o, 1));
+            mm(
+                Product {
+                    m: rows,
+                    n: o,
+                    k: i,
+                    dst: z,
+                    rs: o,
+                    accumulate: false,
+                    lhs: (a, i, 1),
+                    rhs: (w, o, 1),
+                },
+                Also::default(),
+            );
             // The bias, and ReLU on hidden layers, in one pass over the product.
             add_bias(z, b, l + 1 < self.depth());
         }
@@ -483,16 +533,41 @@ impl Net {
             if let Some(grads) = grads.as_deref_mut() {
                 let w0 = self.offsets[l];
                 let (gw, gb) = grads[w0..w0 + i * o + o].split_at_mut(i * o);
-                // dW (+)= a^T dz: a^T is a's transposed view (row stride 1, column stride i).
-                mm(i, o, rows, gw, o, add, (a, 1, i), (g, o, 1));
-                column_sums(gb, g, add);
+                // dW (+)= a^T dz: a^T is a's transposed view (row stride 1, column stride i);
+                // the bias gradient is dz's column sums.
+                let also = Also::sums(gb);
+                mm(
+                    Product {
+                        m: i,
+                        n: o,
+                        k: rows,
+                        dst: gw,
+                        rs: o,
+                        accumulate: add,
+                        lhs: (a, 1, i),
+                        rhs: (g, o, 1),
+                    },
+                    also,
+                );
             }
             if l > 0 {
-                // da = dz W^T (W^T: row stride 1, column stride o), then the ReLU mask.
+                // da = dz W^T (W^T: row stride 1, column stride o), masked by ReLU.
                 ensure(da, rows * i);
                 let d = &mut da[..rows * i];
-                mm(rows, i, o, d, i, false, (g, o, 1), (w, 1, o));
-                relu_mask(d, a);
+                let also = Also::relu(a);
+                mm(
+                    Product {
+                        m: rows,
+                        n: i,
+                        k: o,
+                        dst: d,
+                        rs: i,
+                        accumulate: false,
+                        lhs: (g, o, 1),
+                        rhs: (w, 1, o),
+                    },
+                    also,
+                );
                 std::mem::swap(dz, da);
             } else if let Some((cols, out)) = dx.take() {
                 let nc = cols.len();
@@ -500,14 +575,17 @@ impl Net {
                 // Only the rows of W^T for these input columns: W's rows `cols`.
                 let wc = &w[cols.start * o..cols.end * o];
                 mm(
-                    rows,
-                    nc,
-                    o,
-                    &mut out[..rows * nc],
-                    nc,
-                    false,
-                    (g, o, 1),
-                    (wc, 1, o),
+                    Product {
+                        m: rows,
+                        n: nc,
+                        k: o,
+                        dst: &mut out[..rows * nc],
+                        rs: nc,
+                        accumulate: false,
+                        lhs: (g, o, 1),
+                        rhs: (wc, 1, o),
+                    },
+                    Also::default(),
                 );
             }
         }
@@ -727,19 +805,23 @@ pub fn add_gradient_penalty(
         let (lo, hi) = scratch.split_at_mut(l + 1);
         ensure(&mut lo[l], rows * i);
         let t = &mut lo[l][..rows * i];
+        let also = Also {
+            relu_of: (l > 0).then(|| mask(l)),
+            rhs_sums: None,
+        };
         mm(
-            rows,
-            i,
-            o,
-            t,
-            i,
-            false,
-            (&hi[0][..rows * o], o, 1),
-            (w, 1, o),
+            Product {
+                m: rows,
+                n: i,
+                k: o,
+                dst: t,
+                rs: i,
+                accumulate: false,
+                lhs: (&hi[0][..rows * o], o, 1),
+                rhs: (w, 1, o),
+            },
+            also,
         );
-        if l > 0 {
-            relu_mask(t, mask(l));
-        }
     }
     // The penalty and its gradient with respect to s[0] = grad_x D, in place.
     let d0 = net.sizes[0];
@@ -761,28 +843,34 @@ pub fn add_gradient_penalty(
         let (w, _) = net.wb(l);
         let s = &scratch[l + 1][..rows * o];
         mm(
-            i,
-            o,
-            rows,
-            &mut grads[w0..w0 + i * o],
-            o,
-            true,
-            (&d_cur[..rows * i], 1, i),
-            (s, o, 1),
+            Product {
+                m: i,
+                n: o,
+                k: rows,
+                dst: &mut grads[w0..w0 + i * o],
+                rs: o,
+                accumulate: true,
+                lhs: (&d_cur[..rows * i], 1, i),
+                rhs: (s, o, 1),
+            },
+            Also::default(),
         );
         let mut ds = std::mem::take(&mut scratch[l + 1]);
-        mm(
-            rows,
-            o,
-            i,
-            &mut ds[..rows * o],
-            o,
-            false,
-            (&d_cur[..rows * i], i, 1),
-            (w, o, 1),
-        );
         // s_{l+1} was masked by layer l+1's output (the top one, w_L, by layer depth-1's).
-        relu_mask(&mut ds[..rows * o], mask(l + 1));
+        let also = Also::relu(mask(l + 1));
+        mm(
+            Product {
+                m: rows,
+                n: o,
+                k: i,
+                dst: &mut ds[..rows * o],
+                rs: o,
+                accumulate: false,
+                lhs: (&d_cur[..rows * i], i, 1),
+                rhs: (w, o, 1),
+            },
+            also,
+        );
         scratch[l] = d_cur;
         d_cur = ds;
     }

@@ -1,15 +1,21 @@
-//! An AVX-512 f32 matrix product for the fused engine's backward passes: the products with a
-//! transposed operand (`a^T dz`, a layer's weight gradient; `dz W^T`, its input gradient),
-//! at least [`MIN_ROWS`] output rows, a multiple of 32 output columns and an inner dimension
-//! of at most [`MAX_DEPTH`], on one thread.
-//! Everything else stays on `gemm`: with both operands row-major (the forward passes) `gemm`
-//! was as fast or faster, and a narrow output layer or a one-row forward pass while
-//! collecting would cost more to pack than to multiply ([`handles`]; BENCHMARKS.md,
-//! 2026-12-18, second session).
+//! AVX-512 f32 matrix products for the fused engine, on one thread:
+//! - [`matmul`], for the backward passes' products with a transposed operand (`a^T dz`, a
+//!   layer's weight gradient; `dz W^T`, its input gradient), at least [`MIN_ROWS`] output rows,
+//!   a multiple of 32 output columns and an inner dimension of at most [`MAX_DEPTH`]; with the
+//!   ReLU mask of `da` applied as its tiles are stored and the bias gradient (`dz`'s column
+//!   sums) summed while `dz` is packed ([`Also`]), so neither takes a pass of its own;
+//! - [`matmul_narrow`], for the products with 1-4 output columns (the critic's value and the
+//!   actor's action layers, forward and backward, and the critic's action columns of the input
+//!   gradient), which `gemm` vectorises along the output's columns, one lane of 16 in use for
+//!   the value layer.
 //!
-//! The output is computed in tiles of [`ROWS`] rows by 32 columns held in 28 registers: per
-//! step of the inner dimension, two aligned loads of the right operand, one broadcast per tile
-//! row and 28 fused multiply-adds. Both operands are first copied into 64-byte aligned
+//! Everything else stays on `gemm`: with both operands row-major (the forward passes of hidden
+//! layers) `gemm` was as fast or faster ([`handles`], [`handles_narrow`]; BENCHMARKS.md,
+//! 2026-12-18, second and third sessions).
+//!
+//! [`matmul`] computes the output in tiles of [`ROWS`] rows by 32 columns held in 28 registers:
+//! per step of the inner dimension, two aligned loads of the right operand, one broadcast per
+//! tile row and 28 fused multiply-adds. Both operands are first copied into 64-byte aligned
 //! buffers kept per thread (they only grow):
 //! - the right operand into panels of 32 columns, `[panel][k][32]`: a plain copy of rows when
 //!   it is row-major, 16 x 16 register transposes when it is a transposed view (`W^T`);
@@ -20,8 +26,9 @@
 //! A tile's packed rows (14 KB at `k` = 256) stay in L1 while the tile walks across the
 //! panels. Each output element is one sum over the inner dimension in order, with fused
 //! multiply-adds, so results are deterministic; they differ from `gemm`'s (which blocks the
-//! sum differently) by float rounding. `tests/engines.rs` checks the kernel against a plain
-//! loop on every layout and at the edges of its tiles.
+//! sum differently) by float rounding. The ReLU mask and the column sums give the same bits
+//! as the separate passes. `tests/engines.rs` checks both products against a plain loop on
+//! every layout and at the edges of their tiles, and the mask and sums against the passes.
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
@@ -41,15 +48,36 @@ pub const MIN_ROWS: usize = 16;
 /// packed rows (`k x 14` values) would no longer fit in L1.
 pub const MAX_DEPTH: usize = 512;
 
-/// Whether the engine sends an `m x n x k` product with these column strides of its operands
-/// to [`matmul`] on this CPU: one of the operands must be a transposed view (with both
-/// row-major, the forward passes, `gemm` was as fast or faster: BENCHMARKS.md, 2026-12-18,
-/// second session) and `k` at most [`MAX_DEPTH`].
-pub fn handles(m: usize, n: usize, k: usize, lhs_cs: usize, rhs_cs: usize) -> bool {
-    (lhs_cs != 1 || rhs_cs != 1) && k <= MAX_DEPTH && fits(m, n)
+/// Products with at most this many output columns take the narrow product.
+pub const NARROW: usize = 4;
+
+/// Whether the engine sends an `m x n x k` product whose operands have these `(row stride,
+/// column stride)` to [`matmul`] on this CPU (AVX-512), and so to:
+/// - its tiles, when one of the operands is a transposed view (with both row-major, the
+///   forward passes, `gemm` was as fast or faster: BENCHMARKS.md, 2026-12-18, second
+///   session), the output's size [`fits`] and `k` is at most [`MAX_DEPTH`];
+/// - its narrow product, when the output has 1 to [`NARROW`] columns (a layer of 1-4 outputs:
+///   the critic's value, the actor's action, the critic's action columns of the input
+///   gradient) and the left operand's rows are contiguous (`a W`, `dz W_c^T`) or, with at
+///   least [`MIN_ROWS`] rows, its columns (`a^T dz`, the weight gradient of such a layer).
+///   `gemm` vectorises those along the output's columns, so that a value layer uses one lane
+///   of 16 (BENCHMARKS.md, 2026-12-18, third session).
+pub fn handles(m: usize, n: usize, k: usize, lhs: (usize, usize), rhs: (usize, usize)) -> bool {
+    k > 0 && (tiles_take(m, n, k, lhs, rhs) || narrow_takes(m, n, lhs))
 }
 
-/// Whether [`matmul`] can take an `m x n` product on this CPU.
+fn tiles_take(m: usize, n: usize, k: usize, lhs: (usize, usize), rhs: (usize, usize)) -> bool {
+    (lhs.1 != 1 || rhs.1 != 1) && k <= MAX_DEPTH && fits(m, n)
+}
+
+fn narrow_takes(m: usize, n: usize, (lhs_rs, lhs_cs): (usize, usize)) -> bool {
+    (1..=NARROW).contains(&n)
+        && m > 0
+        && (lhs_cs == 1 || (lhs_rs == 1 && m >= MIN_ROWS))
+        && avx512()
+}
+
+/// Whether [`matmul`]'s tiles can take an `m x n` output on this CPU.
 pub fn fits(m: usize, n: usize) -> bool {
     m >= MIN_ROWS && n > 0 && n.is_multiple_of(COLS) && avx512()
 }
@@ -77,38 +105,114 @@ impl Aligned {
     }
 }
 
+/// A strided view of a matrix: `(data, row stride, column stride)`; its transpose is the same
+/// data with the strides swapped.
+pub type View<'a> = (&'a [f32], usize, usize);
+
+/// `dst (m x n, row stride rs) = [dst +] lhs (m x k) rhs (k x n)`: the engine's products.
+#[derive(Debug)]
+pub struct Product<'a> {
+    pub m: usize,
+    pub n: usize,
+    pub k: usize,
+    pub lhs: View<'a>,
+    pub rhs: View<'a>,
+    pub dst: &'a mut [f32],
+    pub rs: usize,
+    /// Add to `dst` instead of overwriting it.
+    pub accumulate: bool,
+}
+
+/// What a product does besides `dst (+)= lhs rhs`, in the same pass (the fused engine's
+/// backward steps; every field is optional, [`Also::default`] is none of them).
+#[derive(Debug, Default)]
+pub struct Also<'a> {
+    /// Then `dst <- 0` wherever these activations (`dst`'s layout and row stride) are not
+    /// positive: the ReLU mask of `da = dz W^T`, applied as each output tile is stored.
+    pub relu_of: Option<&'a [f32]>,
+    /// `sums (+)=` (with the product's `accumulate`) the column sums of the right operand (`n`
+    /// values, each a sum over its rows in order): the bias gradient of `dW = a^T dz`, summed
+    /// while `dz` is copied into panels.
+    pub rhs_sums: Option<&'a mut [f32]>,
+}
+
+impl<'a> Also<'a> {
+    /// Only the ReLU mask of these activations.
+    pub fn relu(of: &'a [f32]) -> Also<'a> {
+        Also {
+            relu_of: Some(of),
+            rhs_sums: None,
+        }
+    }
+
+    /// Only the right operand's column sums, into `sums`.
+    pub fn sums(into: &'a mut [f32]) -> Also<'a> {
+        Also {
+            relu_of: None,
+            rhs_sums: Some(into),
+        }
+    }
+}
+
 thread_local! {
     /// The packed right operand and a packed tile of the left operand.
     static PACKED: RefCell<(Aligned, Aligned)> = RefCell::new(Default::default());
 }
 
 /// `dst (m x n, row stride dst_rs) = [dst +] lhs (m x k) * rhs (k x n)` with `lhs`, `rhs` as
-/// `(data, row stride, column stride)`. Needs [`fits`]`(m, n)` and `k > 0`.
+/// `(data, row stride, column stride)`, then what `also` asks. Needs [`handles`], or for the
+/// tiles at least [`fits`]`(m, n)` and `k > 0` (their other layouts, for comparisons).
+///
+/// The narrow product:
+/// - left operand row-major (column stride 1): the right operand is first copied as its
+///   transpose (`n x k`, per thread); each output value is one dot product of 16-lane partial
+///   sums over the inner dimension (4 rows at a time), then summed across lanes;
+/// - left operand a transposed view (row stride 1): the output is walked in blocks of 64 rows,
+///   each step of the inner dimension adding a row of the left operand's view (4 loads) times
+///   the right operand's `n` values (broadcasts), so every output value is one sum in order.
 ///
 /// # Safety
 /// The views must lie inside their slices (the last element of each at
 /// `(rows - 1) * row stride + (cols - 1) * column stride`), `dst` must hold
-/// `(m - 1) * dst_rs + n` elements, and it must not overlap the views.
-#[allow(clippy::too_many_arguments)]
-pub unsafe fn matmul(
-    m: usize,
-    n: usize,
-    k: usize,
-    dst: &mut [f32],
-    dst_rs: usize,
-    accumulate: bool,
-    lhs: (&[f32], usize, usize),
-    rhs: (&[f32], usize, usize),
-) {
-    assert!(fits(m, n) && k > 0);
+/// `(m - 1) * rs + n` elements, and it must not overlap the views.
+pub unsafe fn matmul(p: Product, also: Also) {
+    let Product {
+        m,
+        n,
+        k,
+        lhs,
+        rhs,
+        dst,
+        rs: dst_rs,
+        accumulate,
+    } = p;
+    // The narrow product where it takes the shape (at most 4 columns), else the tiles (any
+    // layout: `handles` is what the engine sends them).
+    let narrow_one = k > 0 && narrow_takes(m, n, (lhs.1, lhs.2));
+    assert!(
+        narrow_one || (k > 0 && fits(m, n)),
+        "a product the kernel does not take"
+    );
+    if let Some(r) = also.relu_of {
+        assert!(r.len() >= (m - 1) * dst_rs + n, "ReLU mask too small");
+    }
+    if let Some(s) = also.rhs_sums.as_deref() {
+        assert_eq!(s.len(), n, "column sums of the wrong size");
+    }
+    if narrow_one {
+        // SAFETY: the caller's.
+        return unsafe { narrow(Product { dst, ..p }, also) };
+    }
     #[cfg(target_arch = "x86_64")]
     PACKED.with_borrow_mut(|(pb, pa)| {
         // One spare step of the tile buffer: the transposes store 16 values per step.
         let (pb, pa) = (pb.get(k * n), pa.get((k + 1) * ROWS + 2));
+        let sums = also.rhs_sums.map(|s| (s, accumulate));
         // SAFETY: `fits` checked the CPU's features; the caller, the views.
         unsafe {
-            pack_rhs(k, rhs, pb);
-            product((m, n, k), (dst, dst_rs, accumulate), lhs, pb, pa);
+            pack_rhs(k, rhs, pb, sums);
+            let out = (dst, dst_rs, accumulate, also.relu_of);
+            product((m, n, k), out, lhs, pb, pa);
         }
     });
     #[cfg(not(target_arch = "x86_64"))]
@@ -174,16 +278,33 @@ fn transpose_into(src: &[f32], src_stride: usize, rows: usize, dst: &mut [f32], 
     }
 }
 
-/// `pb[panel][kk][t] = rhs[kk, 32 panel + t]`.
+/// `pb[panel][kk][t] = rhs[kk, 32 panel + t]`; with `sums = Some((s, add))`, also
+/// `s (+)= rhs`'s column sums.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn pack_rhs(k: usize, (b, brs, bcs): (&[f32], usize, usize), pb: &mut [f32]) {
+unsafe fn pack_rhs(
+    k: usize,
+    (b, brs, bcs): (&[f32], usize, usize),
+    pb: &mut [f32],
+    mut sums: Option<(&mut [f32], bool)>,
+) {
     for (p, panel) in pb.chunks_exact_mut(k * COLS).enumerate() {
         let c0 = p * COLS;
         let done = if bcs == 1 {
+            let mut sum = [_mm512_setzero_ps(); 2];
+            if let Some((s, true)) = sums.as_mut() {
+                sum = [0, 16].map(|h| _mm512_loadu_ps(s[c0 + h..c0 + h + 16].as_ptr()));
+            }
             for (kk, row) in panel.chunks_exact_mut(COLS).enumerate() {
                 let from = kk * brs + c0;
-                row.copy_from_slice(&b[from..from + COLS]);
+                let v = [0, 16].map(|h| _mm512_loadu_ps(b[from + h..from + h + 16].as_ptr()));
+                _mm512_store_ps(row.as_mut_ptr(), v[0]);
+                _mm512_store_ps(row.as_mut_ptr().add(16), v[1]);
+                sum = [_mm512_add_ps(sum[0], v[0]), _mm512_add_ps(sum[1], v[1])];
+            }
+            if let Some((s, _)) = sums.as_mut() {
+                _mm512_storeu_ps(s[c0..c0 + 16].as_mut_ptr(), sum[0]);
+                _mm512_storeu_ps(s[c0 + 16..c0 + 32].as_mut_ptr(), sum[1]);
             }
             k
         } else if brs == 1 {
@@ -203,6 +324,13 @@ unsafe fn pack_rhs(k: usize, (b, brs, bcs): (&[f32], usize, usize), pb: &mut [f3
         for kk in done..k {
             for t in 0..COLS {
                 panel[kk * COLS + t] = b[kk * brs + (c0 + t) * bcs];
+            }
+        }
+        if bcs != 1 {
+            // The sums of a transposed view (the engine does not ask for them).
+            if let Some((s, add)) = sums.as_mut() {
+                let view = (&b[c0 * bcs..], brs, bcs);
+                crate::fused::rhs_column_sums(&mut s[c0..c0 + COLS], k, view, *add);
             }
         }
     }
@@ -251,11 +379,11 @@ unsafe fn pack_tile(
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-/// The tiles of `out = (dst, row stride, accumulate)` for the `(m, n, k)` product of `lhs`
-/// and the packed right operand `pb`; `pa` holds a tile's packed rows.
+/// The tiles of `out = (dst, row stride, accumulate, ReLU mask)` for the `(m, n, k)` product
+/// of `lhs` and the packed right operand `pb`; `pa` holds a tile's packed rows.
 unsafe fn product(
     (m, n, k): (usize, usize, usize),
-    (dst, dst_rs, accumulate): (&mut [f32], usize, bool),
+    (dst, dst_rs, accumulate, relu_of): (&mut [f32], usize, bool, Option<&[f32]>),
     lhs: (&[f32], usize, usize),
     pb: &[f32],
     pa: &mut [f32],
@@ -273,6 +401,7 @@ unsafe fn product(
                 c: c.add(r0 * dst_rs + p * COLS),
                 c_rs: dst_rs,
                 accumulate,
+                relu: relu_of.map_or(std::ptr::null(), |r| r.as_ptr().add(r0 * dst_rs + p * COLS)),
             };
             match rows {
                 14 => t.run::<14>(),
@@ -304,6 +433,8 @@ struct Tile {
     c: *mut f32,
     c_rs: usize,
     accumulate: bool,
+    /// The ReLU mask's values at `c` (same row stride), or null.
+    relu: *const f32,
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -333,8 +464,165 @@ impl Tile {
                 v0 = _mm512_add_ps(_mm512_loadu_ps(c), v0);
                 v1 = _mm512_add_ps(_mm512_loadu_ps(c.add(16)), v1);
             }
+            if !self.relu.is_null() {
+                // 0 (+0.0) where the activation is not above 0, as `fused`'s ReLU mask.
+                let a = self.relu.add(r * self.c_rs);
+                let zero = _mm512_setzero_ps();
+                let keep0 = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(_mm512_loadu_ps(a), zero);
+                let keep1 = _mm512_cmp_ps_mask::<_CMP_GT_OQ>(_mm512_loadu_ps(a.add(16)), zero);
+                v0 = _mm512_maskz_mov_ps(keep0, v0);
+                v1 = _mm512_maskz_mov_ps(keep1, v1);
+            }
             _mm512_storeu_ps(c, v0);
             _mm512_storeu_ps(c.add(16), v1);
+        }
+    }
+}
+
+/// [`matmul`]'s narrow product (see there), checked by it.
+unsafe fn narrow(p: Product, also: Also) {
+    let (m, n, k, lhs, rhs, accumulate) = (p.m, p.n, p.k, p.lhs, p.rhs, p.accumulate);
+    if let Some(sums) = also.rhs_sums {
+        crate::fused::rhs_column_sums(sums, k, rhs, accumulate);
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        let out = (p.dst, p.rs, accumulate, also.relu_of);
+        // SAFETY: `handles` checked the CPU's features; the caller, the views.
+        unsafe {
+            if lhs.2 == 1 {
+                PACKED.with_borrow_mut(|(pb, _)| {
+                    let bt = pb.get(n * k);
+                    for (j, col) in bt.chunks_exact_mut(k).enumerate() {
+                        for (kk, v) in col.iter_mut().enumerate() {
+                            *v = rhs.0[kk * rhs.1 + j * rhs.2];
+                        }
+                    }
+                    match n {
+                        1 => dots::<1>(m, k, out, lhs, bt),
+                        2 => dots::<2>(m, k, out, lhs, bt),
+                        3 => dots::<3>(m, k, out, lhs, bt),
+                        _ => dots::<4>(m, k, out, lhs, bt),
+                    }
+                })
+            } else {
+                match n {
+                    1 => outer_sums::<1>(m, k, out, lhs, rhs),
+                    2 => outer_sums::<2>(m, k, out, lhs, rhs),
+                    3 => outer_sums::<3>(m, k, out, lhs, rhs),
+                    _ => outer_sums::<4>(m, k, out, lhs, rhs),
+                }
+            }
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    unreachable!("no AVX-512 on this architecture");
+}
+
+/// `dst[at] (+)= s`, then 0 where the ReLU mask's value at `at` is not above 0 (as `fused`'s
+/// mask: NaN included).
+#[inline(always)]
+fn put((dst, accumulate, relu_of): (&mut [f32], bool, Option<&[f32]>), at: usize, s: f32) {
+    let v = if accumulate { dst[at] + s } else { s };
+    let keep = relu_of.is_none_or(|r| r[at] > 0.0);
+    dst[at] = if keep { v } else { 0.0 };
+}
+
+/// The mask of the first `len.min(16)` lanes.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn lanes(len: usize) -> __mmask16 {
+    if len >= 16 {
+        0xffff
+    } else {
+        ((1u32 << len) - 1) as __mmask16
+    }
+}
+
+/// `out[r, j] = lhs[r, :] . bt[j, :]` for `N` columns, `lhs` with contiguous rows.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn dots<const N: usize>(
+    m: usize,
+    k: usize,
+    (dst, dst_rs, accumulate, relu_of): (&mut [f32], usize, bool, Option<&[f32]>),
+    (a, ars, _): (&[f32], usize, usize),
+    bt: &[f32],
+) {
+    const R: usize = 4;
+    let steps = k.div_ceil(16);
+    for r0 in (0..m).step_by(R) {
+        // Past the last row, the rows repeat the last one; their sums are not stored.
+        let row: [*const f32; R] = std::array::from_fn(|rr| {
+            // SAFETY: a row of the view starts inside `a` (the caller).
+            unsafe { a.as_ptr().add((r0 + rr).min(m - 1) * ars) }
+        });
+        let mut acc = [[_mm512_setzero_ps(); N]; R];
+        for s in 0..steps {
+            let mask = lanes(k - 16 * s);
+            // SAFETY: the masked lanes are inside row `r` (`k` values) and `bt` (`N x k`).
+            let b: [__m512; N] = std::array::from_fn(|j| unsafe {
+                _mm512_maskz_loadu_ps(mask, bt.as_ptr().add(j * k + 16 * s))
+            });
+            for (rr, acc) in acc.iter_mut().enumerate() {
+                let x = unsafe { _mm512_maskz_loadu_ps(mask, row[rr].add(16 * s)) };
+                for j in 0..N {
+                    acc[j] = _mm512_fmadd_ps(x, b[j], acc[j]);
+                }
+            }
+        }
+        for (rr, acc) in acc.iter().enumerate().take(m - r0) {
+            for (j, &v) in acc.iter().enumerate() {
+                let at = (r0 + rr) * dst_rs + j;
+                put(
+                    (&mut *dst, accumulate, relu_of),
+                    at,
+                    _mm512_reduce_add_ps(v),
+                );
+            }
+        }
+    }
+}
+
+/// `out[i, j] = sum_kk lhs[i, kk] rhs[kk, j]` for `N` columns, `lhs` a transposed view
+/// (`lhs[i, kk]` at `i + kk * acs`): blocks of 64 output rows in `4 x N` registers.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn outer_sums<const N: usize>(
+    m: usize,
+    k: usize,
+    (dst, dst_rs, accumulate, relu_of): (&mut [f32], usize, bool, Option<&[f32]>),
+    (a, _, acs): (&[f32], usize, usize),
+    (b, brs, bcs): (&[f32], usize, usize),
+) {
+    const V: usize = 4;
+    for i0 in (0..m).step_by(16 * V) {
+        let mask: [__mmask16; V] = std::array::from_fn(|v| lanes((m - i0).saturating_sub(16 * v)));
+        let mut acc = [[_mm512_setzero_ps(); N]; V];
+        for kk in 0..k {
+            let base = a.as_ptr().wrapping_add(kk * acs + i0);
+            // SAFETY: the masked lanes are rows `i0..m` of column `kk` of the view.
+            let x: [__m512; V] = std::array::from_fn(|v| unsafe {
+                _mm512_maskz_loadu_ps(mask[v], base.wrapping_add(16 * v))
+            });
+            for j in 0..N {
+                let y = _mm512_set1_ps(b[kk * brs + j * bcs]);
+                for v in 0..V {
+                    acc[v][j] = _mm512_fmadd_ps(x[v], y, acc[v][j]);
+                }
+            }
+        }
+        let mut lane = [0.0f32; 16];
+        for (v, acc) in acc.iter().enumerate() {
+            let rows = (m - i0).saturating_sub(16 * v).min(16);
+            for (j, &s) in acc.iter().enumerate() {
+                // SAFETY: 16 values into the local array.
+                unsafe { _mm512_storeu_ps(lane.as_mut_ptr(), s) };
+                for (t, &s) in lane.iter().enumerate().take(rows) {
+                    let at = (i0 + 16 * v + t) * dst_rs + j;
+                    put((&mut *dst, accumulate, relu_of), at, s);
+                }
+            }
         }
     }
 }

@@ -15,6 +15,7 @@ use dexlfd_imitation::agent::{Agent, DdpgParams};
 use dexlfd_imitation::ddpg_her::{self, UpdateStats};
 use dexlfd_imitation::engine::{EngineKind, Role};
 use dexlfd_imitation::goal_gail::{self, Discriminator};
+use dexlfd_imitation::kernel::{self, Also, Product};
 use dexlfd_imitation::nets::LayerParams;
 use dexlfd_imitation::replay::{Batch, EpisodeData, HerSampler};
 use dexlfd_imitation::{ddpgfd, expert};
@@ -382,37 +383,22 @@ fn fused_adam_on_a_long_buffer_takes_the_scalar_rule_steps() {
     assert_eq!(p, q, "parameters differ");
 }
 
-/// The engine's own AVX-512 product ([`dexlfd_imitation::kernel`]) computes `[C +] A B` on
-/// every layout the engine gives it (row-major operands, `A` or `B` a transposed view, both),
-/// at the edges of its tiles (rows not a multiple of 14, an inner dimension not a multiple of
-/// 16, one step) and with an output row stride wider than the output: each element within
+/// Checks [`dexlfd_imitation::kernel::matmul`] on `m x n x k` with the left operand row-major or a transposed view
+/// (`lhs_layouts`: row-major first) and the right operand both ways: with and without
+/// accumulation into an output whose row stride is wider than the output, each element within
 /// float rounding of a plain f64 loop, and the columns past the output untouched.
-#[test]
-fn own_kernel_matches_a_plain_loop_on_every_layout() {
-    use dexlfd_imitation::kernel;
-    use rand::Rng;
-    if !kernel::fits(256, 256) {
-        eprintln!("no AVX-512 on this CPU: the engine runs every product on gemm");
-        return;
-    }
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-    for (m, n, k) in [
-        (256, 256, 256),
-        (252, 256, 28),
-        (28, 256, 256),
-        (17, 64, 33),
-        (100, 96, 15),
-        (16, 32, 1),
-    ] {
-        let a: Vec<f32> = (0..m * k).map(|_| rng.random_range(-1.0f32..1.0)).collect();
-        let b: Vec<f32> = (0..k * n).map(|_| rng.random_range(-1.0f32..1.0)).collect();
-        let layouts = [
-            ("A B", (k, 1), (n, 1)),
-            ("A^T B", (1, m), (n, 1)),
-            ("A B^T", (k, 1), (1, k)),
-            ("A^T B^T", (1, m), (1, k)),
-        ];
-        for (name, (ars, acs), (brs, bcs)) in layouts {
+fn check_product((m, n, k): (usize, usize, usize), lhs_layouts: &[bool], rng: &mut impl rand::Rng) {
+    let a: Vec<f32> = (0..m * k).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    let b: Vec<f32> = (0..k * n).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+    for &lhs_t in lhs_layouts {
+        for rhs_t in [false, true] {
+            let (ars, acs) = if lhs_t { (1, m) } else { (k, 1) };
+            let (brs, bcs) = if rhs_t { (1, k) } else { (n, 1) };
+            let name = format!(
+                "A{} B{}",
+                if lhs_t { "^T" } else { "" },
+                if rhs_t { "^T" } else { "" }
+            );
             for accumulate in [false, true] {
                 let stride = n + 3;
                 let before: Vec<f32> = (0..m * stride)
@@ -420,18 +406,17 @@ fn own_kernel_matches_a_plain_loop_on_every_layout() {
                     .collect();
                 let mut c = before.clone();
                 // SAFETY: the views lie inside `a` and `b`, and `c` is another buffer.
-                unsafe {
-                    kernel::matmul(
-                        m,
-                        n,
-                        k,
-                        &mut c,
-                        stride,
-                        accumulate,
-                        (&a, ars, acs),
-                        (&b, brs, bcs),
-                    )
+                let p = Product {
+                    m,
+                    n,
+                    k,
+                    lhs: (&a, ars, acs),
+                    rhs: (&b, brs, bcs),
+                    dst: &mut c,
+                    rs: stride,
+                    accumulate,
                 };
+                unsafe { kernel::matmul(p, Also::default()) };
                 for i in 0..m {
                     for j in 0..n {
                         let want: f64 = (0..k)
@@ -457,4 +442,133 @@ fn own_kernel_matches_a_plain_loop_on_every_layout() {
             }
         }
     }
+}
+
+/// The engine's own AVX-512 product ([`dexlfd_imitation::kernel::matmul`]) computes
+/// `[C +] A B` on every layout the engine gives it (row-major operands, `A` or `B` a
+/// transposed view, both), at the edges of its tiles (rows not a multiple of 14, an inner
+/// dimension not a multiple of 16, one step): see [`check_product`].
+#[test]
+fn own_kernel_matches_a_plain_loop_on_every_layout() {
+    if !kernel::fits(256, 256) {
+        eprintln!("no AVX-512 on this CPU: the engine runs every product on gemm");
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    for shape in [
+        (256, 256, 256),
+        (252, 256, 28),
+        (28, 256, 256),
+        (17, 64, 33),
+        (100, 96, 15),
+        (16, 32, 1),
+    ] {
+        check_product(shape, &[false, true], &mut rng);
+    }
+}
+
+/// What [`dexlfd_imitation::kernel::matmul`] does besides the product, as the backward passes
+/// ask: the ReLU mask of `da = dz W^T` (exactly zero where the activation is not positive,
+/// untouched elsewhere) and the column sums of `dz` in `dW = a^T dz` (the bias gradient: the
+/// same bits as summing the rows in order, written or added); on its tiles and its narrow
+/// product.
+#[test]
+fn own_kernel_masks_and_sums_as_the_separate_passes_do() {
+    use rand::Rng;
+    if !kernel::fits(256, 256) {
+        eprintln!("no AVX-512 on this CPU: the engine runs every product on gemm");
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(13);
+    let mut random =
+        |len: usize| -> Vec<f32> { (0..len).map(|_| rng.random_range(-1.0f32..1.0)).collect() };
+    // Tiles, then the narrow product (a value layer, an action layer).
+    for (m, n, k) in [(256, 256, 256), (45, 64, 19), (256, 1, 256), (70, 4, 20)] {
+        // da = dz W^T (k x n view of W), masked by the activations `act` (m x n).
+        let (dz, w, mut act) = (random(m * k), random(n * k), random(m * n));
+        act[0] = 0.0;
+        act[1] = -0.0;
+        let mut plain = vec![0.0; m * n];
+        let mut masked = vec![0.0; m * n];
+        let da = |dst| Product {
+            m,
+            n,
+            k,
+            lhs: (&dz, k, 1),
+            rhs: (&w, 1, k),
+            dst,
+            rs: n,
+            accumulate: false,
+        };
+        let also = Also::relu(&act);
+        // SAFETY: the views lie inside their buffers; the outputs are other buffers.
+        unsafe {
+            kernel::matmul(da(&mut plain), Also::default());
+            kernel::matmul(da(&mut masked), also);
+        }
+        for ((&p, &q), &a) in plain.iter().zip(&masked).zip(&act) {
+            let want = if a > 0.0 { p } else { 0.0 };
+            assert_eq!(q.to_bits(), want.to_bits(), "{m} x {n} x {k}: mask of {a}");
+        }
+        // dW = a^T dz with dz's column sums, written and then added.
+        let (a, g) = (random(k * m), random(k * n));
+        for add in [false, true] {
+            let before = random(n);
+            let mut sums = before.clone();
+            let mut dw = vec![0.0; m * n];
+            let also = Also::sums(&mut sums);
+            let p = Product {
+                m,
+                n,
+                k,
+                lhs: (&a, 1, m),
+                rhs: (&g, n, 1),
+                dst: &mut dw,
+                rs: n,
+                accumulate: add,
+            };
+            // SAFETY: as above.
+            unsafe { kernel::matmul(p, also) };
+            for j in 0..n {
+                let mut want = if add { before[j] } else { 0.0 };
+                for r in 0..k {
+                    want += g[r * n + j];
+                }
+                assert_eq!(
+                    sums[j].to_bits(),
+                    want.to_bits(),
+                    "{m} x {n} x {k}, add {add}: sum {j}"
+                );
+            }
+        }
+    }
+}
+
+/// The narrow products ([`dexlfd_imitation::kernel::matmul`] with 1-4 output columns: the
+/// value and action layers) on both layouts of the left operand it takes and both of the
+/// right one, at the edges of its blocks (rows not a multiple of 4 or 64, an inner dimension
+/// not a multiple of 16, one row, one step): see [`check_product`].
+#[test]
+fn narrow_products_match_a_plain_loop() {
+    // Taken for either layout of the right operand (row-major, or a transposed view).
+    let narrow = |m, n, k, lhs| {
+        kernel::handles(m, n, k, lhs, (n, 1)) && kernel::handles(m, n, k, lhs, (1, k))
+    };
+    if !narrow(256, 1, 256, (256, 1)) {
+        eprintln!("no AVX-512 on this CPU: the engine runs every product on gemm");
+        return;
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+    for n in 1..=kernel::NARROW {
+        for (m, k) in [(256, 256), (70, 20), (16, 256), (130, 1), (33, 47)] {
+            assert!(narrow(m, n, k, (1, m)) && narrow(m, n, k, (k, 1)));
+            check_product((m, n, k), &[false, true], &mut rng);
+        }
+        for (m, k) in [(1, 256), (3, 9), (7, 16)] {
+            // Fewer than 16 rows: only with row-major left operands (one-row forward passes).
+            assert!(m == 1 || !narrow(m, n, k, (1, m)));
+            check_product((m, n, k), &[false], &mut rng);
+        }
+    }
+    assert!(!narrow(256, kernel::NARROW + 1, 256, (256, 1)));
 }
