@@ -58,11 +58,11 @@ pub fn threads() -> usize {
 /// crate (see [`set_own_kernel`]).
 static OWN_KERNEL: AtomicBool = AtomicBool::new(true);
 
-/// Sends the products [`crate::kernel::handles`] (a transposed operand, at least 16 output
-/// rows, a multiple of 32 output columns, an inner dimension of at most 512: the weight and
-/// input gradients of hidden layers at batches up to 512) to
-/// [`crate::kernel`] (`true`, the default, on CPUs with AVX-512) or every product to the `gemm`
-/// crate (`false`; what other CPUs always run): for benchmarks that compare the two. For the
+/// Sends the products [`crate::kernel::handles`] (the weight and input gradients of hidden
+/// layers at batches up to 512, and every product with 1-4 output columns) to
+/// [`crate::kernel`] (`true`, the default, on CPUs with AVX-512), with the ReLU masks and bias
+/// gradients in its pass, or every product to the `gemm` crate with those in passes of their
+/// own (`false`; what other CPUs always run): for benchmarks that compare the two. For the
 /// whole process.
 pub fn set_own_kernel(on: bool) {
     OWN_KERNEL.store(on, Ordering::Relaxed);

@@ -53,9 +53,10 @@ pub const NARROW: usize = 4;
 
 /// Whether the engine sends an `m x n x k` product whose operands have these `(row stride,
 /// column stride)` to [`matmul`] on this CPU (AVX-512), and so to:
-/// - its tiles, when one of the operands is a transposed view (with both row-major, the
-///   forward passes, `gemm` was as fast or faster: BENCHMARKS.md, 2026-12-18, second
-///   session), the output's size [`fits`] and `k` is at most [`MAX_DEPTH`];
+/// - its tiles, when one of the operands is a transposed view or `k` is below 16 (with both
+///   row-major, the forward passes, `gemm` was as fast or faster: BENCHMARKS.md, 2026-12-18,
+///   second session; the value layer's `da = dz w^T` has `k` = 1 and both views row-major),
+///   the output's size [`fits`] and `k` is at most [`MAX_DEPTH`];
 /// - its narrow product, when the output has 1 to [`NARROW`] columns (a layer of 1-4 outputs:
 ///   the critic's value, the actor's action, the critic's action columns of the input
 ///   gradient) and the left operand's rows are contiguous (`a W`, `dz W_c^T`) or, with at
@@ -67,7 +68,7 @@ pub fn handles(m: usize, n: usize, k: usize, lhs: (usize, usize), rhs: (usize, u
 }
 
 fn tiles_take(m: usize, n: usize, k: usize, lhs: (usize, usize), rhs: (usize, usize)) -> bool {
-    (lhs.1 != 1 || rhs.1 != 1) && k <= MAX_DEPTH && fits(m, n)
+    (lhs.1 != 1 || rhs.1 != 1 || k < 16) && k <= MAX_DEPTH && fits(m, n)
 }
 
 fn narrow_takes(m: usize, n: usize, (lhs_rs, lhs_cs): (usize, usize)) -> bool {
