@@ -32,19 +32,21 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use crate::kernel::{Also, Product, View};
 use crate::nets::LayerParams;
 
-/// Threads for the fused engine's matrix products (1, the default: one trainer per core is
-/// what the studies run; see [`set_threads`]).
+/// Threads for the fused engine's passes (1, the default: one trainer per core is what the
+/// studies run; see [`set_threads`]).
 static THREADS: AtomicUsize = AtomicUsize::new(1);
 
-/// Products below this many multiply-adds stay on one thread even with [`set_threads`] above
-/// 1: splitting them costs more than it gains (burn-flex's threshold for gemm's threads).
+/// Passes (and the gradient penalty's products) below this many multiply-adds stay on one
+/// thread even with [`set_threads`] above 1: splitting them costs more than it gains
+/// (burn-flex's threshold for gemm's threads).
 const PARALLEL_MIN_MACS: usize = 192 * 192 * 192;
 
-/// Sets the threads of the fused engine's matrix products for the whole process (as
-/// `torch.set_num_threads` does): 1 runs every product on the calling thread; `n` splits
-/// each large product (at least 192^3 multiply-adds: every hidden layer at the thesis's
-/// batch of 5120) into `n` blocks of output rows, one per scoped thread. The products'
-/// results do not depend on it beyond float rounding. 0 is read as 1.
+/// Sets the threads of the fused engine for the whole process (as `torch.set_num_threads`
+/// does): 1 runs everything on the calling thread; `n` splits the rows of each large forward
+/// and backward pass (at least 192^3 multiply-adds: the thesis's batch of 5120) into `n`
+/// blocks, each taken through every layer on a scoped thread of its own, the blocks' weight
+/// gradients added at the end (the gradient penalty's products are split one by one).
+/// Results do not depend on it beyond float rounding. 0 is read as 1.
 pub fn set_threads(n: usize) {
     THREADS.store(n.max(1), Ordering::Relaxed);
 }
@@ -440,34 +442,66 @@ impl Net {
     }
 
     /// Forward pass over `rows` rows of `x`; the activations stay in `cache` for
-    /// [`Net::backward`], and the output is `cache.output()`.
+    /// [`Net::backward`], and the output is `cache.output()`. With [`set_threads`] above 1 and
+    /// a large pass, the rows are split into that many blocks, each taken through every layer
+    /// on its own thread (the rows of a forward pass are independent).
     pub fn forward(&self, x: &[f32], rows: usize, cache: &mut Cache) {
         let d0 = self.d_in();
         assert_eq!(x.len(), rows * d0, "input of the wrong size");
         cache.acts.resize_with(self.depth() + 1, Vec::new);
         cache.rows = rows;
-        ensure(&mut cache.acts[0], rows * d0);
+        for (l, a) in cache.acts.iter_mut().enumerate() {
+            ensure(a, rows * self.sizes[l]);
+        }
         cache.acts[0][..rows * d0].copy_from_slice(x);
+        let threads = threads();
+        let macs: usize = self.sizes.windows(2).map(|w| w[0] * w[1]).sum();
+        if threads < 2 || rows < 2 * threads || rows.saturating_mul(macs) < PARALLEL_MIN_MACS {
+            let mut acts: Vec<&mut [f32]> = cache.acts.iter_mut().map(|a| &mut a[..]).collect();
+            return self.forward_rows(&mut acts, rows);
+        }
+        // Each layer's activations cut into the same blocks of rows, one set per thread.
+        let block = rows.div_ceil(threads);
+        let mut blocks: Vec<Vec<&mut [f32]>> =
+            (0..rows.div_ceil(block)).map(|_| Vec::new()).collect();
+        for (l, a) in cache.acts.iter_mut().enumerate() {
+            let w = self.sizes[l];
+            for (t, chunk) in a[..rows * w].chunks_mut(block * w).enumerate() {
+                blocks[t].push(chunk);
+            }
+        }
+        std::thread::scope(|scope| {
+            let mut blocks = blocks.into_iter().enumerate();
+            let first = blocks.next();
+            for (t, mut acts) in blocks {
+                let n = block.min(rows - t * block);
+                scope.spawn(move || self.forward_rows(&mut acts, n));
+            }
+            if let Some((_, mut acts)) = first {
+                self.forward_rows(&mut acts, block.min(rows));
+            }
+        });
+    }
+
+    /// [`Net::forward`] on the calling thread for `rows` rows: `acts[l]` holds (at least)
+    /// those rows of layer `l`'s activations, `acts[0]` the input.
+    fn forward_rows(&self, acts: &mut [&mut [f32]], rows: usize) {
         for l in 0..self.depth() {
             let (i, o) = (self.sizes[l], self.sizes[l + 1]);
             let (w, b) = self.wb(l);
-            let (done, rest) = cache.acts.split_at_mut(l + 1);
-            let (a, z) = (&done[l][..rows * i], &mut rest[0]);
-            ensure(z, rows * o);
-            let z = &mut z[..rows * o];
-            mm(
-                Product {
-                    m: rows,
-                    n: o,
-                    k: i,
-                    dst: z,
-                    rs: o,
-                    accumulate: false,
-                    lhs: (a, i, 1),
-                    rhs: (w, o, 1),
-                },
-                Also::default(),
-            );
+            let (done, rest) = acts.split_at_mut(l + 1);
+            let (a, z) = (&done[l][..rows * i], &mut rest[0][..rows * o]);
+            let p = Product {
+                m: rows,
+                n: o,
+                k: i,
+                dst: z,
+                rs: o,
+                accumulate: false,
+                lhs: (a, i, 1),
+                rhs: (w, o, 1),
+            };
+            mm_serial(p, Also::default(), true);
             // The bias, and ReLU on hidden layers, in one pass over the product.
             add_bias(z, b, l + 1 < self.depth());
         }
@@ -508,10 +542,10 @@ impl Net {
         add: bool,
     ) {
         let rows = cache.rows;
-        let depth = self.depth();
+        let d_out = self.d_out();
         assert_eq!(
             dout.len(),
-            rows * self.d_out(),
+            rows * d_out,
             "output gradient of the wrong size"
         );
         if let Some(g) = grads.as_deref() {
@@ -521,11 +555,110 @@ impl Net {
                 "gradient buffer of the wrong size"
             );
         }
-        let Cache { acts, dz, da, .. } = cache;
-        ensure(dz, rows * self.d_out());
+        let Cache {
+            acts,
+            dz,
+            da,
+            blocks,
+            ..
+        } = cache;
+        let acts: Vec<&[f32]> = (0..=self.depth())
+            .map(|l| &acts[l][..rows * self.sizes[l]])
+            .collect();
+        let dx = dx.map(|(cols, out)| {
+            let nc = cols.len();
+            ensure(out, rows * nc);
+            (cols, &mut out[..rows * nc])
+        });
+        let threads = threads();
+        let macs: usize = self.sizes.windows(2).map(|w| w[0] * w[1]).sum();
+        if threads < 2 || rows < 2 * threads || rows.saturating_mul(macs) < PARALLEL_MIN_MACS {
+            return self.backward_rows(&acts, dout, (dz, da), grads, dx, add);
+        }
+        // Blocks of rows, each taken down every layer on its own thread; the first block's
+        // weight gradients go into `grads`, the others' into buffers of their own, added after.
+        let block = rows.div_ceil(threads);
+        let others = rows.div_ceil(block) - 1;
+        blocks.resize_with(others, Default::default);
+        let has_grads = grads.is_some();
+        std::thread::scope(|scope| {
+            let (cols, out) = match dx {
+                Some((cols, out)) => (Some(cols), Some(out)),
+                None => (None, None),
+            };
+            let nc = cols.as_ref().map_or(0, |c| c.len());
+            // (`nc` = 0: nothing to write.)
+            // The input gradient's rows, cut like the blocks.
+            let mut outs: Vec<Option<&mut [f32]>> = match out {
+                Some(out) if nc > 0 => out.chunks_mut(block * nc).map(Some).collect(),
+                _ => (0..=others).map(|_| None).collect(),
+            };
+            let cols = cols.unwrap_or(0..0);
+            let mine = outs.remove(0).map(|o| (cols.clone(), o));
+            for (t, (b, o)) in blocks.iter_mut().zip(outs).enumerate() {
+                let dx = o.map(|o| (cols.clone(), o));
+                self.spawn_block(scope, &acts, dout, b, (t + 1, block, rows), has_grads, dx);
+            }
+            let acts: Vec<&[f32]> = acts
+                .iter()
+                .enumerate()
+                .map(|(l, a)| &a[..block * self.sizes[l]])
+                .collect();
+            let dout = &dout[..block * d_out];
+            self.backward_rows(&acts, dout, (dz, da), grads.as_deref_mut(), mine, add);
+        });
+        if let Some(g) = grads {
+            for b in blocks.iter() {
+                for (x, y) in g.iter_mut().zip(&b.grads) {
+                    *x += y;
+                }
+            }
+        }
+    }
+
+    /// Spawns block `t` (rows `t * block ..`, of `rows`) of a split backward pass on `scope`.
+    #[allow(clippy::too_many_arguments)]
+    fn spawn_block<'s, 'e>(
+        &'e self,
+        scope: &'s std::thread::Scope<'s, 'e>,
+        acts: &[&'e [f32]],
+        dout: &'e [f32],
+        b: &'e mut Block,
+        (t, block, rows): (usize, usize, usize),
+        has_grads: bool,
+        dx: Option<(Range<usize>, &'e mut [f32])>,
+    ) {
+        let (r0, n) = (t * block, block.min(rows - t * block));
+        let acts: Vec<&[f32]> = acts
+            .iter()
+            .enumerate()
+            .map(|(l, a)| &a[r0 * self.sizes[l]..(r0 + n) * self.sizes[l]])
+            .collect();
+        let d_out = self.d_out();
+        let dout = &dout[r0 * d_out..(r0 + n) * d_out];
+        if has_grads {
+            ensure(&mut b.grads, self.params.len());
+        }
+        let Block { dz, da, grads } = b;
+        let grads = has_grads.then(|| &mut grads[..self.params.len()]);
+        scope.spawn(move || self.backward_rows(&acts, dout, (dz, da), grads, dx, false));
+    }
+
+    /// [`Net::backward_into`] on the calling thread for the rows of `acts` (layer `l`'s
+    /// activations of those rows; `dout` their output gradient), with `dz` and `da` as scratch.
+    fn backward_rows(
+        &self,
+        acts: &[&[f32]],
+        dout: &[f32],
+        (dz, da): (&mut Vec<f32>, &mut Vec<f32>),
+        mut grads: Option<&mut [f32]>,
+        mut dx: Option<(Range<usize>, &mut [f32])>,
+        add: bool,
+    ) {
+        let rows = dout.len() / self.d_out();
+        ensure(dz, dout.len());
         dz[..dout.len()].copy_from_slice(dout);
-        let mut dx = dx;
-        for l in (0..depth).rev() {
+        for l in (0..self.depth()).rev() {
             let (i, o) = (self.sizes[l], self.sizes[l + 1]);
             let (w, _) = self.wb(l);
             let a = &acts[l][..rows * i];
@@ -535,58 +668,48 @@ impl Net {
                 let (gw, gb) = grads[w0..w0 + i * o + o].split_at_mut(i * o);
                 // dW (+)= a^T dz: a^T is a's transposed view (row stride 1, column stride i);
                 // the bias gradient is dz's column sums.
-                let also = Also::sums(gb);
-                mm(
-                    Product {
-                        m: i,
-                        n: o,
-                        k: rows,
-                        dst: gw,
-                        rs: o,
-                        accumulate: add,
-                        lhs: (a, 1, i),
-                        rhs: (g, o, 1),
-                    },
-                    also,
-                );
+                let p = Product {
+                    m: i,
+                    n: o,
+                    k: rows,
+                    dst: gw,
+                    rs: o,
+                    accumulate: add,
+                    lhs: (a, 1, i),
+                    rhs: (g, o, 1),
+                };
+                mm_serial(p, Also::sums(gb), true);
             }
             if l > 0 {
                 // da = dz W^T (W^T: row stride 1, column stride o), masked by ReLU.
                 ensure(da, rows * i);
-                let d = &mut da[..rows * i];
-                let also = Also::relu(a);
-                mm(
-                    Product {
-                        m: rows,
-                        n: i,
-                        k: o,
-                        dst: d,
-                        rs: i,
-                        accumulate: false,
-                        lhs: (g, o, 1),
-                        rhs: (w, 1, o),
-                    },
-                    also,
-                );
+                let p = Product {
+                    m: rows,
+                    n: i,
+                    k: o,
+                    dst: &mut da[..rows * i],
+                    rs: i,
+                    accumulate: false,
+                    lhs: (g, o, 1),
+                    rhs: (w, 1, o),
+                };
+                mm_serial(p, Also::relu(a), true);
                 std::mem::swap(dz, da);
             } else if let Some((cols, out)) = dx.take() {
                 let nc = cols.len();
-                ensure(out, rows * nc);
                 // Only the rows of W^T for these input columns: W's rows `cols`.
                 let wc = &w[cols.start * o..cols.end * o];
-                mm(
-                    Product {
-                        m: rows,
-                        n: nc,
-                        k: o,
-                        dst: &mut out[..rows * nc],
-                        rs: nc,
-                        accumulate: false,
-                        lhs: (g, o, 1),
-                        rhs: (wc, 1, o),
-                    },
-                    Also::default(),
-                );
+                let p = Product {
+                    m: rows,
+                    n: nc,
+                    k: o,
+                    dst: &mut out[..rows * nc],
+                    rs: nc,
+                    accumulate: false,
+                    lhs: (g, o, 1),
+                    rhs: (wc, 1, o),
+                };
+                mm_serial(p, Also::default(), true);
             }
         }
     }
@@ -611,6 +734,17 @@ pub struct Cache {
     acts: Vec<Vec<f32>>,
     dz: Vec<f32>,
     da: Vec<f32>,
+    /// The scratch of a backward pass's blocks of rows past the first ([`set_threads`]).
+    blocks: Vec<Block>,
+}
+
+/// One block of rows of a backward pass split across threads: its scratch and its weight
+/// gradients.
+#[derive(Debug, Clone, Default)]
+struct Block {
+    dz: Vec<f32>,
+    da: Vec<f32>,
+    grads: Vec<f32>,
 }
 
 impl Cache {

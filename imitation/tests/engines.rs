@@ -241,9 +241,11 @@ fn untrained_actor(trained: &Agent) -> Vec<LayerParams> {
     Agent::new(&spec(), trained.params.clone(), 7).layers(Role::Actor)
 }
 
-/// The thesis-scale update's products (batch 5120, 3 x 256) on two threads
-/// (`fused::set_threads(2)`, `dexlfd bench train --threads 2`) give what one thread gives, to
-/// float tolerance: a forward and a backward pass with weight and input gradients.
+/// The thesis-scale update's passes (batch 5120, 3 x 256) on two threads
+/// (`fused::set_threads(2)`, `dexlfd bench train --threads 2`: blocks of rows through every
+/// layer, their weight gradients added) give what one thread gives, to float tolerance: a
+/// forward and a backward pass with weight and input gradients; and on three (blocks of
+/// unequal size).
 #[test]
 fn fused_products_on_two_threads_match_one_thread() {
     use dexlfd_imitation::fused::{self, Cache, Net};
@@ -282,19 +284,29 @@ fn fused_products_on_two_threads_match_one_thread() {
         (out, grads, dx)
     };
     let one = pass(1);
-    let two = pass(2);
     let close = |a: &[f32], b: &[f32], what: &str| {
         assert_eq!(a.len(), b.len());
         let scale = a.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-6);
         let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
         assert!(
             worst <= 1e-5 * scale,
-            "{what}: two threads differ from one by {worst} (largest value {scale})"
+            "{what}: differs from one thread by {worst} (largest value {scale})"
         );
     };
-    close(&one.0, &two.0, "output");
-    close(&one.1, &two.1, "weight gradients");
-    close(&one.2, &two.2, "input gradients");
+    for threads in [2, 3] {
+        let many = pass(threads);
+        close(&one.0, &many.0, &format!("output, {threads} threads"));
+        close(
+            &one.1,
+            &many.1,
+            &format!("weight gradients, {threads} threads"),
+        );
+        close(
+            &one.2,
+            &many.2,
+            &format!("input gradients, {threads} threads"),
+        );
+    }
     assert!(
         one.1.iter().any(|g| *g != 0.0),
         "the backward pass gave no gradient"
