@@ -18,8 +18,8 @@
 //!   pass each after `gemm`); the input gradient can be limited to a range of input columns
 //!   (the critic's action columns in the actor's step) and the weight gradients skipped (a
 //!   frozen network);
-//! - products with 1-4 output columns (the value and action layers) go to
-//!   [`crate::kernel::matmul_narrow`] on AVX-512 CPUs;
+//! - products with 1-4 output columns (the value and action layers) go to the kernel's
+//!   narrow product on AVX-512 CPUs;
 //! - Adam (burn's update rule: `p -= lr m c / (sqrt(v) + eps sqrt(1 - b2^t))` with
 //!   `c = sqrt(1 - b2^t) / (1 - b1^t)`) and Polyak averaging are single loops.
 //!

@@ -1,19 +1,20 @@
-//! AVX-512 f32 matrix products for the fused engine, on one thread:
-//! - [`matmul`], for the backward passes' products with a transposed operand (`a^T dz`, a
+//! AVX-512 f32 matrix products for the fused engine, on one thread, through one entry,
+//! [`matmul`] (taking a [`Product`]), for the products [`handles`] accepts:
+//! - its tiles, for the backward passes' products with a transposed operand (`a^T dz`, a
 //!   layer's weight gradient; `dz W^T`, its input gradient), at least [`MIN_ROWS`] output rows,
 //!   a multiple of 32 output columns and an inner dimension of at most [`MAX_DEPTH`]; with the
-//!   ReLU mask of `da` applied as its tiles are stored and the bias gradient (`dz`'s column
+//!   ReLU mask of `da` applied as the tiles are stored and the bias gradient (`dz`'s column
 //!   sums) summed while `dz` is packed ([`Also`]), so neither takes a pass of its own;
-//! - [`matmul_narrow`], for the products with 1-4 output columns (the critic's value and the
-//!   actor's action layers, forward and backward, and the critic's action columns of the input
-//!   gradient), which `gemm` vectorises along the output's columns, one lane of 16 in use for
-//!   the value layer.
+//! - its narrow product, for the products with 1 to [`NARROW`] output columns (the critic's
+//!   value and the actor's action layers, forward and backward, and the critic's action
+//!   columns of the input gradient), which `gemm` vectorises along the output's columns, one
+//!   lane of 16 in use for the value layer.
 //!
 //! Everything else stays on `gemm`: with both operands row-major (the forward passes of hidden
-//! layers) `gemm` was as fast or faster ([`handles`], [`handles_narrow`]; BENCHMARKS.md,
-//! 2026-12-18, second and third sessions).
+//! layers) `gemm` was as fast or faster (BENCHMARKS.md, 2026-12-18, second and third
+//! sessions).
 //!
-//! [`matmul`] computes the output in tiles of [`ROWS`] rows by 32 columns held in 28 registers:
+//! The tiles are [`ROWS`] rows by 32 columns held in 28 registers:
 //! per step of the inner dimension, two aligned loads of the right operand, one broadcast per
 //! tile row and 28 fused multiply-adds. Both operands are first copied into 64-byte aligned
 //! buffers kept per thread (they only grow):

@@ -110,7 +110,7 @@ pub fn header() -> Vec<String> {
         .collect()
 }
 
-/// Appends one row to `path` (written by [`write`], so its header is there).
+/// Appends one row to `path` (written by [`write()`], so its header is there).
 pub fn append(path: &Path, row: &EpochMetrics) -> Result<(), TrainError> {
     let f = std::fs::OpenOptions::new()
         .append(true)
