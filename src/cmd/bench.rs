@@ -58,8 +58,9 @@ enum BenchCommand {
         /// Transitions per update (the thesis's: 5120, 20 workers x 256).
         #[arg(long, default_value_t = 256)]
         batch: usize,
-        /// Threads of the fused engine's matrix products (1: one trainer per core, as the
-        /// studies run; 2 with `--batch 5120` is the thesis-scale update on both cores).
+        /// Threads of the fused engine's forward and backward passes, each split by rows (1:
+        /// one trainer per core, as the studies run; 2 with `--batch 5120` is the
+        /// thesis-scale update on both cores).
         #[arg(long, default_value_t = 1)]
         threads: usize,
         /// JSON: {task, engine, hidden, batch_size, replay_k, updates, threads,

@@ -19,7 +19,7 @@ pub struct TrainBench {
     pub batch_size: usize,
     pub replay_k: usize,
     pub updates: usize,
-    /// Threads of the fused engine's matrix products ([`crate::fused::set_threads`]).
+    /// Threads of the fused engine's passes ([`crate::fused::set_threads`]).
     pub threads: usize,
     pub updates_per_sec: f64,
     pub env_steps: usize,
