@@ -454,14 +454,10 @@ impl Net {
             ensure(a, rows * self.sizes[l]);
         }
         cache.acts[0][..rows * d0].copy_from_slice(x);
-        let threads = threads();
-        let macs: usize = self.sizes.windows(2).map(|w| w[0] * w[1]).sum();
-        if threads < 2 || rows < 2 * threads || rows.saturating_mul(macs) < PARALLEL_MIN_MACS {
-            let mut acts: Vec<&mut [f32]> = cache.acts.iter_mut().map(|a| &mut a[..]).collect();
-            return self.forward_rows(&mut acts, rows);
-        }
+        let Some(block) = self.row_block(rows) else {
+            return self.forward_rows(&mut cache.acts, rows);
+        };
         // Each layer's activations cut into the same blocks of rows, one set per thread.
-        let block = rows.div_ceil(threads);
         let mut blocks: Vec<Vec<&mut [f32]>> =
             (0..rows.div_ceil(block)).map(|_| Vec::new()).collect();
         for (l, a) in cache.acts.iter_mut().enumerate() {
@@ -483,14 +479,35 @@ impl Net {
         });
     }
 
+    /// The size of the blocks of rows a pass over `rows` rows is split into, one per thread
+    /// of [`set_threads`], or `None`: the pass runs on the calling thread (one thread, or a
+    /// pass below [`PARALLEL_MIN_MACS`]).
+    fn row_block(&self, rows: usize) -> Option<usize> {
+        let threads = threads();
+        let macs: usize = self.sizes.windows(2).map(|w| w[0] * w[1]).sum();
+        let split =
+            threads >= 2 && rows >= 2 * threads && rows.saturating_mul(macs) >= PARALLEL_MIN_MACS;
+        split.then(|| rows.div_ceil(threads))
+    }
+
+    /// Rows `r0 .. r0 + n` of every layer's activations in `acts`.
+    fn rows_of<'a>(&self, acts: &[&'a [f32]], r0: usize, n: usize) -> Vec<&'a [f32]> {
+        (acts.iter().zip(&self.sizes))
+            .map(|(a, &w)| &a[r0 * w..(r0 + n) * w])
+            .collect()
+    }
+
     /// [`Net::forward`] on the calling thread for `rows` rows: `acts[l]` holds (at least)
     /// those rows of layer `l`'s activations, `acts[0]` the input.
-    fn forward_rows(&self, acts: &mut [&mut [f32]], rows: usize) {
+    fn forward_rows<A: AsMut<[f32]>>(&self, acts: &mut [A], rows: usize) {
         for l in 0..self.depth() {
             let (i, o) = (self.sizes[l], self.sizes[l + 1]);
             let (w, b) = self.wb(l);
             let (done, rest) = acts.split_at_mut(l + 1);
-            let (a, z) = (&done[l][..rows * i], &mut rest[0][..rows * o]);
+            let (a, z) = (
+                &done[l].as_mut()[..rows * i],
+                &mut rest[0].as_mut()[..rows * o],
+            );
             let p = Product {
                 m: rows,
                 n: o,
@@ -562,49 +579,39 @@ impl Net {
             blocks,
             ..
         } = cache;
-        let acts: Vec<&[f32]> = (0..=self.depth())
-            .map(|l| &acts[l][..rows * self.sizes[l]])
-            .collect();
         let dx = dx.map(|(cols, out)| {
             let nc = cols.len();
             ensure(out, rows * nc);
             (cols, &mut out[..rows * nc])
         });
-        let threads = threads();
-        let macs: usize = self.sizes.windows(2).map(|w| w[0] * w[1]).sum();
-        if threads < 2 || rows < 2 * threads || rows.saturating_mul(macs) < PARALLEL_MIN_MACS {
-            return self.backward_rows(&acts, dout, (dz, da), grads, dx, add);
-        }
+        let Some(block) = self.row_block(rows) else {
+            return self.backward_rows(acts, dout, (dz, da), grads, dx, add);
+        };
         // Blocks of rows, each taken down every layer on its own thread; the first block's
         // weight gradients go into `grads`, the others' into buffers of their own, added after.
-        let block = rows.div_ceil(threads);
+        let acts: Vec<&[f32]> = acts.iter().map(|a| &a[..]).collect();
         let others = rows.div_ceil(block) - 1;
         blocks.resize_with(others, Default::default);
         let has_grads = grads.is_some();
         std::thread::scope(|scope| {
-            let (cols, out) = match dx {
-                Some((cols, out)) => (Some(cols), Some(out)),
-                None => (None, None),
-            };
-            let nc = cols.as_ref().map_or(0, |c| c.len());
-            // (`nc` = 0: nothing to write.)
-            // The input gradient's rows, cut like the blocks.
-            let mut outs: Vec<Option<&mut [f32]>> = match out {
-                Some(out) if nc > 0 => out.chunks_mut(block * nc).map(Some).collect(),
-                _ => (0..=others).map(|_| None).collect(),
-            };
+            let (cols, out) = dx.unzip();
             let cols = cols.unwrap_or(0..0);
-            let mine = outs.remove(0).map(|o| (cols.clone(), o));
-            for (t, (b, o)) in blocks.iter_mut().zip(outs).enumerate() {
-                let dx = o.map(|o| (cols.clone(), o));
+            // The input gradient's rows, cut like the blocks (nothing to write without columns).
+            let mut outs = out
+                .filter(|_| !cols.is_empty())
+                .map(|o| o.chunks_mut(block * cols.len()));
+            let mut next_dx = || {
+                outs.as_mut()
+                    .and_then(Iterator::next)
+                    .map(|o| (cols.clone(), o))
+            };
+            let mine = next_dx();
+            for (t, b) in blocks.iter_mut().enumerate() {
+                let dx = next_dx();
                 self.spawn_block(scope, &acts, dout, b, (t + 1, block, rows), has_grads, dx);
             }
-            let acts: Vec<&[f32]> = acts
-                .iter()
-                .enumerate()
-                .map(|(l, a)| &a[..block * self.sizes[l]])
-                .collect();
             let dout = &dout[..block * d_out];
+            let acts = self.rows_of(&acts, 0, block);
             self.backward_rows(&acts, dout, (dz, da), grads.as_deref_mut(), mine, add);
         });
         if let Some(g) = grads {
@@ -629,11 +636,7 @@ impl Net {
         dx: Option<(Range<usize>, &'e mut [f32])>,
     ) {
         let (r0, n) = (t * block, block.min(rows - t * block));
-        let acts: Vec<&[f32]> = acts
-            .iter()
-            .enumerate()
-            .map(|(l, a)| &a[r0 * self.sizes[l]..(r0 + n) * self.sizes[l]])
-            .collect();
+        let acts = self.rows_of(acts, r0, n);
         let d_out = self.d_out();
         let dout = &dout[r0 * d_out..(r0 + n) * d_out];
         if has_grads {
@@ -646,9 +649,9 @@ impl Net {
 
     /// [`Net::backward_into`] on the calling thread for the rows of `acts` (layer `l`'s
     /// activations of those rows; `dout` their output gradient), with `dz` and `da` as scratch.
-    fn backward_rows(
+    fn backward_rows<A: AsRef<[f32]>>(
         &self,
-        acts: &[&[f32]],
+        acts: &[A],
         dout: &[f32],
         (dz, da): (&mut Vec<f32>, &mut Vec<f32>),
         mut grads: Option<&mut [f32]>,
@@ -661,7 +664,7 @@ impl Net {
         for l in (0..self.depth()).rev() {
             let (i, o) = (self.sizes[l], self.sizes[l + 1]);
             let (w, _) = self.wb(l);
-            let a = &acts[l][..rows * i];
+            let a = &acts[l].as_ref()[..rows * i];
             let g = &dz[..rows * o];
             if let Some(grads) = grads.as_deref_mut() {
                 let w0 = self.offsets[l];

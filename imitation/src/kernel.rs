@@ -178,33 +178,32 @@ thread_local! {
 /// `(rows - 1) * row stride + (cols - 1) * column stride`), `dst` must hold
 /// `(m - 1) * rs + n` elements, and it must not overlap the views.
 pub unsafe fn matmul(p: Product, also: Also) {
-    let Product {
-        m,
-        n,
-        k,
-        lhs,
-        rhs,
-        dst,
-        rs: dst_rs,
-        accumulate,
-    } = p;
+    let (m, n, k) = (p.m, p.n, p.k);
     // The narrow product where it takes the shape (at most 4 columns), else the tiles (any
     // layout: `handles` is what the engine sends them).
-    let narrow_one = k > 0 && narrow_takes(m, n, (lhs.1, lhs.2));
+    let narrow_one = k > 0 && narrow_takes(m, n, (p.lhs.1, p.lhs.2));
     assert!(
         narrow_one || (k > 0 && fits(m, n)),
         "a product the kernel does not take"
     );
     if let Some(r) = also.relu_of {
-        assert!(r.len() >= (m - 1) * dst_rs + n, "ReLU mask too small");
+        assert!(r.len() >= (m - 1) * p.rs + n, "ReLU mask too small");
     }
     if let Some(s) = also.rhs_sums.as_deref() {
         assert_eq!(s.len(), n, "column sums of the wrong size");
     }
     if narrow_one {
         // SAFETY: the caller's.
-        return unsafe { narrow(Product { dst, ..p }, also) };
+        return unsafe { narrow(p, also) };
     }
+    let Product {
+        lhs,
+        rhs,
+        dst,
+        rs: dst_rs,
+        accumulate,
+        ..
+    } = p;
     #[cfg(target_arch = "x86_64")]
     PACKED.with_borrow_mut(|(pb, pa)| {
         // One spare step of the tile buffer: the transposes store 16 values per step.
