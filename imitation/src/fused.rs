@@ -20,6 +20,9 @@
 //!   frozen network);
 //! - products with 1-4 output columns (the value and action layers) go to the kernel's
 //!   narrow product on AVX-512 CPUs;
+//! - a pass over more than [`CHUNK_ROWS`] rows (the thesis's batch of 5120) takes them
+//!   through every layer in chunks of at most that many, the chunks' weight gradients added
+//!   up, so that a chunk's activations stay in the core's L2 cache from one layer to the next;
 //! - Adam (burn's update rule: `p -= lr m c / (sqrt(v) + eps sqrt(1 - b2^t))` with
 //!   `c = sqrt(1 - b2^t) / (1 - b1^t)`) and Polyak averaging are single loops.
 //!
@@ -44,8 +47,9 @@ const PARALLEL_MIN_MACS: usize = 192 * 192 * 192;
 /// Sets the threads of the fused engine for the whole process (as `torch.set_num_threads`
 /// does): 1 runs everything on the calling thread; `n` splits the rows of each large forward
 /// and backward pass (at least 192^3 multiply-adds: the thesis's batch of 5120) into `n`
-/// blocks, each taken through every layer on a scoped thread of its own, the blocks' weight
-/// gradients added at the end (the gradient penalty's products are split one by one).
+/// blocks, each taken through every layer on a scoped thread of its own (in chunks of at most
+/// [`CHUNK_ROWS`] rows), the blocks' weight gradients added at the end (the gradient
+/// penalty's products are split one by one).
 /// Results do not depend on it beyond float rounding. 0 is read as 1.
 pub fn set_threads(n: usize) {
     THREADS.store(n.max(1), Ordering::Relaxed);
@@ -353,6 +357,19 @@ fn flush_subnormal(x: f32) -> f32 {
     f32::from_bits(x.to_bits() & keep)
 }
 
+/// Rows a pass takes through every layer at a time, so that each layer's activations and
+/// gradients of those rows stay in the core's L2 cache between layers (256 x 256 f32 is
+/// 256 KB); a pass over more rows (the thesis's batch of 5120) walks them in chunks of at most
+/// this many, the weight gradients of each chunk added to the first one's.
+pub const CHUNK_ROWS: usize = 256;
+
+/// `(first row, rows)` of the chunks of at most [`CHUNK_ROWS`] rows, as equal as they can be,
+/// that a pass over `rows` rows walks (one chunk, `(0, rows)`, up to [`CHUNK_ROWS`]).
+fn chunks(rows: usize) -> impl Iterator<Item = (usize, usize)> {
+    let size = rows.div_ceil(rows.div_ceil(CHUNK_ROWS).max(1)).max(1);
+    (0..rows.div_ceil(size).max(1)).map(move |c| (c * size, size.min(rows - c * size)))
+}
+
 /// Grows `v` to at least `n` elements (never shrinks, so buffers settle at the largest batch).
 fn ensure(v: &mut Vec<f32>, n: usize) {
     if v.len() < n {
@@ -444,7 +461,8 @@ impl Net {
     /// Forward pass over `rows` rows of `x`; the activations stay in `cache` for
     /// [`Net::backward`], and the output is `cache.output()`. With [`set_threads`] above 1 and
     /// a large pass, the rows are split into that many blocks, each taken through every layer
-    /// on its own thread (the rows of a forward pass are independent).
+    /// on its own thread (the rows of a forward pass are independent); each block walks its
+    /// rows in chunks of at most [`CHUNK_ROWS`].
     pub fn forward(&self, x: &[f32], rows: usize, cache: &mut Cache) {
         let d0 = self.d_in();
         assert_eq!(x.len(), rows * d0, "input of the wrong size");
@@ -498,8 +516,23 @@ impl Net {
     }
 
     /// [`Net::forward`] on the calling thread for `rows` rows: `acts[l]` holds (at least)
-    /// those rows of layer `l`'s activations, `acts[0]` the input.
+    /// those rows of layer `l`'s activations, `acts[0]` the input; more than [`CHUNK_ROWS`]
+    /// rows are taken through every layer in [`chunks`].
     fn forward_rows<A: AsMut<[f32]>>(&self, acts: &mut [A], rows: usize) {
+        if rows <= CHUNK_ROWS {
+            return self.forward_chunk(acts, rows);
+        }
+        for (r0, n) in chunks(rows) {
+            let mut sub: Vec<&mut [f32]> = (acts.iter_mut().zip(&self.sizes))
+                .map(|(a, &w)| &mut a.as_mut()[r0 * w..(r0 + n) * w])
+                .collect();
+            self.forward_chunk(&mut sub, n);
+        }
+    }
+
+    /// One chunk of [`Net::forward_rows`]: `acts[l]` holds (at least) those rows of layer
+    /// `l`'s activations, `acts[0]` the input.
+    fn forward_chunk<A: AsMut<[f32]>>(&self, acts: &mut [A], rows: usize) {
         for l in 0..self.depth() {
             let (i, o) = (self.sizes[l], self.sizes[l + 1]);
             let (w, b) = self.wb(l);
@@ -648,8 +681,38 @@ impl Net {
     }
 
     /// [`Net::backward_into`] on the calling thread for the rows of `acts` (layer `l`'s
-    /// activations of those rows; `dout` their output gradient), with `dz` and `da` as scratch.
+    /// activations of those rows; `dout` their output gradient), with `dz` and `da` as scratch;
+    /// more than [`CHUNK_ROWS`] rows are taken through every layer in [`chunks`], the weight
+    /// gradients of each chunk past the first added to the ones before.
     fn backward_rows<A: AsRef<[f32]>>(
+        &self,
+        acts: &[A],
+        dout: &[f32],
+        (dz, da): (&mut Vec<f32>, &mut Vec<f32>),
+        mut grads: Option<&mut [f32]>,
+        mut dx: Option<(Range<usize>, &mut [f32])>,
+        add: bool,
+    ) {
+        let d_out = self.d_out();
+        let rows = dout.len() / d_out;
+        if rows <= CHUNK_ROWS {
+            return self.backward_chunk(acts, dout, (dz, da), grads, dx, add);
+        }
+        let acts: Vec<&[f32]> = acts.iter().map(|a| a.as_ref()).collect();
+        for (c, (r0, n)) in chunks(rows).enumerate() {
+            let sub = self.rows_of(&acts, r0, n);
+            let dout = &dout[r0 * d_out..(r0 + n) * d_out];
+            let dx = dx.as_mut().map(|(cols, out)| {
+                let nc = cols.len();
+                (cols.clone(), &mut out[r0 * nc..(r0 + n) * nc])
+            });
+            let add = add || c > 0;
+            self.backward_chunk(&sub, dout, (dz, da), grads.as_deref_mut(), dx, add);
+        }
+    }
+
+    /// One chunk of [`Net::backward_rows`] (the same arguments).
+    fn backward_chunk<A: AsRef<[f32]>>(
         &self,
         acts: &[A],
         dout: &[f32],

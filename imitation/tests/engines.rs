@@ -246,25 +246,28 @@ fn untrained_actor(trained: &Agent) -> Vec<LayerParams> {
 /// layer, their weight gradients added) give what one thread gives, to float tolerance: a
 /// forward and a backward pass with weight and input gradients; and on three (blocks of
 /// unequal size).
+/// Layers of these sizes with weights uniform in `(-w, w)` and biases in `(-0.1, 0.1)`.
+fn random_layers(sizes: &[usize], w: f32, rng: &mut impl rand::Rng) -> Vec<LayerParams> {
+    sizes
+        .windows(2)
+        .map(|s| LayerParams {
+            d_in: s[0],
+            d_out: s[1],
+            weight: (0..s[0] * s[1]).map(|_| rng.random_range(-w..w)).collect(),
+            bias: (0..s[1]).map(|_| rng.random_range(-0.1f32..0.1)).collect(),
+            weight_id: 0,
+            bias_id: 0,
+        })
+        .collect()
+}
+
 #[test]
 fn fused_products_on_two_threads_match_one_thread() {
     use dexlfd_imitation::fused::{self, Cache, Net};
     use rand::Rng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let sizes = [35usize, 256, 256, 256, 1];
-    let layers: Vec<LayerParams> = sizes
-        .windows(2)
-        .map(|w| LayerParams {
-            d_in: w[0],
-            d_out: w[1],
-            weight: (0..w[0] * w[1])
-                .map(|_| rng.random_range(-0.1f32..0.1))
-                .collect(),
-            bias: (0..w[1]).map(|_| rng.random_range(-0.1f32..0.1)).collect(),
-            weight_id: 0,
-            bias_id: 0,
-        })
-        .collect();
+    let layers = random_layers(&sizes, 0.1, &mut rng);
     let net = Net::from_layers(&layers);
     let rows = 5120;
     let x: Vec<f32> = (0..rows * sizes[0])
@@ -311,6 +314,108 @@ fn fused_products_on_two_threads_match_one_thread() {
         one.1.iter().any(|g| *g != 0.0),
         "the backward pass gave no gradient"
     );
+}
+
+/// A pass over more rows than [`fused::CHUNK_ROWS`] walks them in chunks through every layer
+/// and adds up the chunks' weight gradients: its output, weight and bias gradients (written
+/// over the buffer's old values) and input gradient are those of a plain loop over all rows at
+/// once (f64).
+#[test]
+fn fused_passes_over_several_chunks_match_a_plain_loop() {
+    use dexlfd_imitation::fused::{self, Cache, Net};
+    use rand::Rng;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let sizes = [35usize, 64, 64, 4];
+    let rows = 2 * fused::CHUNK_ROWS + 88;
+    let layers = random_layers(&sizes, 0.3, &mut rng);
+    let net = Net::from_layers(&layers);
+    let x: Vec<f32> = (0..rows * sizes[0])
+        .map(|_| rng.random_range(-1.0f32..1.0))
+        .collect();
+    let d_out = sizes[sizes.len() - 1];
+    let dout: Vec<f32> = (0..rows * d_out)
+        .map(|_| rng.random_range(-1.0f32..1.0))
+        .collect();
+    fused::set_threads(1);
+    let mut cache = Cache::default();
+    net.forward(&x, rows, &mut cache);
+    let out = cache.output_of(&net).to_vec();
+    // Written, not added to (what the trainers call): the buffer's old values must not stay.
+    let mut grads = vec![7.0f32; net.params.len()];
+    let mut dx = Vec::new();
+    net.backward_fresh(&mut cache, &dout, &mut grads, Some((31..35, &mut dx)));
+
+    // The plain loop: activations of every layer, then the chain rule back, in f64.
+    let depth = layers.len();
+    let mut acts: Vec<Vec<f64>> = vec![x.iter().map(|&v| v as f64).collect()];
+    for (l, layer) in layers.iter().enumerate() {
+        let (i, o) = (layer.d_in, layer.d_out);
+        let a = &acts[l];
+        let mut z = vec![0.0f64; rows * o];
+        for r in 0..rows {
+            for j in 0..o {
+                let mut v = layer.bias[j] as f64;
+                for q in 0..i {
+                    v += a[r * i + q] * layer.weight[q * o + j] as f64;
+                }
+                z[r * o + j] = if l + 1 < depth { v.max(0.0) } else { v };
+            }
+        }
+        acts.push(z);
+    }
+    let mut want_grads = vec![0.0f64; net.params.len()];
+    let mut dz: Vec<f64> = dout.iter().map(|&v| v as f64).collect();
+    let mut offset = net.params.len();
+    let mut want_dx = Vec::new();
+    for l in (0..depth).rev() {
+        let layer = &layers[l];
+        let (i, o) = (layer.d_in, layer.d_out);
+        offset -= i * o + o;
+        let a = &acts[l];
+        for r in 0..rows {
+            for j in 0..o {
+                let g = dz[r * o + j];
+                for q in 0..i {
+                    want_grads[offset + q * o + j] += a[r * i + q] * g;
+                }
+                want_grads[offset + i * o + j] += g;
+            }
+        }
+        let mut da = vec![0.0f64; rows * i];
+        for r in 0..rows {
+            for q in 0..i {
+                let mut v = 0.0;
+                for j in 0..o {
+                    v += dz[r * o + j] * layer.weight[q * o + j] as f64;
+                }
+                // ReLU's mask on hidden layers (their output above 0).
+                da[r * i + q] = if l == 0 || a[r * i + q] > 0.0 { v } else { 0.0 };
+            }
+        }
+        if l == 0 {
+            want_dx = (0..rows)
+                .flat_map(|r| (31..35).map(move |q| (r, q)))
+                .map(|(r, q)| da[r * i + q])
+                .collect();
+        }
+        dz = da;
+    }
+    assert_eq!(offset, 0);
+    let close = |got: &[f32], want: &[f64], what: &str| {
+        assert_eq!(got.len(), want.len(), "{what}: wrong size");
+        let scale = want.iter().fold(0f64, |m, v| m.max(v.abs())).max(1e-6);
+        let worst = got
+            .iter()
+            .zip(want)
+            .fold(0f64, |m, (g, w)| m.max((*g as f64 - w).abs()));
+        assert!(
+            worst <= 1e-5 * scale,
+            "{what}: differs from the plain loop by {worst} (largest value {scale})"
+        );
+    };
+    close(&out, &acts[depth], "output");
+    close(&grads, &want_grads, "weight and bias gradients");
+    close(&dx[..rows * 4], &want_dx, "input gradient");
 }
 
 /// The fused Adam keeps no subnormal moments: a parameter whose gradient turns 0 (a dead ReLU
