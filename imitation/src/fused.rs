@@ -8,7 +8,8 @@
 //! `Vec<f32>` (`W_l` is `[d_in, d_out]` row-major, as burn's `Linear` stores it, so parameters
 //! convert both ways without reordering), its Adam moments are two more buffers of the same
 //! layout, and a [`Cache`] holds the activations of the last forward pass, sized once for the
-//! largest batch seen, so the passes allocate nothing:
+//! largest batch seen, so the passes on one thread allocate nothing up to [`CHUNK_ROWS`] rows
+//! (a larger or split pass only a few lists of slices):
 //!
 //! - forward: `gemm` writes each layer's product `a W`, and one pass over it adds the bias
 //!   and applies ReLU;
@@ -746,36 +747,34 @@ impl Net {
                 };
                 mm_serial(p, Also::sums(gb), true);
             }
-            if l > 0 {
-                // da = dz W^T (W^T: row stride 1, column stride o), masked by ReLU.
-                ensure(da, rows * i);
+            // The input gradient of the `n` input columns whose rows of W are `w_rows`:
+            // `dst = dz w_rows^T` (a transposed view: row stride 1, column stride o).
+            let input_grad = |w_rows: &[f32], n: usize, dst: &mut [f32], also: Also| {
                 let p = Product {
                     m: rows,
-                    n: i,
+                    n,
                     k: o,
-                    dst: &mut da[..rows * i],
-                    rs: i,
+                    dst: &mut dst[..rows * n],
+                    rs: n,
                     accumulate: false,
                     lhs: (g, o, 1),
-                    rhs: (w, 1, o),
+                    rhs: (w_rows, 1, o),
                 };
-                mm_serial(p, Also::relu(a), true);
+                mm_serial(p, also, true);
+            };
+            if l > 0 {
+                // da = dz W^T, masked by ReLU.
+                ensure(da, rows * i);
+                input_grad(w, i, da, Also::relu(a));
                 std::mem::swap(dz, da);
             } else if let Some((cols, out)) = dx.take() {
-                let nc = cols.len();
                 // Only the rows of W^T for these input columns: W's rows `cols`.
-                let wc = &w[cols.start * o..cols.end * o];
-                let p = Product {
-                    m: rows,
-                    n: nc,
-                    k: o,
-                    dst: &mut out[..rows * nc],
-                    rs: nc,
-                    accumulate: false,
-                    lhs: (g, o, 1),
-                    rhs: (wc, 1, o),
-                };
-                mm_serial(p, Also::default(), true);
+                input_grad(
+                    &w[cols.start * o..cols.end * o],
+                    cols.len(),
+                    out,
+                    Also::default(),
+                );
             }
         }
     }
