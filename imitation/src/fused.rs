@@ -32,6 +32,7 @@
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 use crate::kernel::{Also, Product, View};
 use crate::nets::LayerParams;
@@ -48,12 +49,41 @@ const PARALLEL_MIN_MACS: usize = 192 * 192 * 192;
 /// Sets the threads of the fused engine for the whole process (as `torch.set_num_threads`
 /// does): 1 runs everything on the calling thread; `n` splits the rows of each large forward
 /// and backward pass (at least 192^3 multiply-adds: the thesis's batch of 5120) into `n`
-/// blocks, each taken through every layer on a scoped thread of its own (in chunks of at most
-/// [`CHUNK_ROWS`] rows), the blocks' weight gradients added at the end (the gradient
-/// penalty's products are split one by one).
+/// blocks, the first taken through every layer on the calling thread and each other one on a
+/// worker thread kept for the process (in chunks of at most [`CHUNK_ROWS`] rows), the blocks'
+/// weight gradients added at the end (the gradient penalty's products are split one by one).
 /// Results do not depend on it beyond float rounding. 0 is read as 1.
 pub fn set_threads(n: usize) {
     THREADS.store(n.max(1), Ordering::Relaxed);
+}
+
+/// The engine's worker threads: [`set_threads`] less one (the calling thread takes a block
+/// of every split pass itself), started at the first split pass and kept, so a pass wakes
+/// threads that are already there instead of starting and joining its own.
+static WORKERS: Mutex<Option<Arc<rayon::ThreadPool>>> = Mutex::new(None);
+
+/// Runs `op` on the calling thread with a scope whose spawned jobs run on the engine's
+/// worker threads ([`WORKERS`], resized to [`set_threads`] less one if that changed);
+/// returns when `op` and every job it spawned have finished.
+fn with_workers<'s>(op: impl FnOnce(&rayon::Scope<'s>)) {
+    let want = threads().saturating_sub(1).max(1);
+    let pool = {
+        let mut workers = WORKERS.lock().unwrap_or_else(|e| e.into_inner());
+        match workers.as_ref() {
+            Some(p) if p.current_num_threads() == want => Arc::clone(p),
+            _ => {
+                let p = rayon::ThreadPoolBuilder::new()
+                    .num_threads(want)
+                    .thread_name(|i| format!("dexlfd-fused-{i}"))
+                    .build()
+                    .map(Arc::new)
+                    .expect("could not start the fused engine's worker threads");
+                *workers = Some(Arc::clone(&p));
+                p
+            }
+        }
+    };
+    pool.in_place_scope(op);
 }
 
 /// The threads set by [`set_threads`].
@@ -77,8 +107,9 @@ pub fn set_own_kernel(on: bool) {
 
 /// `p`'s product (`dst (+)= lhs rhs` on strided views, so transposes cost nothing), then what
 /// `also` asks (a ReLU mask, the right operand's column sums). With [`set_threads`] above 1,
-/// a large product's output rows are split into that many blocks, each computed on its own
-/// thread (`lhs`'s rows and the mask's with it; `rhs` is shared).
+/// a large product's output rows are split into that many blocks, the last computed on the
+/// calling thread and the others on the engine's worker threads (`lhs`'s rows and the mask's
+/// with it; `rhs` is shared).
 fn mm(p: Product, also: Also) {
     let threads = threads();
     let (m, n, k) = (p.m, p.n, p.k);
@@ -91,7 +122,7 @@ fn mm(p: Product, also: Also) {
     }
     let (relu_of, lhs, rs) = (also.relu_of, p.lhs, p.rs);
     let block = m.div_ceil(threads);
-    std::thread::scope(|scope| {
+    with_workers(|scope| {
         let mut rest = p.dst;
         let mut r0 = 0;
         while r0 < m {
@@ -117,7 +148,7 @@ fn mm(p: Product, also: Also) {
             if last {
                 mm_serial(mine, also, false);
             } else {
-                scope.spawn(move || mm_serial(mine, also, false));
+                scope.spawn(move |_| mm_serial(mine, also, false));
             }
             r0 += rows;
         }
@@ -143,7 +174,7 @@ pub(crate) fn rhs_column_sums(sums: &mut [f32], k: usize, rhs: View, add: bool) 
 /// [`mm`] on the calling thread: on [`crate::kernel`] when `own` and the kernel handles the
 /// product (its tiles, or its narrow products of 1-4 columns), else on `gemm`, then `also`
 /// in passes of its own. The blocks of a product split across threads stay on `gemm` (`own`
-/// false): each scoped thread would fill packing buffers of its own, the whole right operand
+/// false): each worker thread would fill packing buffers of its own, the whole right operand
 /// each (5 MB for a weight gradient at the thesis's batch of 5120).
 fn mm_serial(p: Product, also: Also, own: bool) {
     if let Some(sums) = also.rhs_sums.as_deref() {
@@ -462,8 +493,9 @@ impl Net {
     /// Forward pass over `rows` rows of `x`; the activations stay in `cache` for
     /// [`Net::backward`], and the output is `cache.output()`. With [`set_threads`] above 1 and
     /// a large pass, the rows are split into that many blocks, each taken through every layer
-    /// on its own thread (the rows of a forward pass are independent); each block walks its
-    /// rows in chunks of at most [`CHUNK_ROWS`].
+    /// on a thread of its own (the calling thread or one of the engine's workers: the rows of
+    /// a forward pass are independent); each block walks its rows in chunks of at most
+    /// [`CHUNK_ROWS`].
     pub fn forward(&self, x: &[f32], rows: usize, cache: &mut Cache) {
         let d0 = self.d_in();
         assert_eq!(x.len(), rows * d0, "input of the wrong size");
@@ -485,12 +517,12 @@ impl Net {
                 blocks[t].push(chunk);
             }
         }
-        std::thread::scope(|scope| {
+        with_workers(|scope| {
             let mut blocks = blocks.into_iter().enumerate();
             let first = blocks.next();
             for (t, mut acts) in blocks {
                 let n = block.min(rows - t * block);
-                scope.spawn(move || self.forward_rows(&mut acts, n));
+                scope.spawn(move |_| self.forward_rows(&mut acts, n));
             }
             if let Some((_, mut acts)) = first {
                 self.forward_rows(&mut acts, block.min(rows));
@@ -621,13 +653,14 @@ impl Net {
         let Some(block) = self.row_block(rows) else {
             return self.backward_rows(acts, dout, (dz, da), grads, dx, add);
         };
-        // Blocks of rows, each taken down every layer on its own thread; the first block's
-        // weight gradients go into `grads`, the others' into buffers of their own, added after.
+        // Blocks of rows, each taken down every layer on a thread of its own (the first on the
+        // calling thread, the others on the engine's workers); the first block's weight
+        // gradients go into `grads`, the others' into buffers of their own, added after.
         let acts: Vec<&[f32]> = acts.iter().map(|a| &a[..]).collect();
         let others = rows.div_ceil(block) - 1;
         blocks.resize_with(others, Default::default);
         let has_grads = grads.is_some();
-        std::thread::scope(|scope| {
+        with_workers(|scope| {
             let (cols, out) = dx.unzip();
             let cols = cols.unwrap_or(0..0);
             // The input gradient's rows, cut like the blocks (nothing to write without columns).
@@ -659,9 +692,9 @@ impl Net {
 
     /// Spawns block `t` (rows `t * block ..`, of `rows`) of a split backward pass on `scope`.
     #[allow(clippy::too_many_arguments)]
-    fn spawn_block<'s, 'e>(
+    fn spawn_block<'e>(
         &'e self,
-        scope: &'s std::thread::Scope<'s, 'e>,
+        scope: &rayon::Scope<'e>,
         acts: &[&'e [f32]],
         dout: &'e [f32],
         b: &'e mut Block,
@@ -678,7 +711,7 @@ impl Net {
         }
         let Block { dz, da, grads } = b;
         let grads = has_grads.then(|| &mut grads[..self.params.len()]);
-        scope.spawn(move || self.backward_rows(&acts, dout, (dz, da), grads, dx, false));
+        scope.spawn(move |_| self.backward_rows(&acts, dout, (dz, da), grads, dx, false));
     }
 
     /// [`Net::backward_into`] on the calling thread for the rows of `acts` (layer `l`'s
