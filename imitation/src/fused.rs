@@ -47,11 +47,13 @@ static THREADS: AtomicUsize = AtomicUsize::new(1);
 const PARALLEL_MIN_MACS: usize = 192 * 192 * 192;
 
 /// Sets the threads of the fused engine for the whole process (as `torch.set_num_threads`
-/// does): 1 runs everything on the calling thread; `n` splits the rows of each large forward
-/// and backward pass (at least 192^3 multiply-adds: the thesis's batch of 5120) into `n`
-/// blocks, the first taken through every layer on the calling thread and each other one on a
-/// worker thread kept for the process (in chunks of at most [`CHUNK_ROWS`] rows), the blocks'
-/// weight gradients added at the end (the gradient penalty's products are split one by one).
+/// does): 1 runs everything on the calling thread; `n` shares each large forward and
+/// backward pass (at least 192^3 multiply-adds: the thesis's batch of 5120) between the
+/// calling thread and `n - 1` worker threads kept for the process. A forward pass's chunks of
+/// rows ([`CHUNK_ROWS`], or one piece per thread if there are fewer) go to whichever thread
+/// is free next; a backward pass's rows are cut into `n` blocks, each walked in chunks on a
+/// thread of its own, the blocks' weight gradients added at the end (so that they are summed
+/// in the same order in every run). The gradient penalty's products are split one by one.
 /// Results do not depend on it beyond float rounding. 0 is read as 1.
 pub fn set_threads(n: usize) {
     THREADS.store(n.max(1), Ordering::Relaxed);
@@ -491,11 +493,11 @@ impl Net {
     }
 
     /// Forward pass over `rows` rows of `x`; the activations stay in `cache` for
-    /// [`Net::backward`], and the output is `cache.output()`. With [`set_threads`] above 1 and
-    /// a large pass, the rows are split into that many blocks, each taken through every layer
-    /// on a thread of its own (the calling thread or one of the engine's workers: the rows of
-    /// a forward pass are independent); each block walks its rows in chunks of at most
-    /// [`CHUNK_ROWS`].
+    /// [`Net::backward`], and the output is `cache.output()`. Each chunk of at most
+    /// [`CHUNK_ROWS`] rows is taken through every layer in turn; with [`set_threads`] above 1
+    /// and a large pass, the chunks (or one piece of rows per thread, if there are fewer) go to
+    /// the calling thread and the engine's workers as they come free (the rows of a forward
+    /// pass are independent, so which thread takes a chunk changes nothing).
     pub fn forward(&self, x: &[f32], rows: usize, cache: &mut Cache) {
         let d0 = self.d_in();
         assert_eq!(x.len(), rows * d0, "input of the wrong size");
@@ -508,25 +510,33 @@ impl Net {
         let Some(block) = self.row_block(rows) else {
             return self.forward_rows(&mut cache.acts, rows);
         };
-        // Each layer's activations cut into the same blocks of rows, one set per thread.
-        let mut blocks: Vec<Vec<&mut [f32]>> =
-            (0..rows.div_ceil(block)).map(|_| Vec::new()).collect();
+        // Each layer's activations cut into the same pieces of rows (the chunks one thread
+        // would walk, or one piece per thread if there are fewer chunks); each thread takes the
+        // next piece left, so that a thread slowed down (the machine is shared) does fewer.
+        let piece = rows.div_ceil(rows.div_ceil(CHUNK_ROWS.min(block)));
+        let mut work: Vec<(usize, Vec<&mut [f32]>)> = (0..rows.div_ceil(piece))
+            .map(|p| (piece.min(rows - p * piece), Vec::new()))
+            .collect();
         for (l, a) in cache.acts.iter_mut().enumerate() {
             let w = self.sizes[l];
-            for (t, chunk) in a[..rows * w].chunks_mut(block * w).enumerate() {
-                blocks[t].push(chunk);
+            for (p, rows_of_p) in a[..rows * w].chunks_mut(piece * w).enumerate() {
+                work[p].1.push(rows_of_p);
             }
         }
+        let work: Vec<_> = work.into_iter().map(Mutex::new).collect();
+        let next = AtomicUsize::new(0);
+        let take = || {
+            while let Some(piece) = work.get(next.fetch_add(1, Ordering::Relaxed)) {
+                let mut piece = piece.lock().unwrap_or_else(|e| e.into_inner());
+                let (n, acts) = &mut *piece;
+                self.forward_chunk(acts, *n);
+            }
+        };
         with_workers(|scope| {
-            let mut blocks = blocks.into_iter().enumerate();
-            let first = blocks.next();
-            for (t, mut acts) in blocks {
-                let n = block.min(rows - t * block);
-                scope.spawn(move |_| self.forward_rows(&mut acts, n));
+            for _ in 1..threads().min(work.len()) {
+                scope.spawn(|_| take());
             }
-            if let Some((_, mut acts)) = first {
-                self.forward_rows(&mut acts, block.min(rows));
-            }
+            take();
         });
     }
 

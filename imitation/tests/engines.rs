@@ -241,11 +241,6 @@ fn untrained_actor(trained: &Agent) -> Vec<LayerParams> {
     Agent::new(&spec(), trained.params.clone(), 7).layers(Role::Actor)
 }
 
-/// The thesis-scale update's passes (batch 5120, 3 x 256) on two threads
-/// (`fused::set_threads(2)`, `dexlfd bench train --threads 2`: blocks of rows through every
-/// layer, their weight gradients added) give what one thread gives, to float tolerance: a
-/// forward and a backward pass with weight and input gradients; and on three (blocks of
-/// unequal size).
 /// Layers of these sizes with weights uniform in `(-w, w)` and biases in `(-0.1, 0.1)`.
 fn random_layers(sizes: &[usize], w: f32, rng: &mut impl rand::Rng) -> Vec<LayerParams> {
     sizes
@@ -261,6 +256,11 @@ fn random_layers(sizes: &[usize], w: f32, rng: &mut impl rand::Rng) -> Vec<Layer
         .collect()
 }
 
+/// The fused passes split across two and three threads (`fused::set_threads`, `dexlfd bench
+/// train --threads N`) give one thread's outputs, weight gradients and input gradients to
+/// float tolerance: at the thesis-scale batch of 5120 (3 x 256; a forward pass's chunks
+/// shared out as the threads come free, a backward pass's blocks of rows with their weight
+/// gradients added) and at 333 rows (fewer chunks than threads: one unequal piece each).
 #[test]
 fn fused_products_on_two_threads_match_one_thread() {
     use dexlfd_imitation::fused::{self, Cache, Net};
@@ -269,51 +269,45 @@ fn fused_products_on_two_threads_match_one_thread() {
     let sizes = [35usize, 256, 256, 256, 1];
     let layers = random_layers(&sizes, 0.1, &mut rng);
     let net = Net::from_layers(&layers);
-    let rows = 5120;
-    let x: Vec<f32> = (0..rows * sizes[0])
-        .map(|_| rng.random_range(-1.0f32..1.0))
-        .collect();
-    let dout: Vec<f32> = (0..rows).map(|_| rng.random_range(-1.0f32..1.0)).collect();
-    let pass = |threads: usize| {
-        fused::set_threads(threads);
-        assert_eq!(fused::threads(), threads);
-        let mut cache = Cache::default();
-        net.forward(&x, rows, &mut cache);
-        let out = cache.output_of(&net).to_vec();
-        let mut grads = vec![0.0f32; net.params.len()];
-        let mut dx = Vec::new();
-        net.backward(&mut cache, &dout, Some(&mut grads), Some((31..35, &mut dx)));
-        fused::set_threads(1);
-        (out, grads, dx)
-    };
-    let one = pass(1);
-    let close = |a: &[f32], b: &[f32], what: &str| {
-        assert_eq!(a.len(), b.len());
-        let scale = a.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-6);
-        let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+    for rows in [5120, 333] {
+        let x: Vec<f32> = (0..rows * sizes[0])
+            .map(|_| rng.random_range(-1.0f32..1.0))
+            .collect();
+        let dout: Vec<f32> = (0..rows).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+        let pass = |threads: usize| {
+            fused::set_threads(threads);
+            assert_eq!(fused::threads(), threads);
+            let mut cache = Cache::default();
+            net.forward(&x, rows, &mut cache);
+            let out = cache.output_of(&net).to_vec();
+            let mut grads = vec![0.0f32; net.params.len()];
+            let mut dx = Vec::new();
+            net.backward(&mut cache, &dout, Some(&mut grads), Some((31..35, &mut dx)));
+            fused::set_threads(1);
+            (out, grads, dx)
+        };
+        let one = pass(1);
+        let close = |a: &[f32], b: &[f32], what: &str| {
+            assert_eq!(a.len(), b.len());
+            let scale = a.iter().fold(0f32, |m, v| m.max(v.abs())).max(1e-6);
+            let worst = a.iter().zip(b).fold(0f32, |m, (x, y)| m.max((x - y).abs()));
+            assert!(
+                worst <= 1e-5 * scale,
+                "{what}: differs from one thread by {worst} (largest value {scale})"
+            );
+        };
+        for threads in [2, 3] {
+            let many = pass(threads);
+            let at = format!("{threads} threads, {rows} rows");
+            close(&one.0, &many.0, &format!("output, {at}"));
+            close(&one.1, &many.1, &format!("weight gradients, {at}"));
+            close(&one.2, &many.2, &format!("input gradients, {at}"));
+        }
         assert!(
-            worst <= 1e-5 * scale,
-            "{what}: differs from one thread by {worst} (largest value {scale})"
-        );
-    };
-    for threads in [2, 3] {
-        let many = pass(threads);
-        close(&one.0, &many.0, &format!("output, {threads} threads"));
-        close(
-            &one.1,
-            &many.1,
-            &format!("weight gradients, {threads} threads"),
-        );
-        close(
-            &one.2,
-            &many.2,
-            &format!("input gradients, {threads} threads"),
+            one.1.iter().any(|g| *g != 0.0),
+            "the backward pass gave no gradient"
         );
     }
-    assert!(
-        one.1.iter().any(|g| *g != 0.0),
-        "the backward pass gave no gradient"
-    );
 }
 
 /// A pass over more rows than [`fused::CHUNK_ROWS`] walks them in chunks through every layer
