@@ -59,7 +59,7 @@ pub fn set_threads(n: usize) {
     THREADS.store(n.max(1), Ordering::Relaxed);
 }
 
-/// The engine's worker threads: [`set_threads`] less one (the calling thread takes a block
+/// The engine's worker threads: [`set_threads`] less one (the calling thread does its share
 /// of every split pass itself), started at the first split pass and kept, so a pass wakes
 /// threads that are already there instead of starting and joining its own.
 static WORKERS: Mutex<Option<Arc<rayon::ThreadPool>>> = Mutex::new(None);
