@@ -397,10 +397,16 @@ fn flush_subnormal(x: f32) -> f32 {
 /// this many, the weight gradients of each chunk added to the first one's.
 pub const CHUNK_ROWS: usize = 256;
 
+/// The rows of each of the fewest chunks of at most `most` rows, as equal as they can be, that
+/// `rows` rows split into (the last chunk may hold fewer); at least 1.
+fn chunk_size(rows: usize, most: usize) -> usize {
+    rows.div_ceil(rows.div_ceil(most.max(1)).max(1)).max(1)
+}
+
 /// `(first row, rows)` of the chunks of at most [`CHUNK_ROWS`] rows, as equal as they can be,
 /// that a pass over `rows` rows walks (one chunk, `(0, rows)`, up to [`CHUNK_ROWS`]).
 fn chunks(rows: usize) -> impl Iterator<Item = (usize, usize)> {
-    let size = rows.div_ceil(rows.div_ceil(CHUNK_ROWS).max(1)).max(1);
+    let size = chunk_size(rows, CHUNK_ROWS);
     (0..rows.div_ceil(size).max(1)).map(move |c| (c * size, size.min(rows - c * size)))
 }
 
@@ -513,7 +519,7 @@ impl Net {
         // Each layer's activations cut into the same pieces of rows (the chunks one thread
         // would walk, or one piece per thread if there are fewer chunks); each thread takes the
         // next piece left, so that a thread slowed down (the machine is shared) does fewer.
-        let piece = rows.div_ceil(rows.div_ceil(CHUNK_ROWS.min(block)));
+        let piece = chunk_size(rows, CHUNK_ROWS.min(block));
         let mut work: Vec<(usize, Vec<&mut [f32]>)> = (0..rows.div_ceil(piece))
             .map(|p| (piece.min(rows - p * piece), Vec::new()))
             .collect();
@@ -523,17 +529,16 @@ impl Net {
                 work[p].1.push(rows_of_p);
             }
         }
-        let work: Vec<_> = work.into_iter().map(Mutex::new).collect();
-        let next = AtomicUsize::new(0);
-        let take = || {
-            while let Some(piece) = work.get(next.fetch_add(1, Ordering::Relaxed)) {
-                let mut piece = piece.lock().unwrap_or_else(|e| e.into_inner());
-                let (n, acts) = &mut *piece;
-                self.forward_chunk(acts, *n);
-            }
+        let takers = threads().min(work.len());
+        let work = Mutex::new(work.into_iter());
+        let take = || loop {
+            // The lock is held only to take the next piece.
+            let next = work.lock().unwrap_or_else(|e| e.into_inner()).next();
+            let Some((n, mut acts)) = next else { break };
+            self.forward_chunk(&mut acts, n);
         };
         with_workers(|scope| {
-            for _ in 1..threads().min(work.len()) {
+            for _ in 1..takers {
                 scope.spawn(|_| take());
             }
             take();
