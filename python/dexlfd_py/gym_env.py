@@ -2,7 +2,62 @@
 
 Plain lists in and out; the spec facts (goal distance kind and thresholds) are read from the
 environment so that dexlfd's Rust `compute_reward` matches the env's own.
+
+The robot's joint positions and velocities in each observation are read through index arrays
+built once per env (`_indexed_joint_reads`) instead of gymnasium-robotics' name lookups per
+joint; the values are the same (tests in sim/tests/envs.rs compare both readers step by step).
 """
+
+
+# --- Joint reads (sim::gym::GymConfig::stock_joint_reads) -------------------------------------
+#
+# gymnasium-robotics' `mujoco_utils.robot_get_obs` looks every joint whose name starts with
+# "robot" up by name and copies its slice of `qpos` / `qvel`, once per step: 15 joints of
+# Fetch, 24 of the Shadow hand, about 40% of a Fetch step's time here (BENCHMARKS.md,
+# 2026-12-18, sixth session). The indexed reader below gives the same arrays from one fancy
+# index each. It is installed on the env's own instance (its `_utils` attribute, through which
+# the robotics envs call these helpers), so nothing else in the process changes; joints of more
+# than one coordinate (free, ball), which the stock helper would stack differently, keep the
+# stock reader.
+
+def _indexed_joint_reads(env):
+    """Installs the indexed `robot_get_obs` on `env` (unwrapped); whether it did."""
+    import types
+
+    import mujoco
+    import numpy as np
+
+    try:
+        from gymnasium_robotics.utils import mujoco_utils
+    except ImportError:
+        return False
+    if getattr(env, "_utils", None) is not mujoco_utils:
+        return False
+    stock = mujoco_utils.robot_get_obs
+    model, cache = env.model, {}
+    one_dof = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
+
+    def indices(joint_names):
+        key = tuple(joint_names)
+        if key not in cache:
+            ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)
+                   for n in key if n.startswith("robot")]
+            ok = ids and all(i != -1 and model.jnt_type[i] in one_dof for i in ids)
+            cache[key] = (np.array([model.jnt_qposadr[i] for i in ids]),
+                          np.array([model.jnt_dofadr[i] for i in ids])) if ok else None
+        return cache[key]
+
+    def robot_get_obs(m, data, joint_names):
+        idx = indices(joint_names) if m is model and data.qpos is not None and joint_names \
+            else None
+        if idx is None:
+            return stock(m, data, joint_names)
+        return np.squeeze(data.qpos[idx[0]]), np.squeeze(data.qvel[idx[1]])
+
+    utils = types.SimpleNamespace(**vars(mujoco_utils))
+    utils.robot_get_obs = robot_get_obs
+    env._utils = utils
+    return True
 
 
 # --- The scene for viewers (sim::gym::GymEnv::write_scene / scene_poses) ---------------------
@@ -178,7 +233,7 @@ def _zaxis(quat_wxyz):
 
 
 class GymEnv:
-    def __init__(self, env_id):
+    def __init__(self, env_id, stock_joint_reads=False):
         import os
 
         # Headless MuJoCo rendering (`--render`) through EGL unless the user chose a backend
@@ -191,6 +246,8 @@ class GymEnv:
         gym.register_envs(gymnasium_robotics)
         self.env = gym.make(env_id)
         self.env_id = env_id
+        self.joint_reads = "indexed" if not stock_joint_reads and _indexed_joint_reads(
+            self.env.unwrapped) else "stock"
 
     def spec(self):
         env = self.env
@@ -203,6 +260,7 @@ class GymEnv:
             "max_action": float(env.action_space.high[0]),
             "horizon": int(env.spec.max_episode_steps or 50),
             "dt_secs": float(getattr(u, "dt", 0.04)),
+            "joint_reads": self.joint_reads,
         }
         if hasattr(u, "rotation_threshold"):
             out["kind"] = "hand_manipulate"
@@ -218,8 +276,8 @@ class GymEnv:
 
     @staticmethod
     def _obs(o):
-        return [list(map(float, o["observation"])), list(map(float, o["achieved_goal"])),
-                list(map(float, o["desired_goal"]))]
+        return [o["observation"].tolist(), o["achieved_goal"].tolist(),
+                o["desired_goal"].tolist()]
 
     def reset(self, seed):
         o, _ = self.env.reset(seed=int(seed))

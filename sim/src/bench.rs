@@ -1,6 +1,6 @@
 //! Environment speed (`dexlfd bench env`): zero-action steps/s in process, against a plain
-//! Python loop over the same scene (Shadow and gym tasks), and through 1 and 2 worker
-//! processes.
+//! Python loop over the same scene (Shadow and gym tasks; for gym tasks also over the env as
+//! gymnasium-robotics ships it), and through 1 and 2 worker processes.
 
 use std::time::Instant;
 
@@ -16,6 +16,10 @@ pub struct EnvSpeed {
     pub dexlfd_steps_per_sec: f64,
     pub python_loop_steps_per_sec: Option<f64>,
     pub overhead_pct: Option<f64>,
+    /// `gym:` tasks: a plain Python loop over the env as gymnasium-robotics ships it (its own
+    /// joint reads, [`crate::gym::GymConfig::stock_joint_reads`]), the env other tools step;
+    /// the loop above runs dexlfd's env, with the indexed joint reads.
+    pub stock_python_loop_steps_per_sec: Option<f64>,
     pub workers_1_steps_per_sec: f64,
     pub workers_2_steps_per_sec: f64,
     pub speedup_2_workers: f64,
@@ -68,7 +72,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 /// Each rate is the median of three measurements, the in-process and plain-Python ones
 /// interleaved so that a slow moment of the machine does not favour either.
 pub fn env_speed(task: &str, steps: usize) -> Result<EnvSpeed, SimError> {
-    let (mut d, mut p) = (Vec::new(), Vec::new());
+    let (mut d, mut p, mut stock) = (Vec::new(), Vec::new(), Vec::new());
     if let Some(t) = crate::registry::shadow_task(task) {
         let mut env = crate::shadow::ShadowEnv::new(t, Default::default())?;
         for _ in 0..3 {
@@ -77,7 +81,12 @@ pub fn env_speed(task: &str, steps: usize) -> Result<EnvSpeed, SimError> {
         }
     } else if let Some(id) = task.strip_prefix("gym:") {
         let mut env = crate::gym::GymEnv::new(id)?;
+        let stock_config = crate::gym::GymConfig {
+            stock_joint_reads: true,
+        };
+        let mut stock_env = crate::gym::GymEnv::with_config(id, &stock_config)?;
         for _ in 0..3 {
+            stock.push(stock_env.python_loop_rate(steps)?);
             p.push(env.python_loop_rate(steps)?);
             d.push(env_rate(&mut env, steps)?);
         }
@@ -94,12 +103,14 @@ pub fn env_speed(task: &str, steps: usize) -> Result<EnvSpeed, SimError> {
     }
     let (dexlfd, w1, w2) = (median(d), median(w1), median(w2));
     let python = (!p.is_empty()).then(|| median(p));
+    let stock = (!stock.is_empty()).then(|| median(stock));
     Ok(EnvSpeed {
         task: task.into(),
         steps,
         dexlfd_steps_per_sec: dexlfd,
         python_loop_steps_per_sec: python,
         overhead_pct: python.map(|p| 100.0 * (p / dexlfd - 1.0)),
+        stock_python_loop_steps_per_sec: stock,
         workers_1_steps_per_sec: w1,
         workers_2_steps_per_sec: w2,
         speedup_2_workers: w2 / w1,

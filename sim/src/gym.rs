@@ -8,6 +8,7 @@
 
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use serde::{Deserialize, Serialize};
 
 use std::path::{Path, PathBuf};
 
@@ -23,20 +24,38 @@ const GYM: Module = Module {
     code: include_str!("../../python/dexlfd_py/gym_env.py"),
 };
 
+/// Settings of the `gym:` tasks (the task's JSON configuration; `null` for the defaults).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GymConfig {
+    /// Read the robot's joints in each observation through gymnasium-robotics' own
+    /// `robot_get_obs` (a name lookup per joint per step) instead of dexlfd's index arrays.
+    /// Both give the same observations (`tests/envs.rs`); the stock reader takes about 40% of
+    /// a FetchPush step here (BENCHMARKS.md, 2026-12-18, sixth session). For measuring the
+    /// env as other tools step it.
+    pub stock_joint_reads: bool,
+}
+
 /// A Gymnasium-Robotics environment.
 pub struct GymEnv {
     spec: EnvSpec,
     env: Py<PyAny>,
     clock: EpisodeClock,
+    joint_reads: String,
 }
 
 impl GymEnv {
-    /// `id` without the `gym:` prefix.
+    /// `id` without the `gym:` prefix, with the default [`GymConfig`].
     pub fn new(id: &str) -> Result<Self, SimError> {
+        Self::with_config(id, &GymConfig::default())
+    }
+
+    /// `id` without the `gym:` prefix.
+    pub fn with_config(id: &str, config: &GymConfig) -> Result<Self, SimError> {
         let name = format!("gym:{id}");
         let (env, facts) = with_python(&format!("creating {name}"), |py| {
             let m = import_module(py, &GYM)?;
-            let env = m.getattr("GymEnv")?.call1((id,))?;
+            let env = m.getattr("GymEnv")?.call1((id, config.stock_joint_reads))?;
             let facts = env.call_method0("spec")?.cast_into::<PyDict>()?;
             let get_f = |k: &str| -> PyResult<f64> {
                 facts
@@ -65,6 +84,7 @@ impl GymEnv {
                 target_position: get_s("target_position")?,
                 target_rotation: get_s("target_rotation")?,
                 target_range: get_f("target_range")?,
+                joint_reads: get_s("joint_reads")?,
             };
             Ok((env.unbind(), f))
         })?;
@@ -105,7 +125,16 @@ impl GymEnv {
             spec,
             env,
             clock: EpisodeClock::default(),
+            joint_reads: facts.joint_reads,
         })
+    }
+
+    /// How the observations read the robot's joints: `indexed` (dexlfd's index arrays) or
+    /// `stock` (gymnasium-robotics' own reader: asked for with
+    /// [`GymConfig::stock_joint_reads`], or an env whose joints the indexed reader does not
+    /// take).
+    pub fn joint_reads(&self) -> &str {
+        &self.joint_reads
     }
 
     /// Steps per second of a plain Python loop over the same environment (zero actions).
@@ -153,6 +182,7 @@ struct GymFacts {
     target_rotation: String,
     /// Half-width of the target box (Fetch tasks); 0 when the env has none.
     target_range: f64,
+    joint_reads: String,
 }
 
 fn obs_from(v: &[Vec<f64>]) -> Obs {

@@ -1,7 +1,7 @@
 //! Environments by name.
 
 use crate::env::{GoalEnv, SimError};
-use crate::gym::GymEnv;
+use crate::gym::{GymConfig, GymEnv};
 use crate::point::{PointConfig, PointEnv, PointTask};
 use crate::shadow::{RotateVariant, ShadowConfig, ShadowEnv, ShadowTask};
 
@@ -48,7 +48,10 @@ fn parse<T: serde::de::DeserializeOwned + Default>(
 /// defaults); unknown fields are an error.
 pub fn make(task: &str, config: &serde_json::Value) -> Result<Box<dyn GoalEnv>, SimError> {
     if let Some(id) = task.strip_prefix("gym:") {
-        return Ok(Box::new(GymEnv::new(id)?));
+        return Ok(Box::new(GymEnv::with_config(
+            id,
+            &parse::<GymConfig>(task, config)?,
+        )?));
     }
     if let Some(t) = shadow_task(task) {
         return Ok(Box::new(ShadowEnv::new(

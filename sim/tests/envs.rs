@@ -385,6 +385,56 @@ fn scene_model_and_poses_leave_the_simulation_alone(id: &str) {
     let _ = std::fs::remove_dir_all(&cache);
 }
 
+/// dexlfd's indexed joint reads (python/dexlfd_py/gym_env.py) give the observations of
+/// gymnasium-robotics' own reader bit for bit: two envs, one with each, through the same seeds,
+/// random actions and resets. `make` takes the choice as the task's configuration and names an
+/// unknown field.
+fn indexed_joint_reads_match_the_stock_reader(id: &str) {
+    let stock = gym::GymConfig {
+        stock_joint_reads: true,
+    };
+    let (mut fast, mut plain) = (
+        gym::GymEnv::new(id).unwrap(),
+        gym::GymEnv::with_config(id, &stock).unwrap(),
+    );
+    assert_eq!(
+        (fast.joint_reads(), plain.joint_reads()),
+        ("indexed", "stock")
+    );
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    for seed in [0, 7] {
+        assert_eq!(fast.reset(seed).unwrap(), plain.reset(seed).unwrap());
+        for _ in 0..fast.spec().horizon {
+            let action: Vec<f64> = (0..fast.spec().action_dim)
+                .map(|_| rng.random_range(-1.0..1.0))
+                .collect();
+            assert_eq!(fast.step(&action).unwrap(), plain.step(&action).unwrap());
+        }
+    }
+}
+
+#[test]
+fn gym_indexed_joint_reads_match_the_stock_reader() {
+    indexed_joint_reads_match_the_stock_reader("FetchPush-v4");
+    indexed_joint_reads_match_the_stock_reader("HandManipulateBlockRotateXYZ-v1");
+    let e = make(
+        "gym:FetchReach-v4",
+        &serde_json::json!({"stock_joint_read": true}),
+    )
+    .err()
+    .unwrap()
+    .to_string();
+    assert!(
+        e.contains("stock_joint_read"),
+        "unknown config fields are named: {e}"
+    );
+    let env = make(
+        "gym:FetchReach-v4",
+        &serde_json::json!({"stock_joint_reads": true}),
+    );
+    assert_eq!(env.unwrap().spec().observation_dim, 10);
+}
+
 #[test]
 fn gym_scene_models_fetch_and_hand_egg() {
     scene_model_and_poses_leave_the_simulation_alone("FetchPush-v4");

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
+use dexlfd_imitation::experiment::speed::SpeedRun;
 
 #[derive(Debug, Args)]
 pub struct BenchArgs {
@@ -34,7 +35,8 @@ enum BenchCommand {
         #[arg(long, default_value_t = 400)]
         steps: usize,
         /// JSON: {task, steps, dexlfd_steps_per_sec, python_loop_steps_per_sec, overhead_pct,
-        /// workers_1_steps_per_sec, workers_2_steps_per_sec, speedup_2_workers}.
+        /// stock_python_loop_steps_per_sec, workers_1_steps_per_sec, workers_2_steps_per_sec,
+        /// speedup_2_workers}.
         #[arg(long)]
         json: bool,
     },
@@ -63,7 +65,11 @@ enum BenchCommand {
         /// thesis-scale update on both cores).
         #[arg(long, default_value_t = 1)]
         threads: usize,
-        /// JSON: {task, engine, hidden, batch_size, replay_k, updates, threads,
+        /// The task's configuration as JSON, as `dexlfd train --task-config` takes it; e.g.
+        /// '{"stock_joint_reads": true}' steps a gym task as gymnasium-robotics ships it.
+        #[arg(long)]
+        task_config: Option<String>,
+        /// JSON: {task, task_config, engine, hidden, batch_size, replay_k, updates, threads,
         /// updates_per_sec, env_steps, end_to_end_steps_per_sec, update_share,
         /// matmul_256_gflops, gflop_per_update, update_gflops, ceiling_updates_per_sec}.
         #[arg(long)]
@@ -153,6 +159,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             hidden,
             batch,
             threads,
+            task_config,
             json,
         } => {
             let engine = match engine.as_str() {
@@ -166,9 +173,19 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                      burn's run on one"
                 );
             }
-            let b = dexlfd_imitation::experiment::speed::train_speed(
-                &task, cycles, updates, engine, &hidden, batch, threads,
+            let task_config = dexlfd_imitation::experiment::train::task_config_value(
+                task_config.as_deref().unwrap_or(""),
             )?;
+            let b = dexlfd_imitation::experiment::speed::train_speed(&SpeedRun {
+                task,
+                task_config,
+                cycles,
+                updates,
+                engine,
+                hidden,
+                batch,
+                threads,
+            })?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
@@ -213,6 +230,12 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                     println!(
                         "  plain Python loop:      {:>8.0} steps/s  (dexlfd overhead {:+.1}%)",
                         p, o
+                    );
+                }
+                if let Some(p) = b.stock_python_loop_steps_per_sec {
+                    println!(
+                        "  stock env, Python loop: {:>8.0} steps/s  (gymnasium-robotics' own joint reads)",
+                        p
                     );
                 }
                 println!(

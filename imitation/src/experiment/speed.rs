@@ -13,6 +13,8 @@ use crate::{Envs, TrainConfig, TrainError, TrainState};
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainBench {
     pub task: String,
+    /// The task's configuration (`null`: its defaults).
+    pub task_config: serde_json::Value,
     /// `fused` or `burn`.
     pub engine: String,
     pub hidden: Vec<usize>,
@@ -54,20 +56,39 @@ pub fn update_flops(sizes_actor: &[usize], sizes_critic: &[usize], rows: usize) 
     2.0 * rows as f64 * (fwd + weight_grads + input_grads)
 }
 
+/// What [`train_speed`] runs.
+#[derive(Debug, Clone)]
+pub struct SpeedRun {
+    pub task: String,
+    /// The task's configuration as [`dexlfd_sim::make`] takes it (`null`: its defaults).
+    pub task_config: serde_json::Value,
+    /// Cycles of the end-to-end part.
+    pub cycles: usize,
+    /// Updates of the updates/s part.
+    pub updates: usize,
+    pub engine: EngineKind,
+    pub hidden: Vec<usize>,
+    pub batch: usize,
+    /// Threads of the fused engine's passes.
+    pub threads: usize,
+}
+
 /// DDPG + HER as the SB3 comparison runs it: one environment, networks 3 x 256 (or `hidden`),
 /// batch 256 (or `batch`; the thesis's is 5120), k = 4, 2 episodes then 40 updates per cycle;
 /// on `engine`, its matrix products on `threads` threads (the fused engine; burn's stay on one).
-pub fn train_speed(
-    task: &str,
-    cycles: usize,
-    updates: usize,
-    engine: EngineKind,
-    hidden: &[usize],
-    batch: usize,
-    threads: usize,
-) -> Result<TrainBench, TrainError> {
+pub fn train_speed(run: &SpeedRun) -> Result<TrainBench, TrainError> {
+    let SpeedRun {
+        ref task,
+        ref task_config,
+        cycles,
+        updates,
+        engine,
+        ref hidden,
+        batch,
+        threads,
+    } = *run;
     crate::fused::set_threads(threads);
-    let mut envs = Envs::Local(vec![dexlfd_sim::make(task, &serde_json::Value::Null)?]);
+    let mut envs = Envs::Local(vec![dexlfd_sim::make(task, task_config)?]);
     let mut config = TrainConfig {
         epochs: 1,
         cycles: cycles.max(1),
@@ -95,7 +116,8 @@ pub fn train_speed(
     let updates_per_sec = updates as f64 / secs;
     let update_share = (m.updates as f64 / updates_per_sec / m.wall_secs).min(1.0);
     Ok(TrainBench {
-        task: task.into(),
+        task: task.clone(),
+        task_config: task_config.clone(),
         engine: engine.name().into(),
         hidden: config.ddpg.hidden.clone(),
         batch_size: batch,
