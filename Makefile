@@ -221,9 +221,12 @@ test-sb3: build $(LEROBOT_STAMP)
 	bash scripts/install-python-package.sh target/release $(LEROBOT_VENV)
 	$(LEROBOT_VENV)/bin/python python/dexlfd-py/pytests/sb3_her.py 500
 
+# Each round: dexlfd as shipped, dexlfd stepping the env as gymnasium-robotics ships it (the
+# reader SB3's side uses: the training engine's share alone), then SB3.
 bench-sb3: build $(BENCH_VENV)/.dexlfd-bench
 	@for i in 1 2 3; do \
 	  target/release/dexlfd bench train --json; \
+	  target/release/dexlfd bench train --task-config '{"stock_joint_reads": true}' --json; \
 	  $(BENCH_VENV)/bin/python python/bench/sb3_ddpg_her.py 2>/dev/null; \
 	done
 
