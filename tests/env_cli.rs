@@ -160,6 +160,20 @@ fn bench_train_reports_threads_and_the_updates_share() {
     let share = v["update_share"].as_f64().unwrap();
     assert!(share > 0.0 && share <= 1.0, "update share {share}");
     assert!(v["updates_per_sec"].as_f64().unwrap() > 0.0);
+    assert!(v["task_config"].is_null());
+    // The task's configuration reaches the env and the report; a field it lacks is named.
+    let mut grip = small.to_vec();
+    grip.extend(["--task-config", r#"{"grip": true}"#]);
+    assert_eq!(
+        json(&dexlfd(&grip, tmp.path()))["task_config"]["grip"],
+        true
+    );
+    let mut bad = small.to_vec();
+    bad.extend(["--task-config", r#"{"gripp": true}"#]);
+    let o = dexlfd(&bad, tmp.path());
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("gripp"), "{err}");
     // burn's products take no thread count: refused before anything runs.
     let mut burn = two.clone();
     burn.extend(["--engine", "burn"]);

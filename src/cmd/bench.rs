@@ -42,39 +42,7 @@ enum BenchCommand {
     },
     /// DDPG + HER training speed: gradient updates/s and end-to-end env steps/s (the
     /// Stable-Baselines3 comparison of BENCHMARKS.md; its side is `make bench-sb3`).
-    Train {
-        #[arg(long, default_value = "gym:FetchPush-v4")]
-        task: String,
-        /// Cycles of the end-to-end measurement (each: 2 episodes, then 40 updates).
-        #[arg(long, default_value_t = 10)]
-        cycles: usize,
-        /// Updates of the updates/s measurement (after the end-to-end part filled the buffer).
-        #[arg(long, default_value_t = 400)]
-        updates: usize,
-        /// The training engine: fused (the default) or burn (the reference).
-        #[arg(long, default_value = "fused")]
-        engine: String,
-        /// Hidden layers of actor and critic, comma-separated.
-        #[arg(long, default_value = "256,256,256", value_delimiter = ',')]
-        hidden: Vec<usize>,
-        /// Transitions per update (the thesis's: 5120, 20 workers x 256).
-        #[arg(long, default_value_t = 256)]
-        batch: usize,
-        /// Threads of the fused engine's forward and backward passes, each split by rows (1:
-        /// one trainer per core, as the studies run; 2 with `--batch 5120` is the
-        /// thesis-scale update on both cores).
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// The task's configuration as JSON, as `dexlfd train --task-config` takes it; e.g.
-        /// '{"stock_joint_reads": true}' steps a gym task as gymnasium-robotics ships it.
-        #[arg(long)]
-        task_config: Option<String>,
-        /// JSON: {task, task_config, engine, hidden, batch_size, replay_k, updates, threads,
-        /// updates_per_sec, env_steps, end_to_end_steps_per_sec, update_share,
-        /// matmul_256_gflops, gflop_per_update, update_gflops, ceiling_updates_per_sec}.
-        #[arg(long)]
-        json: bool,
-    },
+    Train(TrainBenchArgs),
     /// Teleop replay, video -> MediaPipe -> retarget -> PyBullet -> dataset: video seconds per
     /// wall second and the loop's own share of the time beyond MediaPipe and physics, on the
     /// synthetic hand video and (when present) ../shared/data/human_hand_video.mp4.
@@ -104,6 +72,42 @@ enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+}
+
+/// `dexlfd bench train`.
+#[derive(Debug, Args)]
+struct TrainBenchArgs {
+    #[arg(long, default_value = "gym:FetchPush-v4")]
+    task: String,
+    /// Cycles of the end-to-end measurement (each: 2 episodes, then 40 updates).
+    #[arg(long, default_value_t = 10)]
+    cycles: usize,
+    /// Updates of the updates/s measurement (after the end-to-end part filled the buffer).
+    #[arg(long, default_value_t = 400)]
+    updates: usize,
+    /// The training engine: fused (the default) or burn (the reference).
+    #[arg(long, default_value = "fused")]
+    engine: String,
+    /// Hidden layers of actor and critic, comma-separated.
+    #[arg(long, default_value = "256,256,256", value_delimiter = ',')]
+    hidden: Vec<usize>,
+    /// Transitions per update (the thesis's: 5120, 20 workers x 256).
+    #[arg(long, default_value_t = 256)]
+    batch: usize,
+    /// Threads of the fused engine's forward and backward passes, each split by rows (1:
+    /// one trainer per core, as the studies run; 2 with `--batch 5120` is the
+    /// thesis-scale update on both cores).
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// The task's configuration as JSON, as `dexlfd train --task-config` takes it; e.g.
+    /// '{"stock_joint_reads": true}' steps a gym task as gymnasium-robotics ships it.
+    #[arg(long)]
+    task_config: Option<String>,
+    /// JSON: {task, task_config, engine, hidden, batch_size, replay_k, updates, threads,
+    /// updates_per_sec, env_steps, end_to_end_steps_per_sec, update_share,
+    /// matmul_256_gflops, gflop_per_update, update_gflops, ceiling_updates_per_sec}.
+    #[arg(long)]
+    json: bool,
 }
 
 /// The shared real-hand video, relative to the project root.
@@ -151,42 +155,33 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        BenchCommand::Train {
-            task,
-            cycles,
-            updates,
-            engine,
-            hidden,
-            batch,
-            threads,
-            task_config,
-            json,
-        } => {
-            let engine = match engine.as_str() {
+        BenchCommand::Train(a) => {
+            let engine = match a.engine.as_str() {
                 "fused" => dexlfd_imitation::engine::EngineKind::Fused,
                 "burn" => dexlfd_imitation::engine::EngineKind::Burn,
                 other => anyhow::bail!("--engine {other}: use fused or burn"),
             };
-            if threads != 1 && engine == dexlfd_imitation::engine::EngineKind::Burn {
+            if a.threads != 1 && engine == dexlfd_imitation::engine::EngineKind::Burn {
                 anyhow::bail!(
-                    "--threads {threads}: only the fused engine's products take a thread count; \
-                     burn's run on one"
+                    "--threads {}: only the fused engine's products take a thread count; \
+                     burn's run on one",
+                    a.threads
                 );
             }
             let task_config = dexlfd_imitation::experiment::train::task_config_value(
-                task_config.as_deref().unwrap_or(""),
+                a.task_config.as_deref().unwrap_or(""),
             )?;
             let b = dexlfd_imitation::experiment::speed::train_speed(&SpeedRun {
-                task,
+                task: a.task,
                 task_config,
-                cycles,
-                updates,
+                cycles: a.cycles,
+                updates: a.updates,
                 engine,
-                hidden,
-                batch,
-                threads,
+                hidden: a.hidden,
+                batch: a.batch,
+                threads: a.threads,
             })?;
-            if json {
+            if a.json {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
                 println!(
