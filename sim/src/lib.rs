@@ -1,7 +1,7 @@
 //! # dexlfd-sim
 //!
 //! Goal-conditioned environments for dexlfd and what they stand on:
-//! - [`env`]: the [`GoalEnv`] trait, [`EnvSpec`] with the pure `compute_reward` HER relies on;
+//! - [`mod@env`]: the [`GoalEnv`] trait, [`EnvSpec`] with the pure `compute_reward` HER relies on;
 //! - [`point`]: `point-reach` and `point-push`, tiny pure-Rust tasks for exact tests;
 //! - [`shadow`]: the PyBullet Shadow hand tasks (`shadow-block-rotate-{z,parallel,xyz}`,
 //!   `shadow-reach`) with joint-target control for teleop;

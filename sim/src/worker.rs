@@ -7,6 +7,9 @@
 //! replies are `{"ok": ..}` or `{"err": "message"}`. Floats round-trip exactly
 //! (serde_json `float_roundtrip`), so a worker's episodes equal in-process ones.
 //!
+//! A worker polls its stdin for a moment after each reply before it blocks (`SpinStdin`), so
+//! that the core it steps on does not go idle between two steps of a collection.
+//!
 //! A worker that exits or stops answering (`timeout`) is reported with its exit status and the
 //! end of its stderr, and restarted (its environment re-made) so the pool can go on after the
 //! caller has decided what to do with the failed step; nothing ever waits forever.
@@ -43,13 +46,74 @@ enum Reply {
     Err(String),
 }
 
+/// How long a worker polls its stdin for the next request before it blocks.
+const SPIN: Duration = Duration::from_micros(400);
+
+/// Stdin read without blocking for up to [`SPIN`] after each reply, then blocking: the caller's
+/// next request usually comes within a few hundred microseconds, and a FetchPush step that
+/// followed a short sleep ran up to about 40% slower here than one that followed another
+/// step (BENCHMARKS.md, 2026-12-18, sixth session). While it polls it yields its core to any
+/// other runnable thread.
+#[cfg(unix)]
+struct SpinStdin {
+    fd: i32,
+}
+
+#[cfg(unix)]
+impl SpinStdin {
+    fn new() -> SpinStdin {
+        // SAFETY: fcntl on our own stdin descriptor; only its status flags change.
+        unsafe {
+            let flags = libc::fcntl(0, libc::F_GETFL);
+            if flags >= 0 {
+                libc::fcntl(0, libc::F_SETFL, flags | libc::O_NONBLOCK);
+            }
+        }
+        SpinStdin { fd: 0 }
+    }
+}
+
+#[cfg(unix)]
+impl std::io::Read for SpinStdin {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let deadline = std::time::Instant::now() + SPIN;
+        loop {
+            // SAFETY: reads into `buf`, at most its length.
+            let n = unsafe { libc::read(self.fd, buf.as_mut_ptr().cast(), buf.len()) };
+            if n >= 0 {
+                return Ok(n as usize);
+            }
+            let e = std::io::Error::last_os_error();
+            match e.kind() {
+                std::io::ErrorKind::Interrupted => continue,
+                std::io::ErrorKind::WouldBlock if std::time::Instant::now() < deadline => {
+                    std::thread::yield_now();
+                }
+                std::io::ErrorKind::WouldBlock => {
+                    let mut p = libc::pollfd {
+                        fd: self.fd,
+                        events: libc::POLLIN,
+                        revents: 0,
+                    };
+                    // SAFETY: one valid pollfd; waits until stdin is readable or closed.
+                    unsafe { libc::poll(&mut p, 1, -1) };
+                }
+                _ => return Err(e),
+            }
+        }
+    }
+}
+
 /// Runs the worker loop on stdin/stdout until stdin closes; returns the exit code.
 pub fn serve_stdio() -> i32 {
-    let stdin = std::io::stdin();
+    #[cfg(unix)]
+    let stdin = BufReader::new(SpinStdin::new());
+    #[cfg(not(unix))]
+    let stdin = std::io::stdin().lock();
     let mut stdout = std::io::stdout().lock();
     let mut env: Option<Box<dyn GoalEnv>> = None;
     let mut shadow: Option<ShadowEnv> = None;
-    for line in stdin.lock().lines() {
+    for line in stdin.lines() {
         let Ok(line) = line else { return 1 };
         let reply = match serde_json::from_str::<Request>(&line) {
             Err(e) => Reply::Err(format!("bad request: {e}")),

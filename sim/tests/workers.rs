@@ -105,3 +105,57 @@ fn env_errors_come_back_without_a_restart() {
         .to_string();
     assert!(bad.contains("unknown task"), "{bad}");
 }
+
+/// A worker polls its stdin for a moment after each reply, then blocks: it answers a request
+/// that comes at once, one that comes after it went back to blocking, and one written in two
+/// parts, and it exits when its stdin closes (the pool dropped), leaving no process behind.
+#[test]
+fn a_worker_answers_early_late_and_split_requests_and_exits_when_its_input_closes() {
+    use std::io::{BufRead, BufReader, Write};
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dexlfd-env-worker"))
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut ask = |parts: &[&str], pause: Duration| -> String {
+        for (i, p) in parts.iter().enumerate() {
+            if i > 0 {
+                std::thread::sleep(pause);
+            }
+            stdin.write_all(p.as_bytes()).unwrap();
+            stdin.flush().unwrap();
+        }
+        let mut line = String::new();
+        out.read_line(&mut line).unwrap();
+        line
+    };
+    let made = ask(
+        &["{\"make\": {\"task\": \"point-reach\", \"config\": null}}\n"],
+        Duration::ZERO,
+    );
+    assert!(made.starts_with("{\"ok\""), "{made}");
+    let first = ask(&["{\"reset\": 3}\n"], Duration::ZERO);
+    assert!(first.starts_with("{\"ok\""), "{first}");
+    std::thread::sleep(Duration::from_millis(50));
+    assert_eq!(ask(&["{\"reset\": 3}\n"], Duration::ZERO), first);
+    assert_eq!(
+        ask(&["{\"res", "et\": 3}\n"], Duration::from_millis(20)),
+        first
+    );
+    drop(stdin);
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "the worker did not exit after its stdin closed"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert!(status.success(), "{status}");
+}
