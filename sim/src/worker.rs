@@ -49,7 +49,7 @@ enum Reply {
 /// How long a worker polls its stdin for the next request before it blocks.
 const SPIN: Duration = Duration::from_micros(400);
 
-/// Stdin read without blocking for up to [`SPIN`] after each reply, then blocking: the caller's
+/// Stdin (a pipe) read without blocking for up to [`SPIN`] after each reply, then blocking: the caller's
 /// next request usually comes within a few hundred microseconds, and a FetchPush step that
 /// followed a short sleep ran up to about 40% slower here than one that followed another
 /// step (BENCHMARKS.md, 2026-12-18, sixth session). While it polls it yields its core to any
@@ -61,11 +61,16 @@ struct SpinStdin {
 
 #[cfg(unix)]
 impl SpinStdin {
+    /// Polls only when stdin is a pipe (as `WorkerPool` starts workers): a terminal's file
+    /// description is shared with the shell, which must not be left non-blocking. Otherwise
+    /// the reads block as plain stdin's do.
     fn new() -> SpinStdin {
-        // SAFETY: fcntl on our own stdin descriptor; only its status flags change.
+        // SAFETY: fstat and fcntl on our own stdin descriptor; only its status flags change.
         unsafe {
+            let mut st: libc::stat = std::mem::zeroed();
+            let pipe = libc::fstat(0, &mut st) == 0 && st.st_mode & libc::S_IFMT == libc::S_IFIFO;
             let flags = libc::fcntl(0, libc::F_GETFL);
-            if flags >= 0 {
+            if pipe && flags >= 0 {
                 libc::fcntl(0, libc::F_SETFL, flags | libc::O_NONBLOCK);
             }
         }

@@ -159,3 +159,37 @@ fn a_worker_answers_early_late_and_split_requests_and_exits_when_its_input_close
     };
     assert!(status.success(), "{status}");
 }
+
+/// With stdin not a pipe (a file here; a terminal by hand), the worker reads as plain stdin
+/// does, without changing the descriptor's flags: it answers every request and exits at the
+/// end of the input.
+#[test]
+fn a_worker_reads_requests_from_a_file_and_leaves_its_flags() {
+    use std::process::{Command, Stdio};
+    let tmp = tempfile::tempdir().unwrap();
+    let requests = tmp.path().join("requests.jsonl");
+    std::fs::write(
+        &requests,
+        "{\"make\": {\"task\": \"point-reach\", \"config\": null}}\n{\"reset\": 3}\n",
+    )
+    .unwrap();
+    let input = std::fs::File::open(&requests).unwrap();
+    // The same open file description as the worker's stdin: its flags are the worker's.
+    let shared = input.try_clone().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_dexlfd-env-worker"))
+        .stdin(input)
+        .stdout(Stdio::piped())
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", out.status);
+    let flags = unsafe { libc::fcntl(std::os::fd::AsRawFd::as_raw_fd(&shared), libc::F_GETFL) };
+    assert_eq!(
+        flags & libc::O_NONBLOCK,
+        0,
+        "the worker made its stdin non-blocking"
+    );
+    let replies = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = replies.lines().collect();
+    assert_eq!(lines.len(), 2, "{replies}");
+    assert!(lines.iter().all(|l| l.starts_with("{\"ok\"")), "{replies}");
+}
