@@ -49,15 +49,13 @@ enum Reply {
 /// How long a worker polls its stdin for the next request before it blocks.
 const SPIN: Duration = Duration::from_micros(400);
 
-/// Stdin (a pipe) read without blocking for up to [`SPIN`] after each reply, then blocking: the caller's
-/// next request usually comes within a few hundred microseconds, and a FetchPush step that
-/// followed a short sleep ran up to about 40% slower here than one that followed another
-/// step (BENCHMARKS.md, 2026-12-18, sixth session). While it polls it yields its core to any
-/// other runnable thread.
+/// Stdin (a pipe) read without blocking for up to [`SPIN`] after each reply, then blocking:
+/// the caller's next request usually comes within a few hundred microseconds, and a FetchPush
+/// step that followed a short sleep ran up to about 40% slower here than one that followed
+/// another step (BENCHMARKS.md, 2026-12-18, sixth session). While it polls it yields its core
+/// to any other runnable thread.
 #[cfg(unix)]
-struct SpinStdin {
-    fd: i32,
-}
+struct SpinStdin;
 
 #[cfg(unix)]
 impl SpinStdin {
@@ -65,16 +63,18 @@ impl SpinStdin {
     /// description is shared with the shell, which must not be left non-blocking. Otherwise
     /// the reads block as plain stdin's do.
     fn new() -> SpinStdin {
+        const FD: i32 = libc::STDIN_FILENO;
         // SAFETY: fstat and fcntl on our own stdin descriptor; only its status flags change.
         unsafe {
             let mut st: libc::stat = std::mem::zeroed();
-            let pipe = libc::fstat(0, &mut st) == 0 && st.st_mode & libc::S_IFMT == libc::S_IFIFO;
-            let flags = libc::fcntl(0, libc::F_GETFL);
-            if pipe && flags >= 0 {
-                libc::fcntl(0, libc::F_SETFL, flags | libc::O_NONBLOCK);
+            if libc::fstat(FD, &mut st) == 0 && st.st_mode & libc::S_IFMT == libc::S_IFIFO {
+                let flags = libc::fcntl(FD, libc::F_GETFL);
+                if flags >= 0 {
+                    libc::fcntl(FD, libc::F_SETFL, flags | libc::O_NONBLOCK);
+                }
             }
         }
-        SpinStdin { fd: 0 }
+        SpinStdin
     }
 }
 
@@ -84,7 +84,7 @@ impl std::io::Read for SpinStdin {
         let deadline = std::time::Instant::now() + SPIN;
         loop {
             // SAFETY: reads into `buf`, at most its length.
-            let n = unsafe { libc::read(self.fd, buf.as_mut_ptr().cast(), buf.len()) };
+            let n = unsafe { libc::read(libc::STDIN_FILENO, buf.as_mut_ptr().cast(), buf.len()) };
             if n >= 0 {
                 return Ok(n as usize);
             }
@@ -96,7 +96,7 @@ impl std::io::Read for SpinStdin {
                 }
                 std::io::ErrorKind::WouldBlock => {
                     let mut p = libc::pollfd {
-                        fd: self.fd,
+                        fd: libc::STDIN_FILENO,
                         events: libc::POLLIN,
                         revents: 0,
                     };
