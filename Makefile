@@ -3,7 +3,8 @@
 #   make demo    the main job end to end on embedded defaults (sets everything up first)
 #   make test    all tests (sets everything up first)
 #   make setup   the Python virtual environment (.venv) from the pinned requirements
-#   make build   release build of the workspace
+#   make build   the one build of the workspace (release profile, every target: make demo, make
+#                test, the benchmarks and the studies share it)
 #   make bench   the benchmarks; results go in BENCHMARKS.md
 #   make bench-sb3   DDPG + HER training speed beside Stable-Baselines3 (own venv, several GB)
 #   make ray     Ray for `dexlfd sweep --engine ray` (own venv, .venv-ray; make test needs it)
@@ -26,6 +27,12 @@ STAMP := $(VENV)/.dexlfd-setup
 CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
 export CARGO_TERM_COLOR ?= never
+# One build for every command: the release profile (optimised; build scripts and proc macros
+# unoptimised, Cargo.toml) and every target, tests and benchmarks included. Building the tests
+# with the binaries makes Cargo resolve the dependencies' features once (with the
+# dev-dependencies), so `make demo` after `make test` (or the other way round) rebuilds nothing.
+BUILD_FLAGS := --release --workspace --all-targets
+BIN := $${CARGO_TARGET_DIR:-target}/release/dexlfd
 
 .PHONY: setup vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
 
@@ -106,7 +113,7 @@ $(RAY_STAMP): python/requirements-ray.txt
 	@touch $@
 
 build: setup
-	$(CARGO) build --release --workspace
+	$(CARGO) build $(BUILD_FLAGS)
 	@bash scripts/install-python-package.sh target/release $(VENV)
 
 # `import dexlfd` in .venv (python/dexlfd-py): the release build's extension module, linked in.
@@ -125,8 +132,7 @@ wheel: setup
 test-wheel: wheel build
 	bash scripts/check-wheel.sh
 
-build-dev: setup
-	$(CARGO) build --workspace --all-targets
+build-dev: build
 
 # cargo nextest when it is installed, else cargo test.
 TEST_RUN = $(shell $(CARGO) nextest --version >/dev/null 2>&1 && echo "nextest run" || echo test)
@@ -137,17 +143,17 @@ test: setup ray check-deps
 	@mkdir -p out
 	@echo "make lerobot in the background while the workspace builds (log: out/venv-lerobot.log)"
 	@$(MAKE) --no-print-directory lerobot > out/venv-lerobot.log 2>&1 & venv=$$!; \
-	  $(CARGO) $(TEST_RUN) --workspace --no-run; built=$$?; \
+	  $(CARGO) build $(BUILD_FLAGS) && bash scripts/install-python-package.sh target/release $(VENV); built=$$?; \
 	  wait $$venv || { echo "error: make lerobot failed:"; tail -n 20 out/venv-lerobot.log; exit 1; }; \
 	  exit $$built
-	$(CARGO) $(TEST_RUN) --workspace --no-fail-fast
-	$(CARGO) test --workspace --doc
-	@# The binary the tests just built (`cargo run` alone would resolve features differently
-	@# and rebuild burn).
-	$${CARGO_TARGET_DIR:-target}/debug/dexlfd doctor
-	@echo "make demo, reduced (the test build's binary, 5 epochs per run): every stage runs"
+	$(CARGO) $(TEST_RUN) --release --workspace --no-fail-fast
+	$(CARGO) test --release --workspace --doc
+	@# The binary the build just made (`cargo run` alone would resolve features without the
+	@# dev-dependencies and build the binary again).
+	$(BIN) doctor
+	@echo "make demo, reduced (the same build's binary, 5 epochs per run): every stage runs"
 	@mkdir -p out
-	DEXLFD_BIN=$${CARGO_TARGET_DIR:-target}/debug/dexlfd DEMO_EPOCHS=5 DEMO_OUT=out/demo-ci \
+	DEXLFD_BIN=$(BIN) DEMO_EPOCHS=5 DEMO_OUT=out/demo-ci \
 	  bash scripts/demo.sh > out/demo-ci.log 2>&1 || { tail -n 40 out/demo-ci.log; exit 1; }
 	@tail -n 3 out/demo-ci.log
 
@@ -157,8 +163,8 @@ test: setup ray check-deps
 test-slurm: setup
 	@command -v slurmctld >/dev/null && command -v slurmd >/dev/null && command -v sbatch >/dev/null && command -v munged >/dev/null || \
 	  { echo "installing Slurm and munge (slurmctld slurmd slurm-client munge)"; $(call apt_install,slurmctld slurmd slurm-client munge,needed by make test-slurm); }
-	$(CARGO) build --workspace
-	DEXLFD_BIN=$${CARGO_TARGET_DIR:-target}/debug/dexlfd bash scripts/test-slurm.sh
+	$(CARGO) build $(BUILD_FLAGS)
+	DEXLFD_BIN=$(BIN) bash scripts/test-slurm.sh
 
 # The point-push study (REPRODUCTION.md): demo sets, two sweeps, stage tables; resumable.
 reproduce-point-push: build
@@ -183,11 +189,11 @@ demo: build
 
 bench: build
 	$(CARGO) bench --workspace
+	target/release/dexlfd bench view
 	target/release/dexlfd bench retarget
 	target/release/dexlfd bench env --task shadow-block-rotate-xyz
 	target/release/dexlfd bench env --task gym:FetchPush-v4
 	target/release/dexlfd bench train
-	target/release/dexlfd bench train --engine burn
 	target/release/dexlfd bench train --task point-push --batch 5120 --cycles 1 --updates 40 --threads 1
 	target/release/dexlfd bench train --task point-push --batch 5120 --cycles 1 --updates 40 --threads 2
 

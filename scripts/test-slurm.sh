@@ -6,7 +6,7 @@
 # seed (all columns but the timings), and the comparison written by --compare-only.
 set -euo pipefail
 
-BIN=${DEXLFD_BIN:-target/debug/dexlfd}
+BIN=${DEXLFD_BIN:-target/release/dexlfd}
 BIN=$(realpath "$BIN")
 for tool in munged slurmctld slurmd sbatch sinfo; do
   command -v "$tool" >/dev/null || { echo "error: $tool not found (make test-slurm installs slurmctld, slurmd, slurm-client, munge)"; exit 1; }

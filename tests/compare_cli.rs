@@ -272,3 +272,67 @@ fn compare_draws_goal_sgails_expert_buffer_over_the_epochs() {
     assert_eq!(row[4].parse::<f64>().unwrap(), 2.5);
     assert_eq!(row[7].parse::<f64>().unwrap(), 60.5);
 }
+
+/// A GAIL run's two populations (agent and expert rows of its batches) are drawn per method
+/// and written as their means over seeds; HER, whose discriminator never trained, has none.
+#[test]
+fn compare_draws_the_gail_populations_apart() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    for seed in 0..2u64 {
+        fake_run(
+            &root.join(format!("runs/her-s{seed}")),
+            Builtin::Her,
+            seed,
+            &[0.1; 4],
+        );
+        let dir = root.join(format!("runs/gail-s{seed}"));
+        fake_run(&dir, Builtin::GoalGail, seed, &[]);
+        for i in 0..4usize {
+            let m = EpochMetrics {
+                epoch: i + 1,
+                test_success: 0.2,
+                disc_batches: 100,
+                disc_agent_acc: 0.9,
+                disc_expert_acc: 0.95,
+                agent_mean_q: -1.0 - seed as f64,
+                expert_mean_q: 2.0,
+                agent_d_prob: 0.1,
+                expert_d_prob: 0.8 + 0.1 * seed as f64,
+                agent_reward: -0.5,
+                expert_reward: 0.2,
+                ..Default::default()
+            };
+            run::append_metrics(&dir, &m).unwrap();
+        }
+    }
+    let o = dexlfd(
+        &["compare", "runs", "--stage-epochs", "2", "--out", "cmp"],
+        root,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in [
+        "populations_q",
+        "populations_d",
+        "populations_reward",
+        "populations_acc",
+    ] {
+        common::assert_figure(&root.join("cmp").join(format!("{f}.png")), 800, 500);
+        assert!(root.join("cmp").join(format!("{f}.svg")).is_file());
+    }
+    let csv = std::fs::read_to_string(root.join("cmp/populations.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 1 + 4, "only the Goal-GAIL group: {csv}");
+    assert_eq!(
+        lines[0],
+        "method,epoch,seeds,disc_batches,disc_agent_acc,disc_expert_acc,agent_mean_q,expert_mean_q,agent_d_prob,expert_d_prob,agent_reward,expert_reward"
+    );
+    let row: Vec<f64> = lines[1]
+        .split(',')
+        .skip(1)
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(row[..3], [1.0, 2.0, 100.0]);
+    assert_eq!(row[5], -1.5, "agent Q, mean over seeds");
+    assert_eq!(row[8], 0.85, "expert sigmoid(D), mean over seeds");
+}

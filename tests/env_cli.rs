@@ -121,16 +121,22 @@ fn bench_env_runs_through_workers() {
 }
 
 #[test]
-fn bench_refuses_to_measure_a_debug_build() {
-    // The tests run the debug (test-profile) binary: without --debug-build it must refuse.
+fn bench_says_which_build_it_measures_and_refuses_a_debug_one() {
+    // `make test` runs the release build (the one profile `make` builds): it measures and says
+    // so. A debug build (`cargo test` without --release) must refuse without --debug-build.
     let tmp = tempfile::tempdir().unwrap();
     let o = dexlfd(
         &["bench", "env", "--task", "point-push", "--steps", "10"],
         tmp.path(),
     );
-    assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("release builds only"), "{err}");
+    if cfg!(debug_assertions) {
+        assert!(!o.status.success());
+        assert!(err.contains("release builds only"), "{err}");
+    } else {
+        assert!(o.status.success(), "{err}");
+        assert!(err.contains("dexlfd bench: release build"), "{err}");
+    }
 }
 
 #[test]
@@ -156,7 +162,6 @@ fn bench_train_reports_threads_and_the_updates_share() {
     two.extend(["--threads", "2"]);
     let v = json(&dexlfd(&two, tmp.path()));
     assert_eq!(v["threads"], 2);
-    assert_eq!(v["engine"], "fused");
     let share = v["update_share"].as_f64().unwrap();
     assert!(share > 0.0 && share <= 1.0, "update share {share}");
     assert!(v["updates_per_sec"].as_f64().unwrap() > 0.0);
@@ -174,14 +179,4 @@ fn bench_train_reports_threads_and_the_updates_share() {
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("gripp"), "{err}");
-    // burn's products take no thread count: refused before anything runs.
-    let mut burn = two.clone();
-    burn.extend(["--engine", "burn"]);
-    let o = dexlfd(&burn, tmp.path());
-    assert!(!o.status.success());
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        err.contains("--threads 2") && err.contains("fused engine"),
-        "{err}"
-    );
 }

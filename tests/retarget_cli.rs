@@ -66,8 +66,7 @@ fn synthetic_frames(n: usize) -> (Vec<Option<Keypoints>>, Vec<Vec<f64>>) {
 }
 
 fn write_npz(path: &Path, frames: &[Option<Keypoints>], with_landmarks: bool) {
-    let mut npz = npyz::npz::NpzWriter::create(path).unwrap();
-    let opts = zip::write::FileOptions::default;
+    let mut npz = dexlfd_teleop::npz::NpzWriter::create(path).unwrap();
     let n = frames.len() as u64;
     if with_landmarks {
         let data: Vec<f32> = frames
@@ -80,7 +79,7 @@ fn write_npz(path: &Path, frames: &[Option<Keypoints>], with_landmarks: bool) {
             })
             .collect();
         let mut w = npz
-            .array::<f32>("world_landmarks", opts())
+            .array::<f32>("world_landmarks")
             .unwrap()
             .default_dtype()
             .shape(&[n, 21, 3])
@@ -90,7 +89,7 @@ fn write_npz(path: &Path, frames: &[Option<Keypoints>], with_landmarks: bool) {
         w.finish().unwrap();
     }
     let mut w = npz
-        .array::<bool>("detected", opts())
+        .array::<bool>("detected")
         .unwrap()
         .default_dtype()
         .shape(&[n])
@@ -99,7 +98,7 @@ fn write_npz(path: &Path, frames: &[Option<Keypoints>], with_landmarks: bool) {
     w.extend(frames.iter().map(|f| f.is_some())).unwrap();
     w.finish().unwrap();
     let mut w = npz
-        .array::<String>("handedness", opts())
+        .array::<String>("handedness")
         .unwrap()
         .dtype(npyz::DType::Plain("<U4".parse().unwrap()))
         .shape(&[n])
@@ -108,7 +107,7 @@ fn write_npz(path: &Path, frames: &[Option<Keypoints>], with_landmarks: bool) {
     w.extend(frames.iter().map(|_| "Left".to_string())).unwrap();
     w.finish().unwrap();
     let mut w = npz
-        .array::<f64>("fps", opts())
+        .array::<f64>("fps")
         .unwrap()
         .default_dtype()
         .shape(&[])
@@ -116,6 +115,7 @@ fn write_npz(path: &Path, frames: &[Option<Keypoints>], with_landmarks: bool) {
         .unwrap();
     w.extend([30.0]).unwrap();
     w.finish().unwrap();
+    npz.finish().unwrap();
 }
 
 fn fixture(dir: &Path) -> (PathBuf, Vec<Vec<f64>>) {

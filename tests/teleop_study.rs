@@ -116,3 +116,95 @@ fn the_teleop_study_runs_every_stage() {
             .is_file());
     }
 }
+
+/// Goal-SGAIL's "far" rule on the study's task: C_comb defaults to a sixth of the targets'
+/// range, which on the variant (targets within +-pi/4 of the settled block) is pi/12 = 0.26
+/// rad instead of the full circle's 1.05 (with which re_far was 0 in every epoch of the
+/// committed study), and within 3 short epochs successful episodes of the agent are added to
+/// R_E as far from every episode in it. (Measured here: 2 far of 2 successes; the same run with
+/// C_comb 1.047 added 1 as far and rejected 1, so the C_comb check is what tells the two apart.)
+#[test]
+fn goal_sgails_far_rule_fires_on_the_study_task() {
+    use common::{dexlfd_in, ok};
+    const TASK: &str =
+        r#"{"horizon": 99, "position_gain": 0.02, "relative_target_max_rad": 0.785}"#;
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    ok(dexlfd_in(
+        d,
+        &["lmc", "synth", "--out", "frames.jsonl", "--seconds", "16"],
+    ));
+    ok(dexlfd_in(
+        d,
+        &[
+            "record",
+            "--lmc-log",
+            "frames.jsonl",
+            "--task",
+            "shadow-block-rotate-z",
+            "--task-config",
+            TASK,
+            "--hindsight-goals",
+            "--out",
+            "demos",
+        ],
+    ));
+    std::fs::write(
+        d.join("train.toml"),
+        "cycles = 6\nepisodes_per_cycle = 2\nbatches_per_cycle = 4\ntest_episodes = 1\n\
+         [ddpg]\nhidden = [32]\nbatch_size = 64\n\
+         [goal_gail]\nexpert_ratio = 0.5\ngail_weight = 0.3\ndisc_hidden = [32]\n\
+         disc_batch_size = 64\ndisc_batches_per_episode = 1.0\n",
+    )
+    .unwrap();
+    ok(dexlfd_in(
+        d,
+        &[
+            "train",
+            "--task",
+            "shadow-block-rotate-z",
+            "--task-config",
+            TASK,
+            "--method",
+            "goal-sgail",
+            "--demos",
+            "demos",
+            "--config",
+            "train.toml",
+            "--epochs",
+            "3",
+            "--seed",
+            "0",
+            "--out",
+            "run",
+        ],
+    ));
+    let text = std::fs::read_to_string(d.join("run/metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 3);
+    let far: f64 = rows.iter().map(|r| r[col("re_far")]).sum();
+    let decided: f64 = rows
+        .iter()
+        .map(|r| r[col("re_far")] + r[col("re_better")] + r[col("re_rejected")])
+        .sum();
+    eprintln!("R_E over 3 epochs: {far} far of {decided} successful episodes considered");
+    assert!(far > 0.0, "re_far is 0 in every epoch:\n{text}");
+    // The discriminator trained at the data rate: one batch per episode, 12 per epoch.
+    assert!(
+        rows.iter().all(|r| r[col("disc_batches")] == 12.0),
+        "{text}"
+    );
+    let state = std::fs::read_to_string(d.join("run/checkpoint/r_e.json")).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&state).unwrap();
+    let c = v["c_comb"].as_f64().unwrap();
+    assert!((c - 2.0 * 0.785 / 6.0).abs() < 1e-9, "C_comb {c}");
+}

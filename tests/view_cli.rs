@@ -13,25 +13,37 @@ use common::{
 /// A small teleop dataset: Leap Motion frames of the synthetic motion (no MediaPipe) as
 /// hindsight demos (all 4 complete episodes keep the block, measured here; 3 did at the earlier joint gain).
 fn dataset(d: &Path) {
-    ok(dexlfd_in(
-        d,
-        &["lmc", "synth", "--out", "frames.jsonl", "--seconds", "6"],
-    ));
+    record_synthetic(d, "6", r#"{"horizon": 30}"#, &[], "ds");
+}
+
+/// `seconds` of the synthetic Leap Motion motion recorded as hindsight demos of
+/// shadow-block-rotate-z with `task_config` into the dataset `out`.
+fn record_synthetic(d: &Path, seconds: &str, task_config: &str, extra: &[&str], out: &str) {
     ok(dexlfd_in(
         d,
         &[
-            "record",
-            "--lmc-log",
-            "frames.jsonl",
-            "--task",
-            "shadow-block-rotate-z",
-            "--task-config",
-            r#"{"horizon": 30}"#,
-            "--hindsight-goals",
+            "lmc",
+            "synth",
             "--out",
-            "ds",
+            "frames.jsonl",
+            "--seconds",
+            seconds,
         ],
     ));
+    let mut args = vec![
+        "record",
+        "--lmc-log",
+        "frames.jsonl",
+        "--task",
+        "shadow-block-rotate-z",
+        "--task-config",
+        task_config,
+        "--hindsight-goals",
+        "--out",
+        out,
+    ];
+    args.extend_from_slice(extra);
+    ok(dexlfd_in(d, &args));
 }
 
 #[test]
@@ -74,9 +86,9 @@ fn a_dataset_becomes_a_recording_with_the_scene_and_the_series_and_renders() {
             "/world/goal",
             "/plots/task/reward",
             "/plots/task/success",
-            "/plots/action/0",
-            "/plots/joints/FFJ3/target",
-            "/plots/joints/FFJ3/position",
+            "/plots/action",
+            "/plots/joints/target",
+            "/plots/joints/position",
             "/info",
             "/dataset/returns",
             "/dataset/goal_distance",
@@ -126,6 +138,52 @@ fn a_dataset_becomes_a_recording_with_the_scene_and_the_series_and_renders() {
     assert!(
         bright > 0.01,
         "the 3D view looks blank ({:.3}% bright)",
+        100.0 * bright
+    );
+}
+
+/// An episode whose block falls out of the hand: the 3D view's eye starts on the hand and the
+/// block where the episode starts, so the hand fills the view instead of a speck at the edge
+/// of a view framed on everything the block passed through (measured here on such an episode:
+/// 6.5% of the 3D view bright with the eye set, 0.008% with rerun's default framing).
+#[test]
+fn a_dropped_block_episode_is_framed_on_the_hand() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A stiff hand and a slippery block: the block leaves the palm in some episodes.
+    record_synthetic(
+        d,
+        "12",
+        r#"{"position_gain": 0.1, "block_friction": 0.2, "hand_friction": 0.2}"#,
+        &["--keep-failures"],
+        "drop",
+    );
+    let index: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(d.join("drop/dataset.json")).unwrap()).unwrap();
+    let failed = index["episodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|e| e["success"] == false)
+        .expect("an episode whose block fell");
+    ok(dexlfd_in(
+        d,
+        &[
+            "view",
+            "drop",
+            "--episode",
+            &failed.to_string(),
+            "--save",
+            "drop.rrd",
+            "--screenshot",
+            "drop.png",
+        ],
+    ));
+    let bright = bright_fraction(&d.join("drop.png"));
+    eprintln!("bright pixels in the 3D view: {:.2}%", 100.0 * bright);
+    assert!(
+        bright > 0.02,
+        "the hand is not framed ({:.3}% of the 3D view bright)",
         100.0 * bright
     );
 }

@@ -8,9 +8,7 @@ use dexlfd_sim::EnvSpec;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{
-    new_actor_critic, ActorCritic, ActorLoss, ActorStats, EngineKind, Role, Shapes,
-};
+use crate::engine::{new_actor_critic, ActorCritic, ActorLoss, ActorStats, Role, Shapes};
 use crate::nets::LayerParams;
 use crate::normalizer::Normalizer;
 use crate::replay::Batch;
@@ -47,9 +45,28 @@ pub struct DdpgParams {
     pub replay_k: usize,
     /// Clip critic targets to `[-1 / (1 - gamma), 0]`.
     pub clip_return: bool,
-    /// Which implementation trains the networks: `fused` (the default) or `burn` (the
-    /// reference; [`crate::engine`]). Both compute the same updates to float rounding.
-    pub engine: EngineKind,
+    /// `engine = "fused"` in run configurations written while dexlfd had two training
+    /// engines: accepted and not written again; `"burn"` is refused ([`legacy_engine`]).
+    #[doc(hidden)]
+    #[serde(default, skip_serializing, deserialize_with = "legacy_engine")]
+    pub engine: (),
+}
+
+/// Reads the `engine` setting of older run configurations: `fused`, the one engine there is,
+/// or an error that says the burn engine is gone.
+fn legacy_engine<'de, D: serde::Deserializer<'de>>(d: D) -> Result<(), D::Error> {
+    let name = String::deserialize(d)?;
+    match name.as_str() {
+        "fused" => Ok(()),
+        "burn" => Err(serde::de::Error::custom(
+            "engine = \"burn\": the burn training engine was removed (dexlfd after d918aaa trains \
+             on the fused engine only); drop the setting, and train a run that was configured \
+             for burn again",
+        )),
+        other => Err(serde::de::Error::custom(format!(
+            "engine = \"{other}\": dexlfd has one training engine (the fused one); drop the setting"
+        ))),
+    }
 }
 
 impl Default for DdpgParams {
@@ -70,7 +87,7 @@ impl Default for DdpgParams {
             buffer_size: 1_000_000,
             replay_k: 4,
             clip_return: true,
-            engine: EngineKind::Fused,
+            engine: (),
         }
     }
 }
@@ -98,7 +115,7 @@ pub fn layer_sizes(input: usize, hidden: &[usize], output: usize) -> Vec<usize> 
 }
 
 /// Uniform(-1/sqrt(d_in), 1/sqrt(d_in)) weights and biases, from a seeded generator (so runs
-/// are reproducible whatever burn's own generator does).
+/// are reproducible).
 pub fn init_params(sizes: &[usize], rng: &mut impl Rng) -> Vec<LayerParams> {
     sizes
         .windows(2)
@@ -111,8 +128,6 @@ pub fn init_params(sizes: &[usize], rng: &mut impl Rng) -> Vec<LayerParams> {
                     .map(|_| rng.random_range(-k..k) as f32)
                     .collect(),
                 bias: (0..w[1]).map(|_| rng.random_range(-k..k) as f32).collect(),
-                weight_id: 0,
-                bias_id: 0,
             }
         })
         .collect()
@@ -145,7 +160,7 @@ impl Agent {
             action_l2: params.action_l2,
         };
         Agent {
-            nets: new_actor_critic(params.engine, shapes, &actor_p, &critic_p),
+            nets: new_actor_critic(shapes, &actor_p, &critic_p),
             o_norm: Normalizer::new(od, params.norm_eps, params.norm_clip),
             g_norm: Normalizer::new(gd, params.norm_eps, params.norm_clip),
             obs_dim: od,
@@ -178,11 +193,6 @@ impl Agent {
         v
     }
 
-    /// Which engine trains the networks.
-    pub fn engine(&self) -> EngineKind {
-        self.nets.kind()
-    }
-
     /// `Q'(o', g, pi'(o', g))` of the target networks for rows of normalised inputs.
     pub fn target_q(&mut self, next_inputs: &[f32]) -> Vec<f32> {
         self.nets.target_q(next_inputs)
@@ -193,6 +203,11 @@ impl Agent {
     pub fn step_critic(&mut self, inputs: &[f32], actions: &[f64], y: &[f32]) -> (f64, f64) {
         let lr = self.params.critic_lr;
         self.nets.critic_step(inputs, actions, y, lr)
+    }
+
+    /// `Q(x, a)` per row of the last critic step, before it.
+    pub fn last_q(&self) -> &[f32] {
+        self.nets.last_q()
     }
 
     /// One Adam step of the actor on `loss` through the critic, held fixed.

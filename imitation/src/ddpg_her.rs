@@ -10,7 +10,7 @@
 //! just-updated critic (as Stable-Baselines3 does; baselines computes both losses before either
 //! step). The critic is frozen for the actor's backward pass, so only the actor's weights get
 //! gradients; the target networks run untracked. The arithmetic itself is the run's engine's
-//! (`crate::engine`: fused or burn).
+//! (`crate::engine`).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,7 +1,6 @@
-//! The actor-critic's arithmetic, behind one trait with two implementations: the fused engine
-//! ([`crate::fused`], the default: hand-written backward passes on contiguous buffers, no
-//! allocation per update) and burn ([`crate::nets`], autodiff; the reference the fused engine
-//! is checked against). The run's `[ddpg] engine` picks one; every method runs on either.
+//! The actor-critic's arithmetic on the fused engine ([`crate::fused`]: hand-written backward
+//! passes on contiguous buffers, no allocation per update), behind the [`ActorCritic`] trait
+//! that the agent calls. Its oracle is the NumPy reference of `imitation/tests/reference.rs`.
 //!
 //! What an engine computes, for rows of normalised inputs `x = [o, g]`:
 //! - the target `Q'(x', pi'(x'))` with `pi = max_u tanh(actor(x))` and
@@ -16,32 +15,8 @@
 
 use std::path::Path;
 
-use burn::optim::GradientsParams;
-use burn::prelude::*;
-use serde::{Deserialize, Serialize};
-
 use crate::fused::{Cache, Net, Trained};
-use crate::nets::{scalar, tensor2, values, LayerParams, Mlp};
-
-/// Which implementation trains the networks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EngineKind {
-    /// Hand-written passes on contiguous buffers ([`crate::fused`]).
-    #[default]
-    Fused,
-    /// burn's autodiff ([`crate::nets`]), the reference.
-    Burn,
-}
-
-impl EngineKind {
-    pub fn name(self) -> &'static str {
-        match self {
-            EngineKind::Fused => "fused",
-            EngineKind::Burn => "burn",
-        }
-    }
-}
+use crate::nets::LayerParams;
 
 /// One of the four networks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -103,7 +78,6 @@ pub struct Shapes {
 
 /// The actor-critic's arithmetic (module docs).
 pub trait ActorCritic: Send {
-    fn kind(&self) -> EngineKind;
     /// `Q'(x', pi'(x'))` for rows of normalised next inputs.
     fn target_q(&mut self, next: &[f32]) -> Vec<f32>;
     /// One Adam step of the critic toward `y`; returns the loss and the mean Q before it.
@@ -120,209 +94,24 @@ pub trait ActorCritic: Send {
     fn save_optimizers(&self, dir: &Path) -> Result<(), String>;
     /// Reads what [`ActorCritic::save_optimizers`] wrote.
     fn load_optimizers(&mut self, dir: &Path) -> Result<(), String>;
+    /// `Q(x, a)` per row of the last critic step, before it (diagnostics).
+    fn last_q(&self) -> &[f32];
 }
 
-/// An engine of `kind` with these initial actor and critic parameters (targets: copies).
+/// The engine with these initial actor and critic parameters (targets: copies).
 pub fn new_actor_critic(
-    kind: EngineKind,
     shapes: Shapes,
     actor: &[LayerParams],
     critic: &[LayerParams],
 ) -> Box<dyn ActorCritic> {
-    match kind {
-        EngineKind::Fused => Box::new(FusedAc::new(shapes, actor, critic)),
-        EngineKind::Burn => Box::new(BurnAc::new(shapes, actor, critic)),
-    }
+    Box::new(FusedAc::new(shapes, actor, critic))
 }
 
-/// The Adam-state files of each engine, so that a checkpoint says which one wrote it.
-pub fn optimizer_files(kind: EngineKind) -> [&'static str; 2] {
-    match kind {
-        EngineKind::Fused => ["actor_adam.bin", "critic_adam.bin"],
-        EngineKind::Burn => ["actor_opt.bin", "critic_opt.bin"],
-    }
-}
+/// The Adam states of the actor and the critic in a checkpoint.
+pub const OPTIMIZER_FILES: [&str; 2] = ["actor_adam.bin", "critic_adam.bin"];
 
-// ---------------------------------------------------------------------------------------------
-// burn
-
-/// The burn engine: four [`Mlp`]s and two burn Adam optimisers.
-pub struct BurnAc {
-    s: Shapes,
-    actor: Mlp,
-    critic: Mlp,
-    actor_target: Mlp,
-    critic_target: Mlp,
-    actor_opt: burn::optim::ModuleOptimizer,
-    critic_opt: burn::optim::ModuleOptimizer,
-    device: Device,
-}
-
-impl BurnAc {
-    pub fn new(s: Shapes, actor: &[LayerParams], critic: &[LayerParams]) -> BurnAc {
-        let device = crate::nets::device();
-        let actor = Mlp::from_params(actor, &device);
-        let critic = Mlp::from_params(critic, &device);
-        BurnAc {
-            s,
-            actor_target: actor.copy(),
-            critic_target: critic.copy(),
-            actor,
-            critic,
-            actor_opt: crate::nets::adam(),
-            critic_opt: crate::nets::adam(),
-            device,
-        }
-    }
-
-    fn rows(&self, x: &[f32], cols: usize) -> Tensor<2> {
-        tensor2(x.to_vec(), x.len() / cols.max(1), cols, &self.device)
-    }
-
-    fn policy(&self, actor: &Mlp, x: Tensor<2>) -> Tensor<2> {
-        actor.forward(x).tanh() * self.s.max_u
-    }
-
-    fn q(&self, critic: &Mlp, x: Tensor<2>, a: Tensor<2>) -> Tensor<2> {
-        critic.forward(Tensor::cat(vec![x, a / self.s.max_u], 1))
-    }
-
-    fn net(&self, role: Role) -> &Mlp {
-        match role {
-            Role::Actor => &self.actor,
-            Role::Critic => &self.critic,
-            Role::ActorTarget => &self.actor_target,
-            Role::CriticTarget => &self.critic_target,
-        }
-    }
-}
-
-impl ActorCritic for BurnAc {
-    fn kind(&self) -> EngineKind {
-        EngineKind::Burn
-    }
-
-    fn target_q(&mut self, next: &[f32]) -> Vec<f32> {
-        let x = self.rows(next, self.s.x_dim);
-        let a = self.policy(&self.actor_target.clone().no_grad(), x.clone());
-        values(self.q(&self.critic_target.clone().no_grad(), x, a).detach())
-    }
-
-    fn critic_step(&mut self, x: &[f32], actions: &[f64], y: &[f32], lr: f64) -> (f64, f64) {
-        let n = y.len();
-        let x = self.rows(x, self.s.x_dim);
-        let a = tensor2(
-            actions.iter().map(|&v| v as f32).collect(),
-            n,
-            self.s.action_dim,
-            &self.device,
-        );
-        let q = self.q(&self.critic, x, a);
-        let loss = (q.clone() - tensor2(y.to_vec(), n, 1, &self.device))
-            .powf_scalar(2.0)
-            .mean();
-        let (l, mean_q) = (scalar(&loss), scalar(&q.detach().mean()));
-        let grads = GradientsParams::from_grads(loss.backward(), &self.critic);
-        let critic = std::mem::replace(&mut self.critic, Mlp { layers: vec![] });
-        self.critic = self.critic_opt.step(lr, critic, grads);
-        (l, mean_q)
-    }
-
-    fn actor_step(&mut self, x: &[f32], loss: &ActorLoss, lr: f64) -> ActorStats {
-        let ad = self.s.action_dim;
-        let x = self.rows(x, self.s.x_dim);
-        let n = x.dims()[0];
-        let critic = self.critic.clone().no_grad();
-        let pi = self.policy(&self.actor, x.clone());
-        let q_pi = self.q(&critic, x.clone(), pi.clone());
-        let rl = q_pi.clone().mean().neg()
-            + (pi.clone() / self.s.max_u).powf_scalar(2.0).mean() * self.s.action_l2;
-        let mut stats = ActorStats::default();
-        let total = match loss.bc {
-            None => rl * loss.rl_weight,
-            Some(bc) => {
-                let first = bc.first;
-                let n_demo = n - first;
-                let pi_demo = pi.slice([first..n, 0..ad]);
-                let a_demo = tensor2(
-                    bc.actions.iter().map(|&v| v as f32).collect(),
-                    n_demo,
-                    ad,
-                    &self.device,
-                );
-                let mask = if bc.q_filter && n_demo > 0 {
-                    let xd = x.clone().slice([first..n, 0..self.s.x_dim]);
-                    let q_demo = values(self.q(&critic, xd, a_demo.clone()).detach());
-                    let q_pi_demo = values(q_pi.slice([first..n, 0..1]).detach());
-                    crate::ddpgfd::q_filter_mask(&q_demo, &q_pi_demo)
-                } else {
-                    vec![1.0; n_demo]
-                };
-                if n_demo > 0 {
-                    stats.q_filter_pass = mask.iter().sum::<f32>() as f64 / n_demo as f64;
-                }
-                let mask_t = tensor2(mask, n_demo, 1, &self.device);
-                let term = ((pi_demo - a_demo).powf_scalar(2.0) * mask_t).sum();
-                stats.bc_loss = scalar(&term);
-                rl * loss.rl_weight + term * bc.weight
-            }
-        };
-        stats.loss = scalar(&total);
-        let grads = GradientsParams::from_grads(total.backward(), &self.actor);
-        let actor = std::mem::replace(&mut self.actor, Mlp { layers: vec![] });
-        self.actor = self.actor_opt.step(lr, actor, grads);
-        stats
-    }
-
-    fn act(&self, x: &[f32]) -> Vec<f32> {
-        let x = self.rows(x, self.s.x_dim);
-        values(self.policy(&self.actor.clone().no_grad(), x).detach())
-    }
-
-    fn update_targets(&mut self, polyak: f64) {
-        self.actor_target = self.actor_target.polyak(&self.actor, polyak);
-        self.critic_target = self.critic_target.polyak(&self.critic, polyak);
-    }
-
-    fn layers(&self, role: Role) -> Vec<LayerParams> {
-        self.net(role).params()
-    }
-
-    fn set_layers(&mut self, role: Role, layers: &[LayerParams]) {
-        let net = Mlp::from_params(layers, &self.device);
-        match role {
-            Role::Actor => self.actor = net,
-            Role::Critic => self.critic = net,
-            Role::ActorTarget => self.actor_target = net.copy(),
-            Role::CriticTarget => self.critic_target = net.copy(),
-        }
-    }
-
-    fn save_optimizers(&self, dir: &Path) -> Result<(), String> {
-        let [a, c] = optimizer_files(EngineKind::Burn);
-        self.actor_opt
-            .to_record()
-            .save(dir.join(a))
-            .map_err(|e| format!("{a}: {e:?}"))?;
-        self.critic_opt
-            .to_record()
-            .save(dir.join(c))
-            .map_err(|e| format!("{c}: {e:?}"))
-    }
-
-    fn load_optimizers(&mut self, dir: &Path) -> Result<(), String> {
-        let [a, c] = optimizer_files(EngineKind::Burn);
-        let load = |name: &str| {
-            burn::optim::OptimizerRecord::load(dir.join(name)).map_err(|e| format!("{name}: {e:?}"))
-        };
-        self.actor_opt = crate::nets::adam().load_record(load(a)?);
-        self.critic_opt = crate::nets::adam().load_record(load(c)?);
-        Ok(())
-    }
-}
-
-// ---------------------------------------------------------------------------------------------
-// fused
+/// What the burn engine (removed after dexlfd d918aaa) wrote instead.
+pub const BURN_OPTIMIZER_FILES: [&str; 2] = ["actor_opt.bin", "critic_opt.bin"];
 
 /// The fused engine: the four networks as [`Net`]s, Adam and gradients beside the online
 /// ones, and buffers sized for the batch.
@@ -346,6 +135,8 @@ pub struct FusedAc {
     scaled: Vec<f32>,
     d_pi: Vec<f32>,
     actions: Vec<f32>,
+    /// The last critic step's Q per row.
+    last_q: Vec<f32>,
 }
 
 impl FusedAc {
@@ -366,6 +157,7 @@ impl FusedAc {
             scaled: Vec::new(),
             d_pi: Vec::new(),
             actions: Vec::new(),
+            last_q: Vec::new(),
         }
     }
 
@@ -396,8 +188,8 @@ fn squash(z: &mut [f32], max_u: f32) {
 }
 
 impl ActorCritic for FusedAc {
-    fn kind(&self) -> EngineKind {
-        EngineKind::Fused
+    fn last_q(&self) -> &[f32] {
+        &self.last_q
     }
 
     fn target_q(&mut self, next: &[f32]) -> Vec<f32> {
@@ -422,6 +214,8 @@ impl ActorCritic for FusedAc {
             .net
             .forward(&self.critic_in, n, &mut self.critic_cache);
         let q = self.critic_cache.output_of(&self.critic.net);
+        self.last_q.clear();
+        self.last_q.extend_from_slice(q);
         self.d_out.clear();
         let (mut loss, mut sum_q) = (0.0f64, 0.0f64);
         for (&q, &y) in q.iter().zip(y) {
@@ -573,7 +367,7 @@ impl ActorCritic for FusedAc {
     }
 
     fn save_optimizers(&self, dir: &Path) -> Result<(), String> {
-        let [a, c] = optimizer_files(EngineKind::Fused);
+        let [a, c] = OPTIMIZER_FILES;
         for (name, t) in [(a, &self.actor), (c, &self.critic)] {
             std::fs::write(dir.join(name), t.adam.to_bytes())
                 .map_err(|e| format!("{name}: {e}"))?;
@@ -582,7 +376,7 @@ impl ActorCritic for FusedAc {
     }
 
     fn load_optimizers(&mut self, dir: &Path) -> Result<(), String> {
-        let [a, c] = optimizer_files(EngineKind::Fused);
+        let [a, c] = OPTIMIZER_FILES;
         for (name, t) in [(a, &mut self.actor), (c, &mut self.critic)] {
             let b = std::fs::read(dir.join(name)).map_err(|e| format!("{name}: {e}"))?;
             t.adam = crate::fused::Adam::from_bytes(&b, t.net.params.len())

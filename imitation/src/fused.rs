@@ -2,11 +2,11 @@
 //! buffer per network, for the shapes DDPG trains (a few hidden layers of 64-256, batches of
 //! 128-512).
 //!
-//! burn (the [`crate::nets`] path) runs such an update as about 270 small tensor operations,
-//! each allocating its output and recording an autodiff node; at these sizes that overhead costs
-//! more than the matrix products. Here a network is `[W_1, b_1, W_2, b_2, ...]` in one
-//! `Vec<f32>` (`W_l` is `[d_in, d_out]` row-major, as burn's `Linear` stores it, so parameters
-//! convert both ways without reordering), its Adam moments are two more buffers of the same
+//! An autodiff tensor library runs such an update as a few hundred small tensor operations,
+//! each allocating its output and recording a graph node; at these sizes that overhead costs
+//! more than the matrix products (burn, the engine dexlfd had beside this one until d918aaa,
+//! did: BENCHMARKS.md). Here a network is `[W_1, b_1, W_2, b_2, ...]` in one `Vec<f32>` (`W_l`
+//! is `[d_in, d_out]` row-major, as [`LayerParams`] holds it), its Adam moments are two more buffers of the same
 //! layout, and a [`Cache`] holds the activations of the last forward pass, sized once for the
 //! largest batch seen, so the passes on one thread allocate nothing up to [`CHUNK_ROWS`] rows
 //! (a larger or split pass only a few lists of slices):
@@ -24,11 +24,12 @@
 //! - a pass over more than [`CHUNK_ROWS`] rows (the thesis's batch of 5120) takes them
 //!   through every layer in chunks of at most that many, the chunks' weight gradients added
 //!   up, so that a chunk's activations stay in the core's L2 cache from one layer to the next;
-//! - Adam (burn's update rule: `p -= lr m c / (sqrt(v) + eps sqrt(1 - b2^t))` with
-//!   `c = sqrt(1 - b2^t) / (1 - b1^t)`) and Polyak averaging are single loops.
+//! - Adam (`p -= lr m c / (sqrt(v) + eps sqrt(1 - b2^t))` with `c = sqrt(1 - b2^t) / (1 -
+//!   b1^t)`, epsilon 1e-8 as in baselines and PyTorch) and Polyak averaging are single loops.
 //!
-//! [`crate::nets`] stays the reference: `tests/engines.rs` checks that both paths agree to
-//! float tolerance over hundreds of updates of every method.
+//! The oracle is NumPy: `tests/reference.rs` checks every loss's update (critic, actor, BC with
+//! the Q-filter, the discriminator with its gradient penalty, PL-CGS's classifier) against
+//! `python/tests/ddpg_reference.py`.
 
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -43,7 +44,7 @@ static THREADS: AtomicUsize = AtomicUsize::new(1);
 
 /// Passes (and the gradient penalty's products) below this many multiply-adds stay on one
 /// thread even with [`set_threads`] above 1: splitting them costs more than it gains
-/// (burn-flex's threshold for gemm's threads).
+/// (the threshold at which gemm itself starts threads).
 const PARALLEL_MIN_MACS: usize = 192 * 192 * 192;
 
 /// Sets the threads of the fused engine for the whole process (as `torch.set_num_threads`
@@ -449,7 +450,7 @@ impl Net {
         }
     }
 
-    /// The layers' parameters (burn parameter ids 0).
+    /// The layers' parameters.
     pub fn layers(&self) -> Vec<LayerParams> {
         (0..self.depth())
             .map(|l| {
@@ -459,8 +460,6 @@ impl Net {
                     d_out: self.sizes[l + 1],
                     weight: w.to_vec(),
                     bias: b.to_vec(),
-                    weight_id: 0,
-                    bias_id: 0,
                 }
             })
             .collect()
@@ -872,7 +871,7 @@ impl Cache {
     }
 }
 
-/// Adam with burn's update rule and baselines' epsilon (the [`crate::nets::adam`] settings).
+/// Adam, betas 0.9 and 0.999, with baselines' and PyTorch's epsilon 1e-8 (module docs).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Adam {
     pub beta_1: f32,
@@ -1005,7 +1004,7 @@ pub fn sigmoid(x: f32) -> f32 {
 
 /// The gradient penalty `lambda mean_r (||grad_x D(x_r)|| - 1)^2` of a ReLU MLP with one
 /// output, and its weight gradient, with the ReLU masks of the forward pass at `x` held
-/// constant (as [`crate::nets::Mlp::input_gradient`] defines it): `grad_x D = W_1 M_1 W_2 M_2
+/// constant (they are piecewise constant in the weights): `grad_x D = W_1 M_1 W_2 M_2
 /// ... w_L`. `cache` must hold the forward pass at `x`; `scratch` holds the chain's
 /// intermediates. Adds the weight gradient (biases get none) to `grads`; returns the penalty.
 pub fn add_gradient_penalty(

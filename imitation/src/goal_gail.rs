@@ -13,8 +13,9 @@
 //! (Ding et al.'s implementation, after WGAN-GP): `lambda mean (||grad_x D(x_hat)|| - 1)^2` on
 //! random interpolates `x_hat = u x_expert + (1 - u) x_agent`, `u ~ U(0, 1)` per row, lambda
 //! 10. For a ReLU MLP `grad_x D` is a product of the weight matrices and the forward pass's
-//! ReLU masks ([`Mlp::input_gradient`]), an ordinary differentiable function of the weights,
-//! so burn's first-order autodiff trains it.
+//! ReLU masks, an ordinary differentiable function of the weights; the fused engine
+//! differentiates it by hand ([`crate::fused::add_gradient_penalty`]). The discriminator is a
+//! [`Classifier`] (expert rows positive, agent rows negative).
 //!
 //! When the discriminator trains: after the cycle's policy updates and the target networks'
 //! step, as the reference code orders it (`disc_schedule = "after_updates"`, the default), or
@@ -33,19 +34,17 @@
 
 use std::path::Path;
 
-use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{init_params, layer_sizes, Agent};
+use crate::classifier::Classifier;
 use crate::ddpg_her::{bellman_target_within, ddpg_step, UpdateStats};
 use crate::ddpgfd::demo_batch_size;
-use crate::engine::EngineKind;
-use crate::fused::{Cache, Net, Trained};
 use crate::goal_sgail::ExpertBuffer;
 use crate::method::{Ctx, Method};
 use crate::metrics::EpochMetrics;
-use crate::nets::{scalar, tensor2, values, LayerParams, Mlp};
+use crate::nets::LayerParams;
 use crate::replay::{read_episodes, write_episodes, Batch, EpisodeData};
 use crate::run::{read_json, write_json};
 use crate::trainer::TrainError;
@@ -80,6 +79,11 @@ pub struct Config {
     /// Discriminator batches per cycle and their size (half expert, half agent).
     pub disc_batches: usize,
     pub disc_batch_size: usize,
+    /// Discriminator batches per collected training episode: when set, it replaces
+    /// `disc_batches`, so that D trains in proportion to the data collected (thesis section
+    /// 4.2.3: 40 batches of 512 per cycle of 40 episodes, i.e. 1.0; at one worker's 2 episodes
+    /// a cycle that is 2 batches). Fractions carry over to later cycles.
+    pub disc_batches_per_episode: Option<f64>,
     /// Std of Gaussian noise added to the discriminator's (normalised) inputs; 0 = off.
     pub disc_input_noise: f64,
     /// Gradient-penalty weight lambda (reference code: 10; 0 = off).
@@ -111,6 +115,7 @@ impl Default for Config {
             disc_lr: 1e-3,
             disc_batches: 40,
             disc_batch_size: 512,
+            disc_batches_per_episode: None,
             disc_input_noise: 0.0,
             grad_penalty: 10.0,
             disc_schedule: DiscSchedule::AfterUpdates,
@@ -139,21 +144,77 @@ pub struct GoalGail {
     pub expert: ExpertBuffer,
     /// This epoch's discriminator steps, summed.
     epoch_disc: (DiscStep, usize),
+    /// Training episodes collected since the discriminator last trained, and the batches
+    /// owed but not yet run (`disc_batches_per_episode`).
+    episodes_since_disc: usize,
+    disc_credit: f64,
+    /// This epoch's per-population sums over the policy updates.
+    epoch_rows: Populations,
+}
+
+/// Sums over the agent rows and over the expert rows of the policy updates' batches: the
+/// critic's Q (before its step), sigmoid(D), and the mixed reward the critic was trained on.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Populations {
+    pub agent: RowSums,
+    pub expert: RowSums,
+}
+
+/// Sums of one population's rows.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct RowSums {
+    pub rows: usize,
+    pub q: f64,
+    pub d_prob: f64,
+    pub reward: f64,
+}
+
+impl RowSums {
+    fn add(&mut self, q: &[f32], logits: &[f32], rewards: &[f64]) {
+        self.rows += q.len();
+        self.q += q.iter().map(|&v| v as f64).sum::<f64>();
+        self.d_prob += logits.iter().map(|&d| sigmoid(d)).sum::<f64>();
+        self.reward += rewards.iter().sum::<f64>();
+    }
+
+    /// (mean Q, mean sigmoid(D), mean reward); zeros without rows.
+    pub fn means(&self) -> (f64, f64, f64) {
+        let n = self.rows.max(1) as f64;
+        (self.q / n, self.d_prob / n, self.reward / n)
+    }
 }
 
 impl GoalGail {
     /// For a task with these sizes; the demos come with [`Method::start`].
-    pub fn new(cfg: Config, spec: &EnvSpec, seed: u64, engine: EngineKind) -> Self {
+    pub fn new(cfg: Config, spec: &EnvSpec, seed: u64) -> Self {
         GoalGail {
-            disc: Discriminator::with_engine(
+            disc: Discriminator::new(
                 spec.observation_dim + spec.goal_dim + spec.action_dim,
                 &cfg,
                 seed,
-                engine,
             ),
             cfg,
             expert: ExpertBuffer::new(Vec::new(), 1, 0.0),
             epoch_disc: (DiscStep::default(), 0),
+            episodes_since_disc: 0,
+            disc_credit: 0.0,
+            epoch_rows: Populations::default(),
+        }
+    }
+
+    /// The discriminator batches to run now: `disc_batches`, or the data rate's share of the
+    /// episodes collected since the last time.
+    fn disc_batches_now(&mut self) -> usize {
+        let eps = std::mem::take(&mut self.episodes_since_disc);
+        match self.cfg.disc_batches_per_episode {
+            None => self.cfg.disc_batches,
+            Some(rate) => {
+                self.disc_credit += rate * eps as f64;
+                // A small tolerance so that 0.1 x 10 episodes is one batch, not 0.999...
+                let n = (self.disc_credit + 1e-9).floor().max(0.0);
+                self.disc_credit -= n;
+                n as usize
+            }
         }
     }
 
@@ -161,7 +222,7 @@ impl GoalGail {
     /// agent transitions.
     pub fn train_discriminator(&mut self, ctx: &mut Ctx) {
         let half = self.cfg.disc_batch_size / 2;
-        for _ in 0..self.cfg.disc_batches {
+        for _ in 0..self.disc_batches_now() {
             let eb = ctx.sample(&self.expert.buffer, half);
             let ab = if self.cfg.disc_agent_relabel {
                 ctx.sample_replay(half)
@@ -184,6 +245,9 @@ impl GoalGail {
 #[derive(Serialize, Deserialize)]
 struct GailState {
     cfg: Config,
+    /// Batches owed under `disc_batches_per_episode`.
+    #[serde(default)]
+    disc_credit: f64,
 }
 
 impl Method for GoalGail {
@@ -193,6 +257,10 @@ impl Method for GoalGail {
 
     fn needs_demos(&self) -> bool {
         true
+    }
+
+    fn on_episode(&mut self, _ctx: &mut Ctx, _episode: &EpisodeData) {
+        self.episodes_since_disc += 1;
     }
 
     /// The demos fill the expert buffer and seed the normalisers.
@@ -224,7 +292,14 @@ impl Method for GoalGail {
         } else {
             Batch::default()
         };
-        update(ctx.agent, &self.cfg, &self.disc, ab, eb)
+        update(
+            ctx.agent,
+            &self.cfg,
+            &self.disc,
+            ab,
+            eb,
+            Some(&mut self.epoch_rows),
+        )
     }
 
     fn metrics(&mut self, row: &mut EpochMetrics) {
@@ -235,6 +310,10 @@ impl Method for GoalGail {
             row.disc_expert_acc = sum.expert_acc / n as f64;
             row.disc_agent_acc = sum.agent_acc / n as f64;
         }
+        row.disc_batches = n;
+        let rows = std::mem::take(&mut self.epoch_rows);
+        (row.agent_mean_q, row.agent_d_prob, row.agent_reward) = rows.agent.means();
+        (row.expert_mean_q, row.expert_d_prob, row.expert_reward) = rows.expert.means();
         row.gail_weight = self.cfg.gail_weight;
         row.expert_ratio = self.cfg.expert_ratio;
         row.expert_buffer_size = self.expert.buffer.len_episodes();
@@ -246,6 +325,7 @@ impl Method for GoalGail {
             &dir.join("gail.json"),
             &GailState {
                 cfg: self.cfg.clone(),
+                disc_credit: self.disc_credit,
             },
         )?;
         write_json(&dir.join("disc.json"), &self.disc.state())?;
@@ -258,6 +338,7 @@ impl Method for GoalGail {
     fn load(&mut self, dir: &Path) -> Result<(), TrainError> {
         let s: GailState = read_json(&dir.join("gail.json"))?;
         self.cfg = s.cfg;
+        self.disc_credit = s.disc_credit;
         self.disc.load_state(&read_json(&dir.join("disc.json"))?);
         self.disc.load_optimizer(dir).map_err(TrainError::Run)?;
         let p = dir.join("expert.bin");
@@ -267,90 +348,41 @@ impl Method for GoalGail {
     }
 }
 
-/// The discriminator's network and optimiser on one of the two engines.
-enum DiscNet {
-    Burn {
-        net: Mlp,
-        opt: burn::optim::ModuleOptimizer,
-    },
-    Fused(Box<FusedDisc>),
-}
-
-/// The fused engine's discriminator: the network with its Adam state and its buffers.
-struct FusedDisc {
-    net: Trained,
-    cache: Cache,
-    /// The forward pass at the penalty's interpolates, and the penalty's chain.
-    gp_cache: Cache,
-    gp_scratch: Vec<Vec<f32>>,
-}
-
-/// The discriminator and its optimiser.
+/// The discriminator: a [`Classifier`] of expert (positive) and agent (negative) rows, with
+/// its input noise and penalty settings and its own generator.
 pub struct Discriminator {
-    net: DiscNet,
+    net: Classifier,
     d_in: usize,
-    lr: f64,
     noise: f64,
     grad_penalty: f64,
     rng: rand_chacha::ChaCha8Rng,
 }
 
-impl Discriminator {
-    /// A discriminator of `d_in = obs + goal + action` inputs on the fused engine.
-    pub fn new(d_in: usize, cfg: &Config, seed: u64) -> Self {
-        Self::with_engine(d_in, cfg, seed, EngineKind::Fused)
-    }
+/// The discriminator's Adam state in a checkpoint.
+const DISC_ADAM: &str = "disc_adam.bin";
 
-    /// A discriminator on the given engine (the run's `[ddpg] engine`).
-    pub fn with_engine(d_in: usize, cfg: &Config, seed: u64, engine: EngineKind) -> Self {
+impl Discriminator {
+    /// A discriminator of `d_in = obs + goal + action` inputs.
+    pub fn new(d_in: usize, cfg: &Config, seed: u64) -> Self {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(crate::seeds::discriminator_rng(seed));
         let params = init_params(&layer_sizes(d_in, &cfg.disc_hidden, 1), &mut rng);
         Discriminator {
-            net: Self::build(engine, &params),
+            net: Classifier::new(&params, cfg.disc_lr),
             d_in,
-            lr: cfg.disc_lr,
             noise: cfg.disc_input_noise,
             grad_penalty: cfg.grad_penalty,
             rng,
         }
     }
 
-    fn build(engine: EngineKind, params: &[LayerParams]) -> DiscNet {
-        match engine {
-            EngineKind::Burn => DiscNet::Burn {
-                net: Mlp::from_params(params, &crate::nets::device()),
-                opt: crate::nets::adam(),
-            },
-            EngineKind::Fused => DiscNet::Fused(Box::new(FusedDisc {
-                net: Trained::new(Net::from_layers(params)),
-                cache: Cache::default(),
-                gp_cache: Cache::default(),
-                gp_scratch: Vec::new(),
-            })),
-        }
-    }
-
-    pub fn engine(&self) -> EngineKind {
-        match self.net {
-            DiscNet::Burn { .. } => EngineKind::Burn,
-            DiscNet::Fused(_) => EngineKind::Fused,
-        }
-    }
-
     /// The network's parameters.
     pub fn params(&self) -> Vec<LayerParams> {
-        match &self.net {
-            DiscNet::Burn { net, .. } => net.params(),
-            DiscNet::Fused(f) => f.net.net.layers(),
-        }
+        self.net.params()
     }
 
     /// Replaces the network's parameters (the Adam state stays).
     pub fn set_params(&mut self, params: &[LayerParams]) {
-        match &mut self.net {
-            DiscNet::Burn { net, .. } => *net = Mlp::from_params(params, &crate::nets::device()),
-            DiscNet::Fused(f) => f.net.net = Net::from_layers(params),
-        }
+        self.net.set_params(params)
     }
 
     /// Parameters and noise generator (checkpoints).
@@ -363,42 +395,19 @@ impl Discriminator {
         self.rng = s.1.clone();
     }
 
-    /// The Adam state's file in a checkpoint, by engine.
-    fn optimizer_file(&self) -> &'static str {
-        match self.net {
-            DiscNet::Burn { .. } => "disc_opt.bin",
-            DiscNet::Fused(_) => "disc_adam.bin",
-        }
-    }
-
     /// Writes the Adam state into `dir`.
     pub fn save_optimizer(&self, dir: &Path) -> Result<(), String> {
-        let p = dir.join(self.optimizer_file());
-        match &self.net {
-            DiscNet::Burn { opt, .. } => opt
-                .to_record()
-                .save(p.clone())
-                .map_err(|e| format!("{e:?}")),
-            DiscNet::Fused(f) => {
-                std::fs::write(&p, f.net.adam.to_bytes()).map_err(|e| e.to_string())
-            }
-        }
-        .map_err(|e| format!("{}: {e}", p.display()))
+        self.net.save_optimizer(&dir.join(DISC_ADAM))
     }
 
-    /// Reads what [`Self::save_optimizer`] wrote.
+    /// Reads what [`Self::save_optimizer`] wrote. A checkpoint of the burn engine (removed
+    /// after dexlfd d918aaa) has `disc_opt.bin` instead, and is named as such.
     pub fn load_optimizer(&mut self, dir: &Path) -> Result<(), String> {
-        let p = dir.join(self.optimizer_file());
-        match &mut self.net {
-            DiscNet::Burn { opt, .. } => burn::optim::OptimizerRecord::load(p.clone())
-                .map(|r| *opt = crate::nets::adam().load_record(r))
-                .map_err(|e| format!("{e:?}")),
-            DiscNet::Fused(f) => std::fs::read(&p)
-                .map_err(|e| e.to_string())
-                .and_then(|b| crate::fused::Adam::from_bytes(&b, f.net.net.params.len()))
-                .map(|a| f.net.adam = a),
+        let p = dir.join(DISC_ADAM);
+        if !p.exists() && dir.join("disc_opt.bin").exists() {
+            return Err(crate::run::burn_checkpoint_message(dir));
         }
-        .map_err(|e| format!("{}: {e}", p.display()))
+        self.net.load_optimizer(&p)
     }
 
     /// `[o, g, a / max_u]` rows, normalised like the actor-critic's inputs.
@@ -416,20 +425,7 @@ impl Discriminator {
 
     /// Logits for rows of discriminator inputs (no gradient).
     pub fn logits_of(&self, x: &[f32]) -> Vec<f32> {
-        let rows = x.len() / self.d_in;
-        match &self.net {
-            DiscNet::Burn { net, .. } => values(
-                net.clone()
-                    .no_grad()
-                    .forward(tensor2(x.to_vec(), rows, self.d_in, &crate::nets::device()))
-                    .detach(),
-            ),
-            DiscNet::Fused(f) => {
-                let mut cache = Cache::default();
-                f.net.net.forward(x, rows, &mut cache);
-                cache.output_of(&f.net.net).to_vec()
-            }
-        }
+        self.net.logits(x)
     }
 
     /// Logits for the rows of a batch (no gradient).
@@ -455,100 +451,18 @@ impl Discriminator {
     pub fn train_step_rows(&mut self, xe: &[f32], xa: &[f32]) -> DiscStep {
         let (ne, na) = (xe.len() / self.d_in, xa.len() / self.d_in);
         let rows = ne.min(na);
-        // The interpolation weights come from the generator whichever engine runs.
+        // The interpolation weights of the penalty, from the discriminator's generator.
         let u: Vec<f32> = if self.grad_penalty > 0.0 {
             (0..rows).map(|_| self.rng.random::<f32>()).collect()
         } else {
             Vec::new()
         };
-        let share = |v: &[f32], expert: bool| {
-            let right = v.iter().filter(|&&x| (x > 0.0) == expert).count();
-            right as f64 / v.len().max(1) as f64
-        };
-        let d_in = self.d_in;
-        let (lr, lambda) = (self.lr, self.grad_penalty);
-        match &mut self.net {
-            DiscNet::Burn { net, opt } => {
-                let device = crate::nets::device();
-                let t = |v: &[f32], r: usize| tensor2(v.to_vec(), r, d_in, &device);
-                let (xe, xa) = (t(xe, ne), t(xa, na));
-                let de = net.forward(xe.clone());
-                let da = net.forward(xa.clone());
-                let expert_acc = share(&values(de.clone().detach()), true);
-                let agent_acc = share(&values(da.clone().detach()), false);
-                let mut loss = burn::tensor::activation::softplus(de.neg(), 1.0).mean()
-                    + burn::tensor::activation::softplus(da, 1.0).mean();
-                let mut penalty = 0.0;
-                if lambda > 0.0 {
-                    let u = tensor2(u, rows, 1, &device);
-                    let gp = burn_penalty(net, &xe, &xa, u) * lambda;
-                    penalty = scalar(&gp);
-                    loss = loss + gp;
-                }
-                let value = scalar(&loss);
-                let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &*net);
-                let taken = std::mem::replace(net, Mlp { layers: vec![] });
-                *net = opt.step(lr, taken, grads);
-                DiscStep {
-                    loss: value,
-                    penalty,
-                    expert_acc,
-                    agent_acc,
-                }
-            }
-            DiscNet::Fused(f) => {
-                let FusedDisc {
-                    net,
-                    cache,
-                    gp_cache,
-                    gp_scratch,
-                } = &mut **f;
-                net.zero_grads();
-                let mut value = 0.0f64;
-                let mut accs = [0.0; 2];
-                for (x, n, expert) in [(xe, ne, true), (xa, na, false)] {
-                    net.net.forward(x, n, cache);
-                    let d = cache.output_of(&net.net);
-                    accs[!expert as usize] = share(d, expert);
-                    // softplus(-d) for expert rows, softplus(d) for agent rows, each a mean.
-                    let sign = if expert { -1.0f32 } else { 1.0 };
-                    let mut grad = Vec::with_capacity(n);
-                    let mut sum = 0.0f32;
-                    for &v in d {
-                        sum += crate::fused::softplus(sign * v);
-                        grad.push(sign * crate::fused::sigmoid(sign * v) / n as f32);
-                    }
-                    value += (sum / n as f32) as f64;
-                    net.net.backward(cache, &grad, Some(&mut net.grads), None);
-                }
-                let mut penalty = 0.0;
-                if lambda > 0.0 && rows > 0 {
-                    let x_hat: Vec<f32> = (0..rows)
-                        .flat_map(|r| {
-                            let (e, a) =
-                                (&xe[r * d_in..(r + 1) * d_in], &xa[r * d_in..(r + 1) * d_in]);
-                            let w = u[r];
-                            e.iter().zip(a).map(move |(&e, &a)| e * w + a * (1.0 - w))
-                        })
-                        .collect();
-                    net.net.forward(&x_hat, rows, gp_cache);
-                    penalty = crate::fused::add_gradient_penalty(
-                        &net.net,
-                        gp_cache,
-                        lambda,
-                        &mut net.grads,
-                        gp_scratch,
-                    );
-                    value += penalty;
-                }
-                net.step(lr);
-                DiscStep {
-                    loss: value,
-                    penalty,
-                    expert_acc: accs[0],
-                    agent_acc: accs[1],
-                }
-            }
+        let s = self.net.step(xe, xa, Some((self.grad_penalty, &u)));
+        DiscStep {
+            loss: s.loss,
+            penalty: s.penalty,
+            expert_acc: s.pos_acc,
+            agent_acc: s.neg_acc,
         }
     }
 
@@ -560,19 +474,6 @@ impl Discriminator {
                 ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos() * self.noise) as f32;
         }
     }
-}
-
-/// `mean (||grad_x D(x_hat)|| - 1)^2` of a burn network on the interpolates
-/// `x_hat = u xe + (1 - u) xa` of the first `u.len()` rows of each side (`u`: a column of
-/// weights), as a differentiable function of the weights (the burn engine's penalty).
-pub fn burn_penalty(net: &Mlp, xe: &Tensor<2>, xa: &Tensor<2>, u: Tensor<2>) -> Tensor<1> {
-    let rows = u.dims()[0];
-    let xe = xe.clone().narrow(0, 0, rows).detach();
-    let xa = xa.clone().narrow(0, 0, rows).detach();
-    let x_hat = xe * u.clone() + xa * (u.neg() + 1.0);
-    let g = net.input_gradient(x_hat);
-    let norm = (g.clone() * g).sum_dim(1).add_scalar(1e-12).sqrt();
-    (norm - 1.0).powi_scalar(2).mean()
 }
 
 fn sigmoid(x: f32) -> f64 {
@@ -602,20 +503,34 @@ pub fn clip_range(agent: &Agent, cfg: &Config) -> (f32, f32) {
     }
 }
 
-/// One actor-critic update on a mixed batch (agent rows then expert rows) with GAIL rewards.
+/// One actor-critic update on a mixed batch (agent rows then expert rows) with GAIL rewards;
+/// with `rows`, adds the agent rows' and the expert rows' Q, sigmoid(D) and reward to it.
 pub fn update(
     agent: &mut Agent,
     cfg: &Config,
     disc: &Discriminator,
     agent_batch: Batch,
     expert: Batch,
+    rows: Option<&mut Populations>,
 ) -> UpdateStats {
+    let n_agent = agent_batch.n;
     let mut batch = agent_batch;
     batch.extend(expert);
-    let rewards = mixed_rewards(cfg, &disc.logits(agent, &batch), &batch.rewards);
+    let logits = disc.logits(agent, &batch);
+    let rewards = mixed_rewards(cfg, &logits, &batch.rewards);
 
     // Bellman target with the mixed reward, clipped to its return range.
     let range = clip_range(agent, cfg);
     let y = bellman_target_within(agent, &batch, &rewards, range);
-    ddpg_step(agent, &batch, &y)
+    let stats = ddpg_step(agent, &batch, &y);
+    if let Some(p) = rows {
+        let q = agent.last_q();
+        if q.len() == batch.n {
+            p.agent
+                .add(&q[..n_agent], &logits[..n_agent], &rewards[..n_agent]);
+            p.expert
+                .add(&q[n_agent..], &logits[n_agent..], &rewards[n_agent..]);
+        }
+    }
+    stats
 }

@@ -68,16 +68,10 @@ pub struct GoalSgail {
 }
 
 impl GoalSgail {
-    pub fn new(
-        cfg: Config,
-        gail: goal_gail::Config,
-        spec: &EnvSpec,
-        seed: u64,
-        engine: crate::engine::EngineKind,
-    ) -> Self {
+    pub fn new(cfg: Config, gail: goal_gail::Config, spec: &EnvSpec, seed: u64) -> Self {
         GoalSgail {
             cfg,
-            gail: GoalGail::new(gail, spec, seed, engine),
+            gail: GoalGail::new(gail, spec, seed),
         }
     }
 }
@@ -114,6 +108,7 @@ impl Method for GoalSgail {
 
     /// The thesis's R_E rule on each new episode.
     fn on_episode(&mut self, ctx: &mut Ctx, episode: &EpisodeData) {
+        self.gail.on_episode(ctx, episode);
         let _: Decision = self
             .gail
             .expert

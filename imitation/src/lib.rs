@@ -2,13 +2,14 @@
 //!
 //! Learning from demonstration on any [`dexlfd_sim::GoalEnv`]: the DDPG + HER baseline and
 //! DDPGfD + HER, Goal-GAIL and Goal-SGAIL (thesis chapter 4), one file per method behind the
-//! [`Method`] trait, on shared plumbing: networks on burn ([`nets`]), normalisers, episodic
-//! replay ([`replay`]), goal samplers ([`sampler`], HER `future`), goal curricula
-//! ([`curriculum`]), the actor-critic ([`agent`]), the loop ([`trainer`]), run directories
-//! ([`run`], [`metrics`]). On top: the experiment layer ([`experiment`]: train or resume,
+//! [`Method`] trait, on shared plumbing: networks on the fused engine ([`fused`], [`engine`];
+//! binary classifiers: [`classifier`]), normalisers, episodic replay ([`replay`]), goal
+//! samplers ([`sampler`], HER `future`), goal curricula ([`curriculum`]), the actor-critic
+//! ([`agent`]), the loop ([`trainer`]), run directories ([`run`], [`metrics`]). On top: the experiment layer ([`experiment`]: train or resume,
 //! rollout, evaluation, comparison, sweeps) and the figures ([`figures`]).
 
 pub mod agent;
+pub mod classifier;
 pub mod compare;
 pub mod curriculum;
 pub mod ddpg_her;

@@ -176,14 +176,12 @@ impl Builtin {
                 config.goal_gail.clone(),
                 spec,
                 config.seed,
-                config.ddpg.engine,
             )),
             Builtin::GoalSgail => Box::new(crate::goal_sgail::GoalSgail::new(
                 config.goal_sgail.clone(),
                 config.goal_gail.clone(),
                 spec,
                 config.seed,
-                config.ddpg.engine,
             )),
         }
     }

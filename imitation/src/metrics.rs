@@ -39,6 +39,17 @@ pub struct EpochMetrics {
     pub disc_grad_penalty: f64,
     pub disc_expert_acc: f64,
     pub disc_agent_acc: f64,
+    /// Goal-GAIL, Goal-SGAIL: the epoch's discriminator batches.
+    pub disc_batches: usize,
+    /// Goal-GAIL, Goal-SGAIL, per population of the policy updates' batches (the agent's own
+    /// rows and the expert rows), means over the epoch: the critic's Q before its step,
+    /// sigmoid(D), and the mixed reward the critic was trained on.
+    pub agent_mean_q: f64,
+    pub expert_mean_q: f64,
+    pub agent_d_prob: f64,
+    pub expert_d_prob: f64,
+    pub agent_reward: f64,
+    pub expert_reward: f64,
     /// Goal-GAIL, Goal-SGAIL: the GAIL reward weight and expert ratio in force (Goal-SGAIL may
     /// anneal them).
     pub gail_weight: f64,

@@ -27,15 +27,15 @@
 
 use std::collections::VecDeque;
 
-use burn::prelude::*;
 use dexlfd_sim::EnvSpec;
 use rand::{Rng, RngCore, SeedableRng};
 use serde::{Deserialize, Serialize};
 
+use crate::classifier::Classifier;
 use crate::curriculum::GoalCurriculum;
 use crate::gmm::{BayesGmm, GmmConfig};
 use crate::metrics::EpochMetrics;
-use crate::nets::{scalar, tensor2, values, LayerParams, Mlp};
+use crate::nets::LayerParams;
 use crate::replay::{EpisodeData, ReplayBuffer};
 
 /// PL-CGS's settings (`[pl_cgs]` in a run's TOML).
@@ -119,55 +119,14 @@ struct Counts {
     accepted: usize,
 }
 
-/// The MLP discriminator of the `pl-cgs-mlp` version.
-struct PairDiscriminator {
-    net: Mlp,
-    opt: burn::optim::ModuleOptimizer,
-    lr: f64,
-}
-
-impl PairDiscriminator {
-    fn new(d_in: usize, hidden: &[usize], lr: f64, rng: &mut impl Rng) -> Self {
-        let sizes: Vec<usize> = std::iter::once(d_in)
-            .chain(hidden.iter().copied())
-            .chain(std::iter::once(1))
-            .collect();
-        let params = crate::agent::init_params(&sizes, rng);
-        PairDiscriminator {
-            net: Mlp::from_params(&params, &crate::nets::device()),
-            opt: crate::nets::adam(),
-            lr,
-        }
-    }
-
-    /// One binary cross-entropy step on `pos` (label 1) and `neg` (label 0) rows of `d`.
-    fn step(&mut self, pos: Vec<f32>, neg: Vec<f32>, d: usize) -> f64 {
-        let device = crate::nets::device();
-        let (np, nn) = (pos.len() / d, neg.len() / d);
-        let dp = self.net.forward(tensor2(pos, np, d, &device));
-        let dn = self.net.forward(tensor2(neg, nn, d, &device));
-        let loss = burn::tensor::activation::softplus(dp.neg(), 1.0).mean()
-            + burn::tensor::activation::softplus(dn, 1.0).mean();
-        let value = scalar(&loss);
-        let grads = burn::optim::GradientsParams::from_grads(loss.backward(), &self.net);
-        let net = std::mem::replace(&mut self.net, Mlp { layers: vec![] });
-        self.net = self.opt.step(self.lr, net, grads);
-        value
-    }
-
-    /// The probability that `x` (one pair) is positive.
-    fn prob(&self, x: &[f64]) -> f64 {
-        let device = crate::nets::device();
-        let v: Vec<f32> = x.iter().map(|&v| v as f32).collect();
-        let logit = values(
-            self.net
-                .clone()
-                .no_grad()
-                .forward(tensor2(v, 1, x.len(), &device))
-                .detach(),
-        )[0] as f64;
-        1.0 / (1.0 + (-logit).exp())
-    }
+/// The `pl-cgs-mlp` model: a [`Classifier`] of positive (label 1) against negative (0)
+/// goal pairs, without the gradient penalty.
+fn pair_classifier(d_in: usize, hidden: &[usize], lr: f64, rng: &mut impl Rng) -> Classifier {
+    let sizes: Vec<usize> = std::iter::once(d_in)
+        .chain(hidden.iter().copied())
+        .chain(std::iter::once(1))
+        .collect();
+    Classifier::new(&crate::agent::init_params(&sizes, rng), lr)
 }
 
 /// The PL-CGS curriculum (module docs).
@@ -179,7 +138,7 @@ pub struct PlCgs {
     /// Per stored episode: its positive pairs and its negative pairs (flattened).
     pairs: VecDeque<(Vec<f64>, Vec<f64>)>,
     gmm: Option<(BayesGmm, f64)>,
-    disc: Option<PairDiscriminator>,
+    disc: Option<Classifier>,
     /// The model's own generator (fits, discriminator batches).
     rng: rand_chacha::ChaCha8Rng,
     counts: Counts,
@@ -237,7 +196,10 @@ impl PlCgs {
     pub fn model_accepts(&self, pair: &[f64]) -> bool {
         match (self.kind, &self.gmm, &self.disc) {
             (PlCgsModel::Gmm, Some((m, tol)), _) => m.score(pair) > *tol,
-            (PlCgsModel::Mlp, _, Some(d)) => d.prob(pair) > self.cfg.disc_threshold,
+            (PlCgsModel::Mlp, _, Some(d)) => {
+                let x: Vec<f32> = pair.iter().map(|&v| v as f32).collect();
+                d.prob(&x) > self.cfg.disc_threshold
+            }
             _ => true,
         }
     }
@@ -278,7 +240,7 @@ impl PlCgs {
                     return;
                 }
                 if self.disc.is_none() {
-                    self.disc = Some(PairDiscriminator::new(
+                    self.disc = Some(pair_classifier(
                         d,
                         &self.cfg.disc_hidden,
                         self.cfg.disc_lr,
@@ -302,7 +264,7 @@ impl PlCgs {
                     let p = draw(&pos, np, &mut self.rng);
                     let q = draw(&neg, nn, &mut self.rng);
                     if let Some(disc) = self.disc.as_mut() {
-                        loss = disc.step(p, q, d);
+                        loss = disc.step(&p, &q, None).loss;
                     }
                 }
                 self.last_loss = loss;
@@ -386,7 +348,7 @@ impl GoalCurriculum for PlCgs {
         serde_json::to_value(Saved {
             pairs: self.pairs.clone(),
             gmm: self.gmm.clone(),
-            disc: self.disc.as_ref().map(|d| d.net.params()),
+            disc: self.disc.as_ref().map(|d| d.params()),
             rng: self.rng.clone(),
             counts: self.counts,
             last: self.last,
@@ -401,11 +363,8 @@ impl GoalCurriculum for PlCgs {
         let s: Saved = serde_json::from_value(state.clone()).map_err(|e| e.to_string())?;
         self.pairs = s.pairs;
         self.gmm = s.gmm;
-        self.disc = s.disc.map(|p| PairDiscriminator {
-            net: Mlp::from_params(&p, &crate::nets::device()),
-            opt: crate::nets::adam(),
-            lr: self.cfg.disc_lr,
-        });
+        // The classifier's Adam state is not kept: a resumed run restarts its moments.
+        self.disc = s.disc.map(|p| Classifier::new(&p, self.cfg.disc_lr));
         self.rng = s.rng;
         self.counts = s.counts;
         self.last = s.last;

@@ -7,24 +7,25 @@
 //!   curve.png, curve.svg   test and train success per epoch
 //!   checkpoint/        the latest complete state, enough to resume exactly:
 //!     state.json       progress, history, RNG state, the sampler's and curriculum's state
-//!     agent.json       actor, critic, targets (with parameter ids), normalisers
-//!     actor_adam.bin, critic_adam.bin   Adam states (fused engine; the burn engine writes
-//!                      actor_opt.bin, critic_opt.bin, burn records)
+//!     agent.json       actor, critic, targets, normalisers
+//!     actor_adam.bin, critic_adam.bin   Adam states
 //!     replay.bin       the agent's replay
-//!     (the method's)   e.g. demos.bin (DDPGfD); gail.json, disc.json, disc_adam.bin (burn: disc_opt.bin),
+//!     (the method's)   e.g. demos.bin (DDPGfD); gail.json, disc.json, disc_adam.bin,
 //!                      expert.bin (Goal-GAIL); r_e.json (Goal-SGAIL)
 //!   policy.json        actor + normalisers + spec, for `dexlfd rollout` and `dexlfd eval`
 //! ```
 //!
 //! A checkpoint is written into `checkpoint.tmp/` and renamed over `checkpoint/`, so a killed
-//! run resumes from the last complete epoch.
+//! run resumes from the last complete epoch. Checkpoints of the burn engine (Adam states in
+//! `actor_opt.bin`, `critic_opt.bin`, `disc_opt.bin`; dexlfd up to d918aaa) cannot be resumed:
+//! they get an error that says so ([`burn_checkpoint_message`]).
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
 use crate::agent::{Agent, AgentState};
-use crate::engine::{optimizer_files, EngineKind, Role};
+use crate::engine::{Role, BURN_OPTIMIZER_FILES, OPTIMIZER_FILES};
 use crate::metrics::{self, EpochMetrics};
 use crate::nets::LayerParams;
 use crate::normalizer::Normalizer;
@@ -170,6 +171,19 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
     save_policy(&dir.join("policy.json"), &state.agent, &state.spec)
 }
 
+/// The error of a checkpoint that the burn engine wrote (module docs).
+pub fn burn_checkpoint_message(checkpoint: &Path) -> String {
+    format!(
+        "{}: this checkpoint was written by the burn training engine of dexlfd up to d918aaa \
+         (Adam states in {} and {}), which this version removed; it cannot be resumed. Its \
+         metrics.csv and policy.json stay usable; to train further, run it again from the \
+         start, or resume it with dexlfd d918aaa",
+        checkpoint.display(),
+        BURN_OPTIMIZER_FILES[0],
+        BURN_OPTIMIZER_FILES[1]
+    )
+}
+
 /// Rebuilds the training state of a built-in method from `dir/checkpoint/`.
 pub fn load_checkpoint(dir: &Path) -> Result<TrainState, TrainError> {
     load_checkpoint_with(dir, Parts::builtin)
@@ -182,17 +196,9 @@ pub fn load_checkpoint_with(
     parts: impl FnOnce(&TrainConfig, &EnvSpec) -> Result<Parts, TrainError>,
 ) -> Result<TrainState, TrainError> {
     let ck = dir.join("checkpoint");
-    let mut p: Progress = read_json(&ck.join("state.json"))?;
-    // A run continues on the engine that wrote its checkpoint (runs from before the fused
-    // engine have burn's Adam records and no `engine` setting).
-    let has = |kind: EngineKind| ck.join(optimizer_files(kind)[0]).exists();
-    if !has(p.config.ddpg.engine) {
-        if let Some(kind) = [EngineKind::Fused, EngineKind::Burn]
-            .into_iter()
-            .find(|&k| has(k))
-        {
-            p.config.ddpg.engine = kind;
-        }
+    let p: Progress = read_json(&ck.join("state.json"))?;
+    if !ck.join(OPTIMIZER_FILES[0]).exists() && ck.join(BURN_OPTIMIZER_FILES[0]).exists() {
+        return Err(TrainError::Run(burn_checkpoint_message(&ck)));
     }
     let parts = parts(&p.config, &p.spec)?;
     let mut state = TrainState::new_empty(p.config.clone(), p.spec.clone(), parts);

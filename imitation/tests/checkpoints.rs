@@ -1,11 +1,12 @@
-//! Checkpoints: save -> load -> resume equals an uninterrupted run.
+//! Checkpoints: save -> load -> resume equals an uninterrupted run; a checkpoint of the removed
+//! burn engine gets an error that says so.
 
-use dexlfd_imitation::engine::{EngineKind, Role};
+use dexlfd_imitation::engine::Role;
 use dexlfd_imitation::run::{load_checkpoint, save_checkpoint};
 use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
-fn config(method: Builtin, engine: EngineKind) -> TrainConfig {
+fn config(method: Builtin) -> TrainConfig {
     let mut c = TrainConfig {
         method: method.name().into(),
         seed: 3,
@@ -20,7 +21,6 @@ fn config(method: Builtin, engine: EngineKind) -> TrainConfig {
     c.goal_gail.disc_hidden = vec![16];
     c.goal_gail.disc_batches = 2;
     c.goal_gail.disc_batch_size = 32;
-    c.ddpg.engine = engine;
     c
 }
 
@@ -36,24 +36,67 @@ fn demos() -> Vec<dexlfd_imitation::replay::EpisodeData> {
     expert::point_push_demos(4, expert::Quality::Optimal, &Default::default(), 0).unwrap()
 }
 
+/// A checkpoint's `state.json` with its configuration changed by `edit`.
+fn edit_state(
+    dir: &std::path::Path,
+    edit: impl FnOnce(&mut serde_json::Map<String, serde_json::Value>),
+) {
+    let p = dir.join("checkpoint/state.json");
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+    edit(v["config"]["ddpg"].as_object_mut().unwrap());
+    std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();
+}
+
+fn error_of(dir: &std::path::Path) -> String {
+    match load_checkpoint(dir) {
+        Ok(_) => panic!("the checkpoint loaded"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// Checkpoints of the burn engine (dexlfd up to d918aaa): with `engine = "burn"` in their
+/// configuration, or from before that setting with burn's Adam records, they are refused with
+/// a message that names the engine and the version; `engine = "fused"` (written by the same
+/// versions for fused runs) still loads.
 #[test]
-fn resuming_from_a_checkpoint_equals_an_uninterrupted_run_on_the_fused_engine() {
-    resume_equals_straight(EngineKind::Fused, false);
+fn a_checkpoint_of_the_burn_engine_is_refused_by_name_and_a_fused_one_with_the_old_setting_loads() {
+    let mut e = envs();
+    let mut state = TrainState::new(config(Builtin::GoalGail), e.spec().unwrap(), demos()).unwrap();
+    state.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    save_checkpoint(dir.path(), &state).unwrap();
+    let ck = dir.path().join("checkpoint");
+
+    edit_state(dir.path(), |d| {
+        d.insert("engine".into(), "fused".into());
+    });
+    assert_eq!(load_checkpoint(dir.path()).unwrap().epoch, 1);
+
+    edit_state(dir.path(), |d| {
+        d.insert("engine".into(), "burn".into());
+    });
+    let err = error_of(dir.path());
+    assert!(err.contains("burn") && err.contains("d918aaa"), "{err}");
+
+    edit_state(dir.path(), |d| {
+        d.remove("engine");
+    });
+    for (fused, burn) in [
+        ("actor_adam.bin", "actor_opt.bin"),
+        ("critic_adam.bin", "critic_opt.bin"),
+        ("disc_adam.bin", "disc_opt.bin"),
+    ] {
+        std::fs::rename(ck.join(fused), ck.join(burn)).unwrap();
+    }
+    let err = error_of(dir.path());
+    assert!(
+        err.contains("burn") && err.contains("d918aaa") && err.contains("actor_opt.bin"),
+        "{err}"
+    );
 }
 
 #[test]
-fn resuming_from_a_checkpoint_equals_an_uninterrupted_run_on_the_burn_engine() {
-    resume_equals_straight(EngineKind::Burn, false);
-}
-
-/// A run from before the engine setting (burn's Adam records, no `engine` in its
-/// configuration) resumes on burn, exactly.
-#[test]
-fn a_checkpoint_from_before_the_engine_setting_resumes_on_burn() {
-    resume_equals_straight(EngineKind::Burn, true);
-}
-
-fn resume_equals_straight(engine: EngineKind, forget_engine: bool) {
+fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
     for method in [Builtin::Her, Builtin::Ddpgfd, Builtin::GoalSgail] {
         let d = if method == Builtin::Her {
             vec![]
@@ -61,28 +104,18 @@ fn resume_equals_straight(engine: EngineKind, forget_engine: bool) {
             demos()
         };
         let mut e = envs();
-        let mut straight =
-            TrainState::new(config(method, engine), e.spec().unwrap(), d.clone()).unwrap();
+        let mut straight = TrainState::new(config(method), e.spec().unwrap(), d.clone()).unwrap();
         let a1 = straight.run_epoch(&mut e, &mut |_, _| {}).unwrap();
         let a2 = straight.run_epoch(&mut e, &mut |_, _| {}).unwrap();
 
         let dir = tempfile::tempdir().unwrap();
         let mut e = envs();
-        let mut first = TrainState::new(config(method, engine), e.spec().unwrap(), d).unwrap();
+        let mut first = TrainState::new(config(method), e.spec().unwrap(), d).unwrap();
         let b1 = first.run_epoch(&mut e, &mut |_, _| {}).unwrap();
         save_checkpoint(dir.path(), &first).unwrap();
         drop(first);
-        if forget_engine {
-            let p = dir.path().join("checkpoint/state.json");
-            let mut v: serde_json::Value =
-                serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
-            let ddpg = v["config"]["ddpg"].as_object_mut().unwrap();
-            assert!(ddpg.remove("engine").is_some());
-            std::fs::write(&p, serde_json::to_vec(&v).unwrap()).unwrap();
-        }
         let mut resumed = load_checkpoint(dir.path()).unwrap();
         assert_eq!(resumed.epoch, 1);
-        assert_eq!(resumed.agent.engine(), engine);
         let b2 = resumed.run_epoch(&mut e, &mut |_, _| {}).unwrap();
         let strip = |m: &EpochMetrics| EpochMetrics {
             wall_secs: 0.0,

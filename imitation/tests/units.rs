@@ -351,23 +351,8 @@ fn goal_sgail_logs_its_buffer_each_epoch_and_the_counts_add_up() {
     // from a scripted move-to-goal policy.
     let cfg = serde_json::json!({"threshold": 0.25, "horizon": 20, "goal_range": 0.6});
     let mut env = make("point-reach", &cfg).unwrap();
-    let spec = env.spec().clone();
-    let demos: Vec<EpisodeData> = (0..10)
-        .map(|seed| {
-            let mut o = env.reset(100 + seed).unwrap();
-            let mut e = EpisodeData::start(&spec, &o);
-            for _ in 0..spec.horizon {
-                let a: Vec<f64> = (0..2)
-                    .map(|k| ((o.desired_goal[k] - o.observation[k]) / 0.1).clamp(-1.0, 1.0))
-                    .collect();
-                let step = env.step(&a).unwrap();
-                e.push_step(&o.desired_goal, &a, &step);
-                o = step.obs;
-            }
-            assert!(e.success);
-            e
-        })
-        .collect();
+    let demos = move_to_goal_demos(&mut *env, 100..110);
+    assert!(demos.iter().all(|e| e.success));
     let mut envs = Envs::Local(vec![env]);
     let mut c = TrainConfig {
         method: Builtin::GoalSgail.name().into(),
@@ -404,6 +389,92 @@ fn goal_sgail_logs_its_buffer_each_epoch_and_the_counts_add_up() {
     assert!(decided > 0, "some successes reached R_E's rule: {rows:?}");
 }
 
+/// Episodes of point-reach from the given reset seeds, driven by a scripted move-to-goal
+/// policy.
+fn move_to_goal_demos(
+    env: &mut dyn dexlfd_sim::GoalEnv,
+    seeds: std::ops::Range<u64>,
+) -> Vec<EpisodeData> {
+    let spec = env.spec().clone();
+    seeds
+        .map(|seed| {
+            let mut o = env.reset(seed).unwrap();
+            let mut e = EpisodeData::start(&spec, &o);
+            for _ in 0..spec.horizon {
+                let a: Vec<f64> = (0..2)
+                    .map(|k| ((o.desired_goal[k] - o.observation[k]) / 0.1).clamp(-1.0, 1.0))
+                    .collect();
+                let step = env.step(&a).unwrap();
+                e.push_step(&o.desired_goal, &a, &step);
+                o = step.obs;
+            }
+            e
+        })
+        .collect()
+}
+
+/// The discriminator at the data rate (`disc_batches_per_episode`): a cycle of 4 episodes at
+/// 0.75 batches per episode trains 3 batches, 12 per epoch of 4 cycles, whatever
+/// `disc_batches` says; at 0.1, 4 cycles of 4 episodes owe 1.6 batches, so one runs and the
+/// fraction carries over (two in the next epoch). The epoch row also holds the two
+/// populations of the policy updates' batches, apart: trained without the gradient penalty at
+/// 3 batches per episode, D scores the expert rows above the agent rows, which then earn the
+/// larger mixed reward (and the critic values them higher).
+#[test]
+fn the_discriminator_trains_at_the_data_rate_and_the_populations_are_logged_apart() {
+    use dexlfd_imitation::{Builtin, Envs, TrainConfig, TrainState};
+    let cfg = serde_json::json!({"threshold": 0.25, "horizon": 20, "goal_range": 0.6});
+    let mut env = make("point-reach", &cfg).unwrap();
+    let demos = move_to_goal_demos(&mut *env, 200..206);
+    let run = |rate: f64, epochs: usize, penalty: f64| {
+        let mut envs = Envs::Local(vec![make("point-reach", &cfg).unwrap()]);
+        let mut c = TrainConfig {
+            method: Builtin::GoalGail.name().into(),
+            seed: 4,
+            epochs,
+            cycles: 4,
+            episodes_per_cycle: 4,
+            batches_per_cycle: 4,
+            test_episodes: 2,
+            ..Default::default()
+        };
+        c.set_networks(&[32], 64);
+        c.goal_gail.disc_hidden = vec![32];
+        c.goal_gail.disc_batches = 40;
+        c.goal_gail.disc_batch_size = 64;
+        c.goal_gail.disc_batches_per_episode = Some(rate);
+        c.goal_gail.grad_penalty = penalty;
+        let mut s = TrainState::new(c, envs.spec().unwrap(), demos.clone()).unwrap();
+        (0..epochs)
+            .map(|_| s.run_epoch(&mut envs, &mut |_, _| {}).unwrap())
+            .collect::<Vec<_>>()
+    };
+    for r in run(0.75, 4, 10.0) {
+        assert_eq!(r.disc_batches, 12, "{r:?}");
+        assert!(r.agent_d_prob > 0.0 && r.agent_d_prob < 1.0, "{r:?}");
+        assert!(r.expert_mean_q != 0.0 && r.agent_mean_q != 0.0, "{r:?}");
+    }
+    let rows = run(3.0, 4, 0.0);
+    let last = rows.last().unwrap();
+    eprintln!(
+        "after 4 epochs: sigmoid(D) agent {:.3} expert {:.3}; reward agent {:.3} expert {:.3}; Q agent {:.3} expert {:.3}",
+        last.agent_d_prob, last.expert_d_prob, last.agent_reward, last.expert_reward,
+        last.agent_mean_q, last.expert_mean_q
+    );
+    assert_eq!(last.disc_batches, 48);
+    assert!(
+        last.expert_d_prob > last.agent_d_prob + 0.1,
+        "D scores the expert rows higher: {last:?}"
+    );
+    assert!(last.expert_reward > last.agent_reward, "{last:?}");
+    let slow = run(0.1, 2, 10.0);
+    assert_eq!(
+        slow.iter().map(|r| r.disc_batches).collect::<Vec<_>>(),
+        vec![1, 2],
+        "1.6 batches owed after epoch 1, 3.2 after epoch 2"
+    );
+}
+
 /// A Goal-GAIL method (demos: 3 episodes) and a replay of 3 episodes on point-reach's sizes;
 /// `f` gets the method and a `Ctx` over that replay.
 fn with_gail(
@@ -419,7 +490,7 @@ fn with_gail(
         disc_schedule: schedule,
         ..Default::default()
     };
-    let mut g = goal_gail::GoalGail::new(cfg, &spec, 1, Default::default());
+    let mut g = goal_gail::GoalGail::new(cfg, &spec, 1);
     let mut replay = dexlfd_imitation::replay::ReplayBuffer::new(usize::MAX);
     for i in 0..3 {
         replay.push(episode(i, 10, 4, 2, 2));

@@ -4,6 +4,9 @@ Reads the networks, normaliser statistics, settings and batches the Rust test wr
 same sequence of DDPG updates (critic: mean squared Bellman error against the clipped target of
 the target networks, one Adam step; actor: -mean Q(o, g, pi) + action_l2 mean (pi / max_u)^2
 through the just-updated critic, one Adam step), and writes the losses and final parameters.
+With "bc" in the input, the actor's loss is DDPGfD's: rl_weight times DDPG's, plus weight times
+the sum of (pi - a_demo)^2 over the demo rows (rows first.. of each batch) whose demo action the
+updated critic prefers to pi (the Q-filter, when q_filter is set).
 Backpropagation is written out by hand: nothing here shares code with the Rust side.
 
 usage: ddpg_reference.py IN.json OUT.json
@@ -74,6 +77,8 @@ def main():
     clip_obs, norm_clip, max_u = cfg["clip_obs"], cfg["norm_clip"], cfg["max_u"]
     gamma, lo, hi, l2 = cfg["gamma"], cfg["clip_lo"], cfg["clip_hi"], cfg["action_l2"]
     actor_opt, critic_opt = Adam(actor, cfg["actor_lr"]), Adam(critic, cfg["critic_lr"])
+    bc = cfg.get("bc")
+    rl_w = bc["rl_weight"] if bc else 1.0
 
     def inputs(o, g):
         o = np.clip((np.clip(o, -clip_obs, clip_obs) - o_mean) / o_std, -norm_clip, norm_clip)
@@ -106,13 +111,24 @@ def main():
         ci = np.concatenate([x, pi / max_u], axis=1)
         qpi, ccache = forward(critic, ci)
         ad = pi.shape[1]
-        actor_loss = -np.mean(qpi) + l2 * np.mean((pi / max_u) ** 2)
-        _, d_ci = backward(critic, ccache, -np.ones_like(qpi) / n)
-        d_pi = d_ci[:, -ad:] / max_u + l2 * 2.0 * pi / (max_u ** 2) / (n * ad)
+        actor_loss = rl_w * (-np.mean(qpi) + l2 * np.mean((pi / max_u) ** 2))
+        _, d_ci = backward(critic, ccache, -rl_w * np.ones_like(qpi) / n)
+        d_pi = d_ci[:, -ad:] / max_u + rl_w * l2 * 2.0 * pi / (max_u ** 2) / (n * ad)
+        extra = {}
+        if bc:
+            f = bc["first"]
+            q_demo, _ = forward(critic, np.concatenate([x[f:], a[f:] / max_u], axis=1))
+            keep = (q_demo > qpi[f:]).astype(np.float64) if bc["q_filter"] else np.ones_like(q_demo)
+            err = pi[f:] - a[f:]
+            bc_loss = float(np.sum(keep * err ** 2))
+            actor_loss += bc["weight"] * bc_loss
+            d_pi[f:] += bc["weight"] * 2.0 * err * keep
+            extra = {"bc_loss": bc_loss, "q_filter_pass": float(np.mean(keep))}
         d_pre = d_pi * max_u * (1.0 - np.tanh(pre) ** 2)
         agrads, _ = backward(actor, acache, d_pre)
         actor = actor_opt.step(actor, agrads)
-        losses.append({"critic_loss": float(critic_loss), "actor_loss": float(actor_loss), "mean_q": float(np.mean(q))})
+        losses.append({"critic_loss": float(critic_loss), "actor_loss": float(actor_loss),
+                       "mean_q": float(np.mean(q)), **extra})
 
     def dump(net):
         return [{"weight": w.ravel().tolist(), "bias": b.tolist()} for w, b in net]

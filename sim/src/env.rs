@@ -55,8 +55,9 @@ pub struct EnvSpec {
     /// Actions are in `[-max_action, max_action]` per dimension.
     pub max_action: f64,
     /// Width of the desired goals' range along one coordinate, in the goal distance's units
-    /// (Fetch: the 0.3 m target box; rotation goals: 2 pi, or 2 pi / threshold where the
-    /// distance is a ratio to the threshold); 0 where the task has no such box. Goal-SGAIL
+    /// (Fetch: the 0.3 m target box; rotation goals: 2 pi, or 2 r for targets within +-r of
+    /// the start, or 2 pi / threshold where the distance is a ratio to the threshold); 0 where
+    /// the task has no such box. Goal-SGAIL
     /// scales its C_comb by it.
     #[serde(default)]
     pub goal_width: f64,

@@ -249,7 +249,13 @@ impl ShadowEnv {
                 goal_distance: GoalDistance::RotationAngle,
                 success_threshold: cfg.rotation_threshold_rad,
                 max_action: 1.0,
-                goal_width: std::f64::consts::TAU,
+                // The targets' range: the full circle, or [-r, r] about the settled block's
+                // own z axis (`relative_target_max_rad`); Goal-SGAIL scales C_comb by it.
+                goal_width: if cfg.relative_target_max_rad > 0.0 {
+                    2.0 * cfg.relative_target_max_rad
+                } else {
+                    std::f64::consts::TAU
+                },
             },
             ShadowTask::Reach => EnvSpec {
                 name: task.name().into(),

@@ -72,6 +72,25 @@ enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// rerun logging: an episode to .rrd, and the live view's cost per step (of a 30 Hz
+    /// control step), on a dataset's episode (default: a synthetic Shadow-hand episode).
+    View {
+        /// A dataset; default: one synthetic episode of --steps steps, written to a temporary
+        /// directory.
+        #[arg(long)]
+        dataset: Option<PathBuf>,
+        #[arg(long, default_value_t = 0)]
+        episode: usize,
+        /// Steps of the synthetic episode.
+        #[arg(long, default_value_t = 300)]
+        steps: u32,
+        #[arg(long, default_value_t = 3)]
+        rounds: usize,
+        /// JSON: {steps, episode_to_rrd_secs, episode_to_rrd_rounds, live_step_ms_median,
+        /// live_step_ms_p95, live_share_of_30hz}.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 /// `dexlfd bench train`.
@@ -85,9 +104,6 @@ struct TrainBenchArgs {
     /// Updates of the updates/s measurement (after the end-to-end part filled the buffer).
     #[arg(long, default_value_t = 400)]
     updates: usize,
-    /// The training engine: fused (the default) or burn (the reference).
-    #[arg(long, default_value = "fused")]
-    engine: String,
     /// Hidden layers of actor and critic, comma-separated.
     #[arg(long, default_value = "256,256,256", value_delimiter = ',')]
     hidden: Vec<usize>,
@@ -156,18 +172,6 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             Ok(())
         }
         BenchCommand::Train(a) => {
-            let engine = match a.engine.as_str() {
-                "fused" => dexlfd_imitation::engine::EngineKind::Fused,
-                "burn" => dexlfd_imitation::engine::EngineKind::Burn,
-                other => anyhow::bail!("--engine {other}: use fused or burn"),
-            };
-            if a.threads != 1 && engine == dexlfd_imitation::engine::EngineKind::Burn {
-                anyhow::bail!(
-                    "--threads {}: only the fused engine's products take a thread count; \
-                     burn's run on one",
-                    a.threads
-                );
-            }
             let task_config = dexlfd_imitation::experiment::train::task_config_value(
                 a.task_config.as_deref().unwrap_or(""),
             )?;
@@ -176,7 +180,6 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 task_config,
                 cycles: a.cycles,
                 updates: a.updates,
-                engine,
                 hidden: a.hidden,
                 batch: a.batch,
                 threads: a.threads,
@@ -185,12 +188,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
                 println!(
-                    "{} (DDPG + HER, {:?} networks, batch {}, k = {}, {} engine, {} thread{})",
+                    "{} (DDPG + HER, {:?} networks, batch {}, k = {}, fused engine, {} thread{})",
                     b.task,
                     b.hidden,
                     b.batch_size,
                     b.replay_k,
-                    b.engine,
                     b.threads,
                     if b.threads == 1 { "" } else { "s" }
                 );
@@ -240,6 +242,39 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 println!(
                     "  2 worker processes:     {:>8.0} steps/s  ({:.2}x)",
                     b.workers_2_steps_per_sec, b.speedup_2_workers
+                );
+            }
+            Ok(())
+        }
+        BenchCommand::View {
+            dataset,
+            episode,
+            steps,
+            rounds,
+            json,
+        } => {
+            let tmp = tempfile::tempdir()?;
+            let dir = match dataset {
+                Some(d) => d,
+                None => {
+                    let d = tmp.path().join("synthetic");
+                    dexlfd_teleop::synth_dataset::write(&d, 1, steps, 0, 0, &mut || {})?;
+                    d
+                }
+            };
+            let b = dexlfd_viewer::bench::bench_view(&dir, episode, rounds, tmp.path())?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&b)?);
+            } else {
+                println!(
+                    "{} ({} steps): episode -> .rrd {:.2} s (median of {}); live view {:.2} ms a step (p95 {:.2}), {:.1}% of a 30 Hz step",
+                    dir.display(),
+                    b.steps,
+                    b.episode_to_rrd_secs,
+                    b.episode_to_rrd_rounds.len(),
+                    b.live_step_ms_median,
+                    b.live_step_ms_p95,
+                    100.0 * b.live_share_of_30hz
                 );
             }
             Ok(())

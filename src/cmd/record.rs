@@ -135,7 +135,7 @@ fn run_session(
     source: &mut dyn HandSource,
     o: &SessionOptions,
     live: bool,
-    view: Option<&dexlfd_viewer::rerun::RecordingStream>,
+    view: Option<&dexlfd_viewer::RecordingStream>,
 ) -> anyhow::Result<SessionStats> {
     let mut recording = Recording::open(recording_settings(o)?)?;
     let what = source.describe();
@@ -229,7 +229,7 @@ pub(super) fn with_tee(
     source: &mut dyn HandSource,
     o: &SessionOptions,
     live: bool,
-    view: Option<&dexlfd_viewer::rerun::RecordingStream>,
+    view: Option<&dexlfd_viewer::RecordingStream>,
 ) -> anyhow::Result<()> {
     match &o.save_keypoints {
         Some(path) => {

@@ -38,14 +38,21 @@ pub struct TeleopArgs {
 }
 
 /// The live view's recording stream: a spawned viewer, a running one, or a file.
-fn live_view(a: &TeleopArgs) -> anyhow::Result<Option<dexlfd_viewer::rerun::RecordingStream>> {
-    let builder = dexlfd_viewer::rerun::RecordingStreamBuilder::new(dexlfd_viewer::APP_ID);
-    let rerr = |e: dexlfd_viewer::rerun::RecordingStreamError| anyhow::anyhow!("rerun: {e}");
+fn live_view(a: &TeleopArgs) -> anyhow::Result<Option<dexlfd_viewer::RecordingStream>> {
+    use dexlfd_viewer::{RecordingStream, Sink, APP_ID};
     if let Some(path) = &a.view_save {
-        return Ok(Some(builder.save(path).map_err(rerr)?));
+        return Ok(Some(RecordingStream::new(
+            APP_ID,
+            Sink::File(path.clone()),
+            false,
+        )?));
     }
     if let Some(url) = &a.view_connect {
-        return Ok(Some(builder.connect_grpc_opts(url.as_str()).map_err(rerr)?));
+        return Ok(Some(RecordingStream::new(
+            APP_ID,
+            Sink::Connect(Some(url.clone())),
+            false,
+        )?));
     }
     if a.view {
         super::view::rerun_command(&a.bind)?
@@ -53,7 +60,11 @@ fn live_view(a: &TeleopArgs) -> anyhow::Result<Option<dexlfd_viewer::rerun::Reco
             .context("starting the rerun viewer")?;
         // Give the viewer a moment to listen; the stream buffers until it connects.
         std::thread::sleep(std::time::Duration::from_secs(2));
-        return Ok(Some(builder.connect_grpc().map_err(rerr)?));
+        return Ok(Some(RecordingStream::new(
+            APP_ID,
+            Sink::Connect(None),
+            false,
+        )?));
     }
     Ok(None)
 }

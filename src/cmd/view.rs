@@ -77,6 +77,9 @@ pub fn screenshot(rrd: &Path, png: &Path, window_size: &str, bind: &str) -> anyh
         ])
         .arg(png)
         .arg(rrd)
+        // The viewer's notifications (the software rasteriser, the gRPC address, the file
+        // being loaded) are toasts over the panels; errors still reach stderr.
+        .env("RUST_LOG", "error")
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
         .spawn()

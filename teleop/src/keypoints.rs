@@ -141,7 +141,7 @@ fn npz_err(path: &Path, array: &str, message: impl Into<String>) -> KeypointFile
 type ShapedArray = (Vec<u64>, Vec<f64>);
 
 fn read_f64_array(
-    archive: &mut npyz::npz::NpzArchive<std::io::BufReader<std::fs::File>>,
+    archive: &mut crate::npz::NpzReader,
     path: &Path,
     name: &str,
 ) -> Result<Option<ShapedArray>, KeypointFileError> {
@@ -175,7 +175,7 @@ fn read_f64_array(
 /// Reads MediaPipe-style keypoint arrays (see the module docs).
 pub fn read_npz(path: &Path, rule: HandednessRule) -> Result<Vec<HandFrame>, KeypointFileError> {
     let mut archive =
-        npyz::npz::NpzArchive::open(path).map_err(|source| KeypointFileError::Io {
+        crate::npz::NpzReader::open(path).map_err(|source| KeypointFileError::Io {
             path: path.to_path_buf(),
             source,
         })?;

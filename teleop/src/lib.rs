@@ -20,6 +20,7 @@
 pub mod bench;
 pub mod keypoints;
 pub mod lmc;
+pub mod npz;
 pub mod offline;
 pub mod pipeline;
 pub mod recording;

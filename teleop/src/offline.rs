@@ -166,13 +166,11 @@ fn write_csv(path: &Path, rows: &[(f64, bool, RetargetResult)]) -> Result<(), Of
 fn write_npz(path: &Path, rows: &[(f64, bool, RetargetResult)]) -> Result<(), OfflineError> {
     use npyz::WriterBuilder as _;
     let ctx = |x: std::io::Error| write_err(path)(x.to_string());
-    let mut npz = npyz::npz::NpzWriter::create(path).map_err(ctx)?;
-    let opts =
-        || zip::write::FileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    let mut npz = crate::npz::NpzWriter::create(path).map_err(ctx)?;
     let n = rows.len() as u64;
     let mut put = |name: &str, shape: &[u64], data: Vec<f64>| -> Result<(), OfflineError> {
         let mut w = npz
-            .array::<f64>(name, opts())
+            .array::<f64>(name)
             .map_err(ctx)?
             .default_dtype()
             .shape(shape)
@@ -206,7 +204,7 @@ fn write_npz(path: &Path, rows: &[(f64, bool, RetargetResult)]) -> Result<(), Of
     )?;
     let names: Vec<String> = shadow::JOINT_NAMES.iter().map(|s| s.to_string()).collect();
     let mut w = npz
-        .array::<String>("joint_names", opts())
+        .array::<String>("joint_names")
         .map_err(ctx)?
         .dtype(npyz::DType::Plain(
             "<U4".parse().map_err(|x| write_err(path)(format!("{x}")))?,
@@ -216,5 +214,5 @@ fn write_npz(path: &Path, rows: &[(f64, bool, RetargetResult)]) -> Result<(), Of
         .map_err(ctx)?;
     w.extend(names).map_err(ctx)?;
     w.finish().map_err(ctx)?;
-    Ok(())
+    npz.finish().map_err(ctx)
 }

@@ -32,15 +32,12 @@ use dexlfd_datasets::{
 use dexlfd_robot::model::Shape;
 use dexlfd_robot::urdf::parse_urdf;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
-use rerun::blueprint::{BarChartView, ContainerLike};
-use rerun::blueprint::{
-    Blueprint, BlueprintActivation, BlueprintPanel, Horizontal, SelectionPanel, Spatial2DView,
-    Spatial3DView, Tabs, TextDocumentView, TimePanel, TimeSeriesView, Vertical,
-};
-use rerun::RecordingStream;
+pub mod bench;
+pub mod blueprint;
+pub mod stream;
 
-/// The rerun SDK this crate logs with (0.36.3), for callers that make their own streams.
-pub use rerun;
+pub use blueprint::{Blueprint, Eye, Part};
+pub use stream::{Arch, Color, RecordingStream, Sink, Val};
 
 /// Errors of the viewer; each names the file.
 #[derive(Debug, thiserror::Error)]
@@ -55,10 +52,6 @@ pub enum ViewerError {
     MissingUrdf { path: PathBuf },
     #[error("rerun: {0}")]
     Rerun(String),
-}
-
-fn rr<E: std::fmt::Display>(e: E) -> ViewerError {
-    ViewerError::Rerun(e.to_string())
 }
 
 /// What a path is.
@@ -116,7 +109,7 @@ pub struct Summary {
 }
 
 /// The episode tab's panels, chosen from what the episode holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Layout {
     /// Joint targets and positions (the Shadow tasks).
     pub joints: bool,
@@ -124,6 +117,9 @@ pub struct Layout {
     pub goal: bool,
     /// The environment's camera frames (`/camera`, recorded with `--render`).
     pub camera: bool,
+    /// Where the 3D view's eye starts (the Shadow tasks: on the hand and the block where
+    /// they start, whatever the block does later); `None`: rerun frames everything logged.
+    pub eye: Option<Eye>,
 }
 
 /// The application id of every dexlfd recording (blueprints apply per application).
@@ -139,9 +135,7 @@ pub fn log_path(
     match kind_of(path)? {
         Kind::Episode => {
             let s = log_episode(rec, path, None)?;
-            episode_blueprint(false, s.layout)
-                .send(rec, activation())
-                .map_err(rr)?;
+            send_blueprint(rec, episode_blueprint(false, s.layout))?;
             Ok(s)
         }
         Kind::Dataset => {
@@ -164,9 +158,7 @@ pub fn log_path(
             let file = path.join(&index.episodes[i].file);
             let mut s = log_episode(rec, &file, Some(path))?;
             s.episodes = n;
-            episode_blueprint(true, s.layout)
-                .send(rec, activation())
-                .map_err(rr)?;
+            send_blueprint(rec, episode_blueprint(true, s.layout))?;
             Ok(s)
         }
         Kind::Run => {
@@ -186,144 +178,109 @@ pub fn log_path(
                     s.steps = e.steps;
                     s.links = e.links;
                     s.note = e.note;
-                    run_with_eval_blueprint(e.layout)
-                        .send(rec, activation())
-                        .map_err(rr)?;
+                    send_blueprint(rec, run_with_eval_blueprint(e.layout))?;
                 }
-                None => run_blueprint().send(rec, activation()).map_err(rr)?,
+                None => send_blueprint(rec, run_blueprint())?,
             }
             Ok(s)
         }
     }
 }
 
-fn activation() -> BlueprintActivation {
-    BlueprintActivation {
-        make_active: true,
-        make_default: true,
-    }
+/// Sends `b` as the active and default blueprint.
+fn send_blueprint(rec: &RecordingStream, b: Blueprint) -> Result<(), ViewerError> {
+    b.send(rec, true, true)
 }
 
 /// 3D scene beside the time series, info below; with `overview`, a dataset tab too.
 pub fn episode_blueprint(overview: bool, layout: Layout) -> Blueprint {
     let episode = episode_container(layout);
-    let root: ContainerLike = if overview {
-        Tabs::new([
+    let root = if overview {
+        Part::tabs(vec![
             episode,
-            Horizontal::new([
-                BarChartView::new("Returns")
-                    .with_origin("/dataset/returns")
-                    .into(),
-                BarChartView::new("Goal distance d(g_init, g)")
-                    .with_origin("/dataset/goal_distance")
-                    .into(),
-                TextDocumentView::new("Dataset")
-                    .with_origin("/dataset/info")
-                    .into(),
+            Part::horizontal(vec![
+                Part::view("BarChartView", "Returns", "/dataset/returns"),
+                Part::view(
+                    "BarChartView",
+                    "Goal distance d(g_init, g)",
+                    "/dataset/goal_distance",
+                ),
+                Part::view("TextDocumentView", "Dataset", "/dataset/info"),
             ])
-            .with_name("Dataset")
-            .into(),
+            .named("Dataset"),
         ])
-        .into()
     } else {
         episode
     };
-    with_quiet_panels(Blueprint::new(root))
+    Blueprint::new(root)
 }
 
 /// The episode tab: the 3D scene beside the time series (joints and goal series where the
 /// episode has them), the episode's info below them.
-fn episode_container(layout: Layout) -> ContainerLike {
-    let mut series: Vec<ContainerLike> = Vec::new();
+fn episode_container(layout: Layout) -> Part {
+    let mut series = Vec::new();
     if layout.joints {
-        series.push(
-            TimeSeriesView::new("Joint targets vs positions")
-                .with_origin("/plots/joints")
-                .into(),
-        );
+        series.push(Part::view(
+            "TimeSeriesView",
+            "Joint targets vs positions",
+            "/plots/joints",
+        ));
     }
     if layout.goal {
-        series.push(
-            TimeSeriesView::new("Goal: distance, height or angle")
-                .with_origin("/plots/goal")
-                .into(),
-        );
+        series.push(Part::view(
+            "TimeSeriesView",
+            "Goal: distance, height or angle",
+            "/plots/goal",
+        ));
     }
-    series.push(
-        TimeSeriesView::new("Action")
-            .with_origin("/plots/action")
-            .into(),
-    );
-    series.push(
-        Horizontal::new([
-            TimeSeriesView::new("Reward and success")
-                .with_origin("/plots/task")
-                .into(),
-            TextDocumentView::new("Episode").with_origin("/info").into(),
+    series.push(Part::view("TimeSeriesView", "Action", "/plots/action"));
+    series.push(Part::horizontal(vec![
+        Part::view("TimeSeriesView", "Reward and success", "/plots/task"),
+        Part::view("TextDocumentView", "Episode", "/info"),
+    ]));
+    let plots = Part::vertical(series);
+    let scene = Part::view("Spatial3DView", "Scene", "/world").with_eye(layout.eye);
+    let scene = if layout.camera {
+        Part::vertical(vec![
+            scene,
+            Part::view("Spatial2DView", "Camera", "/camera"),
         ])
-        .into(),
-    );
-    let plots = Vertical::new(series);
-    let scene: ContainerLike = if layout.camera {
-        Vertical::new([
-            Spatial3DView::new("Scene").with_origin("/world").into(),
-            Spatial2DView::new("Camera").with_origin("/camera").into(),
-        ])
-        .with_row_shares([0.6, 0.4])
-        .into()
+        .with_shares(vec![0.6, 0.4])
     } else {
-        Spatial3DView::new("Scene").with_origin("/world").into()
+        scene
     };
-    Horizontal::new([scene, plots.into()])
-        .with_column_shares([0.55, 0.45])
-        .with_name("Episode")
-        .into()
+    Part::horizontal(vec![scene, plots])
+        .with_shares(vec![0.55, 0.45])
+        .named("Episode")
 }
 
 /// Learning curves.
 pub fn run_blueprint() -> Blueprint {
-    with_quiet_panels(Blueprint::new(run_container()))
+    Blueprint::new(run_container())
 }
 
 /// A run's learning curves, and its evaluation episodes (`dexlfd eval`) in a second tab.
 pub fn run_with_eval_blueprint(layout: Layout) -> Blueprint {
-    with_quiet_panels(Blueprint::new(Tabs::new([
-        run_container(),
-        episode_container(layout),
-    ])))
+    Blueprint::new(Part::tabs(vec![run_container(), episode_container(layout)]))
 }
 
-fn run_container() -> ContainerLike {
-    Vertical::new([
-        Horizontal::new([
-            TimeSeriesView::new("Success")
-                .with_origin("/curves/success")
-                .into(),
-            TimeSeriesView::new("Losses")
-                .with_origin("/curves/loss")
-                .into(),
-        ])
-        .into(),
-        Horizontal::new([
-            TimeSeriesView::new("Expert buffer")
-                .with_origin("/curves/expert")
-                .into(),
-            TimeSeriesView::new("Method (discriminator accuracy, Q-filter, GAIL weight)")
-                .with_origin("/curves/method")
-                .into(),
-            TextDocumentView::new("Run").with_origin("/run_info").into(),
-        ])
-        .into(),
+fn run_container() -> Part {
+    Part::vertical(vec![
+        Part::horizontal(vec![
+            Part::view("TimeSeriesView", "Success", "/curves/success"),
+            Part::view("TimeSeriesView", "Losses", "/curves/loss"),
+        ]),
+        Part::horizontal(vec![
+            Part::view("TimeSeriesView", "Expert buffer", "/curves/expert"),
+            Part::view(
+                "TimeSeriesView",
+                "Method (discriminator accuracy, Q-filter, GAIL weight)",
+                "/curves/method",
+            ),
+            Part::view("TextDocumentView", "Run", "/run_info"),
+        ]),
     ])
-    .with_name("Learning curves")
-    .into()
-}
-
-fn with_quiet_panels(b: Blueprint) -> Blueprint {
-    use rerun::blueprint::components::PanelState;
-    b.with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
-        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
-        .with_time_panel(TimePanel::new().with_state(PanelState::Collapsed))
+    .named("Learning curves")
 }
 
 fn iso(translation: [f64; 3], xyzw: [f64; 4]) -> Isometry3<f64> {
@@ -333,12 +290,12 @@ fn iso(translation: [f64; 3], xyzw: [f64; 4]) -> Isometry3<f64> {
     )
 }
 
-fn transform(t: &Isometry3<f64>) -> rerun::Transform3D {
+fn transform(t: &Isometry3<f64>) -> Arch {
     let v = t.translation.vector;
     let q = t.rotation;
-    rerun::Transform3D::from_translation_rotation(
+    Arch::transform(
         [v.x as f32, v.y as f32, v.z as f32],
-        rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
+        [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
     )
 }
 
@@ -436,10 +393,10 @@ fn log_robot(
     let base = urdf_path.parent().unwrap_or(Path::new("."));
     for link in &model.links {
         for (i, g) in link.visuals.iter().enumerate() {
-            let ent = format!("world/robot/{}/visual_{i}", link.name);
+            let ent = format!("world/robot/{}/visual_{i}", entity_part(&link.name));
             let t = g.link_from_shape;
             let color = g.rgba.map(|c| {
-                rerun::Color::from_unmultiplied_rgba(
+                Color::rgba(
                     (c[0] * 255.0) as u8,
                     (c[1] * 255.0) as u8,
                     (c[2] * 255.0) as u8,
@@ -450,7 +407,7 @@ fn log_robot(
             let q = t.rotation;
             let (tr, rot) = (
                 [v.x as f32, v.y as f32, v.z as f32],
-                rerun::Quaternion::from_xyzw([q.i as f32, q.j as f32, q.k as f32, q.w as f32]),
+                [q.i as f32, q.j as f32, q.k as f32, q.w as f32],
             );
             match &g.shape {
                 Shape::Mesh { filename, scale } => {
@@ -470,68 +427,47 @@ fn log_robot(
                     }
                     rec.log_static(
                         ent.as_str(),
-                        &rerun::Transform3D::from_translation_rotation_scale(
-                            tr,
-                            rot,
-                            [scale.x as f32, scale.y as f32, scale.z as f32],
-                        ),
-                    )
-                    .map_err(rr)?;
+                        Arch::transform(tr, rot)
+                            .with("scale", [scale.x as f32, scale.y as f32, scale.z as f32]),
+                    )?;
                     let mut asset =
-                        rerun::Asset3D::from_file_path(&file).map_err(|e| ViewerError::Input {
-                            path: file.clone(),
-                            message: e.to_string(),
-                        })?;
+                        Arch::new("Asset3D").with("path", file.to_string_lossy().into_owned());
                     if let Some(c) = color {
-                        asset = asset.with_albedo_factor(*c);
+                        asset = asset.with("albedo_factor", c);
                     }
-                    rec.log_static(ent.as_str(), &asset).map_err(rr)?;
+                    rec.log_static(ent.as_str(), asset)?;
                 }
                 shape => {
-                    rec.log_static(
-                        ent.as_str(),
-                        &rerun::Transform3D::from_translation_rotation(tr, rot),
-                    )
-                    .map_err(rr)?;
-                    let c = color.unwrap_or(rerun::Color::from_rgb(180, 180, 190));
-                    match shape {
-                        Shape::Box { size_m } => rec.log_static(
-                            ent.as_str(),
-                            &rerun::Boxes3D::from_half_sizes([[
+                    rec.log_static(ent.as_str(), Arch::transform(tr, rot))?;
+                    let c = color.unwrap_or(Color::rgb(180, 180, 190));
+                    let arch = match shape {
+                        Shape::Box { size_m } => Arch::new("Boxes3D").with(
+                            "half_sizes",
+                            vec![[
                                 size_m.x as f32 / 2.0,
                                 size_m.y as f32 / 2.0,
                                 size_m.z as f32 / 2.0,
-                            ]])
-                            .with_colors([c])
-                            .with_fill_mode(rerun::FillMode::Solid),
+                            ]],
                         ),
-                        Shape::Sphere { radius_m } => rec.log_static(
-                            ent.as_str(),
-                            &rerun::Ellipsoids3D::from_radii([*radius_m as f32])
-                                .with_colors([c])
-                                .with_fill_mode(rerun::FillMode::Solid),
-                        ),
-                        Shape::Cylinder { radius_m, length_m } => rec.log_static(
-                            ent.as_str(),
-                            &rerun::Cylinders3D::from_lengths_and_radii(
-                                [*length_m as f32],
-                                [*radius_m as f32],
-                            )
-                            .with_colors([c])
-                            .with_fill_mode(rerun::FillMode::Solid),
-                        ),
-                        Shape::Capsule { radius_m, length_m } => rec.log_static(
-                            ent.as_str(),
-                            &rerun::Capsules3D::from_lengths_and_radii(
-                                [*length_m as f32],
-                                [*radius_m as f32],
-                            )
-                            .with_translations([[0.0, 0.0, -(*length_m as f32) / 2.0]])
-                            .with_colors([c]),
-                        ),
+                        Shape::Sphere { radius_m } => {
+                            Arch::new("Ellipsoids3D").with("radii", vec![*radius_m as f32])
+                        }
+                        Shape::Cylinder { radius_m, length_m } => Arch::new("Cylinders3D")
+                            .with("lengths", vec![*length_m as f32])
+                            .with("radii", vec![*radius_m as f32]),
+                        Shape::Capsule { radius_m, length_m } => Arch::new("Capsules3D")
+                            .with("lengths", vec![*length_m as f32])
+                            .with("radii", vec![*radius_m as f32])
+                            .with("translations", vec![[0.0, 0.0, -(*length_m as f32) / 2.0]]),
                         Shape::Mesh { .. } => unreachable!("handled above"),
-                    }
-                    .map_err(rr)?;
+                    };
+                    let arch = arch.with("colors", vec![c]);
+                    let arch = if matches!(shape, Shape::Capsule { .. }) {
+                        arch
+                    } else {
+                        arch.with("fill_mode", "solid")
+                    };
+                    rec.log_static(ent.as_str(), arch)?;
                 }
             }
         }
@@ -570,10 +506,9 @@ impl<'a> LiveView<'a> {
             joints: true,
             goal: false,
             camera: false,
+            eye: None,
         };
-        episode_blueprint(false, layout)
-            .send(rec, rerun::blueprint::BlueprintActivation::default())
-            .map_err(rr)?;
+        send_blueprint(rec, episode_blueprint(false, layout))?;
         let half = block_half_extent(Some(&env_config.to_string()));
         let logger = StepLogger::new(
             rec,
@@ -599,6 +534,7 @@ impl<'a> LiveView<'a> {
         if let Err(e) = self
             .logger
             .log_step(self.rec, record.step as usize, record, Some(viz))
+            .and_then(|()| self.rec.flush())
         {
             self.error.get_or_insert(e.to_string());
         }
@@ -615,11 +551,15 @@ impl<'a> LiveView<'a> {
 /// files and for live teleop sessions alike.
 pub struct StepLogger {
     links: Vec<String>,
+    /// The links with visuals (the others need no transform), and the world transform last
+    /// logged for each (an unchanged one is not logged again).
+    shown: Vec<(String, Option<Isometry3<f64>>)>,
     joint_names: Vec<String>,
     tf: Tf,
     goals: GoalStyle,
     goal_series: bool,
     camera: bool,
+    eye: Option<Eye>,
 }
 
 /// How the achieved and desired goals are drawn, in the scene's frame and at true scale.
@@ -634,19 +574,42 @@ pub enum GoalStyle {
     Pose { size_m: f64 },
 }
 
+/// A name as one part of a rerun entity path: whitespace and the path's own special
+/// characters escaped with a backslash (the Gymnasium scenes have links like "hand mount").
+pub fn entity_part(name: &str) -> String {
+    let mut out = String::with_capacity(name.len());
+    for c in name.chars() {
+        if c.is_whitespace() || matches!(c, '/' | '\\' | '[' | ']' | '{' | '}' | '"' | '#' | '*') {
+            out.push('\\');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// The 3D eye of a Shadow hand scene: 0.45 m from the block's start, looking at it from the
+/// side and above.
+pub fn hand_eye(block: [f64; 3]) -> Eye {
+    Eye {
+        position: [block[0] + 0.30, block[1] - 0.30, block[2] + 0.20],
+        look_target: block,
+        up: [0.0, 0.0, 1.0],
+    }
+}
+
 const ACHIEVED_RGB: [u8; 3] = [230, 140, 50];
 const DESIRED_RGB: [u8; 3] = [60, 200, 255];
 
-fn rgb(c: [u8; 3]) -> rerun::Color {
-    rerun::Color::from_rgb(c[0], c[1], c[2])
+fn rgb(c: [u8; 3]) -> Color {
+    Color::rgb(c[0], c[1], c[2])
 }
 
 fn f32s(v: [f64; 3]) -> [f32; 3] {
     [v[0] as f32, v[1] as f32, v[2] as f32]
 }
 
-fn quat(q: [f64; 4]) -> rerun::Quaternion {
-    rerun::Quaternion::from_xyzw([q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32])
+fn quat(q: [f64; 4]) -> [f32; 4] {
+    [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32]
 }
 
 impl StepLogger {
@@ -658,33 +621,48 @@ impl StepLogger {
         goals: GoalStyle,
     ) -> Result<Self, ViewerError> {
         let mut links = Vec::new();
+        let mut shown = Vec::new();
         let mut joint_names: Vec<String> = Vec::new();
         if let Some((urdf, urdf_path)) = robot {
             let model = log_robot(rec, urdf, urdf_path)?;
             links = model.links.iter().map(|l| l.name.clone()).collect();
+            shown = model
+                .links
+                .iter()
+                .filter(|l| !l.visuals.is_empty())
+                .map(|l| (l.name.clone(), None))
+                .collect();
             joint_names = dexlfd_robot::Kinematics::new(&model).dof_names().to_vec();
         }
         // World: z up (the Shadow scene and PyBullet).
-        rec.log_static("world", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
-            .map_err(rr)?;
-        for n in &joint_names {
+        rec.log_static("world", Arch::right_hand_z_up())?;
+        // One entity per series group, one instance per joint: three log calls a step instead
+        // of one per joint and quantity (each rerun-sdk call costs about 0.1 ms).
+        if !joint_names.is_empty() {
             for (what, color) in [("target", [230, 120, 40]), ("position", [60, 130, 220])] {
                 rec.log_static(
-                    format!("plots/joints/{n}/{what}"),
-                    &rerun::SeriesLines::new()
-                        .with_names([format!("{n} {what}")])
-                        .with_colors([rerun::Color::from_rgb(color[0], color[1], color[2])]),
-                )
-                .map_err(rr)?;
+                    format!("plots/joints/{what}"),
+                    Arch::new("SeriesLines")
+                        .with(
+                            "names",
+                            joint_names
+                                .iter()
+                                .map(|n| format!("{n} {what}"))
+                                .collect::<Vec<_>>(),
+                        )
+                        .with("colors", vec![rgb(color); joint_names.len()]),
+                )?;
             }
         }
         Ok(StepLogger {
             links,
+            shown,
             joint_names,
             tf: Tf::default(),
             goals,
             goal_series: !matches!(goals, GoalStyle::Block { .. }),
             camera: false,
+            eye: None,
         })
     }
 
@@ -694,6 +672,7 @@ impl StepLogger {
             joints: !self.joint_names.is_empty(),
             goal: self.goal_series,
             camera: self.camera,
+            eye: self.eye,
         }
     }
 
@@ -732,31 +711,25 @@ impl StepLogger {
         if self.goal_series {
             self.log_goal_series(rec, &s.achieved_goal, &s.desired_goal)?;
         }
-        for (i, a) in s.action.iter().enumerate() {
-            rec.log(format!("plots/action/{i}"), &rerun::Scalars::single(*a))
-                .map_err(rr)?;
+        if !s.action.is_empty() {
+            rec.log("plots/action", Arch::scalars(s.action.clone()))?;
         }
-        for (i, n) in self.joint_names.iter().enumerate() {
-            if let (Some(t), Some(q)) = (s.joint_targets.get(i), s.joint_positions.get(i)) {
-                rec.log(
-                    format!("plots/joints/{n}/target"),
-                    &rerun::Scalars::single(*t as f64),
-                )
-                .map_err(rr)?;
-                rec.log(
-                    format!("plots/joints/{n}/position"),
-                    &rerun::Scalars::single(*q as f64),
-                )
-                .map_err(rr)?;
-            }
+        let n = self.joint_names.len();
+        if n > 0 && s.joint_targets.len() >= n && s.joint_positions.len() >= n {
+            rec.log(
+                "plots/joints/target",
+                Arch::scalars(s.joint_targets[..n].to_vec()),
+            )?;
+            rec.log(
+                "plots/joints/position",
+                Arch::scalars(s.joint_positions[..n].to_vec()),
+            )?;
         }
-        rec.log("plots/task/reward", &rerun::Scalars::single(s.reward))
-            .map_err(rr)?;
+        rec.log("plots/task/reward", Arch::scalars(s.reward))?;
         rec.log(
             "plots/task/success",
-            &rerun::Scalars::single(if s.success { 1.0 } else { 0.0 }),
-        )
-        .map_err(rr)?;
+            Arch::scalars(if s.success { 1.0 } else { 0.0 }),
+        )?;
         Ok(())
     }
 
@@ -764,21 +737,24 @@ impl StepLogger {
         self.tf.update(f);
         if let Some(img) = &f.image {
             let media = if img.format == "png" {
-                rerun::MediaType::png()
+                "image/png"
             } else {
-                rerun::MediaType::jpeg()
+                "image/jpeg"
             };
             rec.log(
                 "camera",
-                &rerun::EncodedImage::from_file_contents(img.data.clone()).with_media_type(media),
-            )
-            .map_err(rr)?;
+                Arch::new("EncodedImage")
+                    .with("contents", Val::Bytes(img.data.clone()))
+                    .with("media_type", media),
+            )?;
             self.camera = true;
         }
-        for l in &self.links {
+        for (l, last) in &mut self.shown {
             if let Some(t) = self.tf.world_from(l) {
-                rec.log(format!("world/robot/{l}"), &transform(&t))
-                    .map_err(rr)?;
+                if *last != Some(t) {
+                    rec.log(format!("world/robot/{}", entity_part(l)), transform(&t))?;
+                    *last = Some(t);
+                }
             }
         }
         if let Some((frame, pts)) = &f.keypoints {
@@ -792,11 +768,11 @@ impl StepLogger {
                     .collect();
                 rec.log(
                     "world/human/keypoints",
-                    &rerun::Points3D::new(world.clone())
-                        .with_radii([0.003])
-                        .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
-                )
-                .map_err(rr)?;
+                    Arch::new("Points3D")
+                        .with("positions", world.clone())
+                        .with("radii", vec![0.003])
+                        .with("colors", vec![Color::rgb(40, 200, 120)]),
+                )?;
                 if world.len() == 21 {
                     let strips: Vec<Vec<[f32; 3]>> = BONES
                         .iter()
@@ -804,11 +780,11 @@ impl StepLogger {
                         .collect();
                     rec.log(
                         "world/human/bones",
-                        &rerun::LineStrips3D::new(strips)
-                            .with_radii([0.0012])
-                            .with_colors([rerun::Color::from_rgb(40, 200, 120)]),
-                    )
-                    .map_err(rr)?;
+                        Arch::new("LineStrips3D")
+                            .with("strips", strips)
+                            .with("radii", vec![0.0012])
+                            .with("colors", vec![Color::rgb(40, 200, 120)]),
+                    )?;
                 }
             }
         }
@@ -817,23 +793,23 @@ impl StepLogger {
         };
         match self.goals {
             GoalStyle::Block { half_extent_m } => {
+                // The eye frames the hand and the block where the episode starts (the block
+                // sits on the palm), so that a block dropped far away does not widen the view.
+                self.eye.get_or_insert_with(|| hand_eye(a.position));
                 let h = half_extent_m as f32;
                 for (ent, p, solid) in [("world/block", a, true), ("world/goal", d, false)] {
                     rec.log(
                         ent,
-                        &rerun::Boxes3D::from_centers_and_half_sizes(
-                            [f32s(p.position)],
-                            [[h, h, h]],
-                        )
-                        .with_quaternions([quat(p.orientation_xyzw)])
-                        .with_colors([rgb(if solid { ACHIEVED_RGB } else { DESIRED_RGB })])
-                        .with_fill_mode(if solid {
-                            rerun::FillMode::Solid
-                        } else {
-                            rerun::FillMode::MajorWireframe
-                        }),
-                    )
-                    .map_err(rr)?;
+                        Arch::new("Boxes3D")
+                            .with("centers", vec![f32s(p.position)])
+                            .with("half_sizes", vec![[h, h, h]])
+                            .with("quaternions", vec![quat(p.orientation_xyzw)])
+                            .with(
+                                "colors",
+                                vec![rgb(if solid { ACHIEVED_RGB } else { DESIRED_RGB })],
+                            )
+                            .with("fill_mode", if solid { "solid" } else { "majorwireframe" }),
+                    )?;
                 }
             }
             GoalStyle::Position { .. } => {
@@ -859,23 +835,26 @@ impl StepLogger {
                     let o = f32s(p.position);
                     rec.log(
                         ent,
-                        &rerun::Arrows3D::from_vectors(axes)
-                            .with_origins([o, o, o])
-                            .with_colors([
-                                rerun::Color::from_rgb(220, 60, 60),
-                                rerun::Color::from_rgb(60, 200, 80),
-                                rerun::Color::from_rgb(60, 110, 230),
-                            ])
-                            .with_radii([0.002]),
-                    )
-                    .map_err(rr)?;
+                        Arch::new("Arrows3D")
+                            .with("vectors", axes)
+                            .with("origins", vec![o, o, o])
+                            .with(
+                                "colors",
+                                vec![
+                                    Color::rgb(220, 60, 60),
+                                    Color::rgb(60, 200, 80),
+                                    Color::rgb(60, 110, 230),
+                                ],
+                            )
+                            .with("radii", vec![0.002]),
+                    )?;
                     rec.log(
                         format!("{ent}/center"),
-                        &rerun::Points3D::new([o])
-                            .with_radii([0.004])
-                            .with_colors([rgb(c)]),
-                    )
-                    .map_err(rr)?;
+                        Arch::new("Points3D")
+                            .with("positions", vec![o])
+                            .with("radii", vec![0.004])
+                            .with("colors", vec![rgb(c)]),
+                    )?;
                 }
             }
         }
@@ -897,11 +876,14 @@ impl StepLogger {
         ] {
             rec.log(
                 ent,
-                &rerun::Points3D::new(pts.iter().map(|p| f32s(*p)))
-                    .with_radii([0.008])
-                    .with_colors([rgb(c)]),
-            )
-            .map_err(rr)?;
+                Arch::new("Points3D")
+                    .with(
+                        "positions",
+                        pts.iter().map(|p| f32s(*p)).collect::<Vec<_>>(),
+                    )
+                    .with("radii", vec![0.008])
+                    .with("colors", vec![rgb(c)]),
+            )?;
         }
         if let (
             GoalStyle::Position {
@@ -912,11 +894,12 @@ impl StepLogger {
         {
             rec.log(
                 "world/desired/threshold",
-                &rerun::Ellipsoids3D::from_centers_and_radii([f32s(*d)], [t as f32])
-                    .with_colors([rerun::Color::from_unmultiplied_rgba(60, 200, 255, 70)])
-                    .with_fill_mode(rerun::FillMode::Solid),
-            )
-            .map_err(rr)?;
+                Arch::new("Ellipsoids3D")
+                    .with("centers", vec![f32s(*d)])
+                    .with("radii", vec![t as f32])
+                    .with("colors", vec![Color::rgba(60, 200, 255, 70)])
+                    .with("fill_mode", "solid"),
+            )?;
         }
         Ok(())
     }
@@ -940,17 +923,14 @@ impl StepLogger {
             .map(|(x, y)| (x - y) * (x - y))
             .sum::<f64>()
             .sqrt();
-        rec.log("plots/goal/distance", &rerun::Scalars::single(dist))
-            .map_err(rr)?;
+        rec.log("plots/goal/distance", Arch::scalars(dist))?;
         if a.len() == 3 {
-            rec.log("plots/goal/height", &rerun::Scalars::single(a[2]))
-                .map_err(rr)?;
+            rec.log("plots/goal/height", Arch::scalars(a[2]))?;
         }
         if a.len() == 7 {
             let dot: f64 = a[3..].iter().zip(&d[3..]).map(|(x, y)| x * y).sum();
             let angle = 2.0 * dot.abs().min(1.0).acos();
-            rec.log("plots/goal/angle", &rerun::Scalars::single(angle))
-                .map_err(rr)?;
+            rec.log("plots/goal/angle", Arch::scalars(angle))?;
         }
         Ok(())
     }
@@ -1019,8 +999,7 @@ pub fn log_episode(
     if let Some(n) = &note {
         md.push_str(&format!("\n> **Note:** {n}.\n"));
     }
-    rec.log_static("info", &rerun::TextDocument::from_markdown(md))
-        .map_err(rr)?;
+    rec.log_static("info", Arch::markdown(md))?;
     for (k, s) in episode.steps.iter().enumerate() {
         logger.log_step(rec, k, s, viz.get(k))?;
     }
@@ -1072,10 +1051,11 @@ fn log_dataset_overview(
     }
     let (rh, rlo, rhi) = histogram(&returns, 10);
     let (dh, dlo, dhi) = histogram(&dist, 10);
-    rec.log_static("dataset/returns", &rerun::BarChart::new(rh))
-        .map_err(rr)?;
-    rec.log_static("dataset/goal_distance", &rerun::BarChart::new(dh))
-        .map_err(rr)?;
+    rec.log_static("dataset/returns", Arch::new("BarChart").with("values", rh))?;
+    rec.log_static(
+        "dataset/goal_distance",
+        Arch::new("BarChart").with("values", dh),
+    )?;
     let md = format!(
         "# Dataset {}\n\n| | |\n|---|---|\n| task | {} |\n| episodes | {n} |\n| success rate | {:.1}% |\n| mean return | {:.2} |\n| returns (10 bins) | {rlo:.2} .. {rhi:.2} |\n| d(g_init, g) (10 bins) | {dlo:.3} .. {dhi:.3} |\n",
         dir.display(),
@@ -1083,8 +1063,7 @@ fn log_dataset_overview(
         100.0 * successes as f64 / n.max(1) as f64,
         returns.iter().sum::<f64>() / n.max(1) as f64,
     );
-    rec.log_static("dataset/info", &rerun::TextDocument::from_markdown(md))
-        .map_err(rr)?;
+    rec.log_static("dataset/info", Arch::markdown(md))?;
     Ok(())
 }
 
@@ -1120,12 +1099,6 @@ fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
                 .collect()
         })
         .collect();
-    let cycles = rows
-        .iter()
-        .map(|r| r[cycle])
-        .fold(0.0f64, f64::max)
-        .max(0.0)
-        + 1.0;
     let group = |name: &str| {
         if name.contains("success") {
             Some("success")
@@ -1146,30 +1119,28 @@ fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
         curves += 1;
         rec.log_static(
             format!("curves/{g}/{name}"),
-            &rerun::SeriesLines::new().with_names([name.to_string()]),
-        )
-        .map_err(rr)?;
+            Arch::new("SeriesLines").with("names", vec![name.to_string()]),
+        )?;
         for r in &rows {
             if r.len() != header.len() || !r[i].is_finite() {
                 continue;
             }
             rec.set_duration_secs("wall_time", r[col("wall_secs").unwrap_or(0)]);
             rec.set_time_sequence("epoch", r[epoch] as i64);
-            rec.set_time_sequence("cycle", (r[epoch] * cycles + r[cycle]) as i64);
-            rec.log(format!("curves/{g}/{name}"), &rerun::Scalars::single(r[i]))
-                .map_err(rr)?;
+            // `cycle` counts the cycles finished over the whole run (EpochMetrics::cycle).
+            rec.set_time_sequence("cycle", r[cycle] as i64);
+            rec.log(format!("curves/{g}/{name}"), Arch::scalars(r[i]))?;
         }
     }
     let config = std::fs::read_to_string(dir.join("config.toml")).unwrap_or_default();
     rec.log_static(
         "run_info",
-        &rerun::TextDocument::from_markdown(format!(
+        Arch::markdown(format!(
             "# Run {}\n\n{} rows of metrics.csv\n\n```toml\n{config}\n```\n",
             dir.display(),
             rows.len()
         )),
-    )
-    .map_err(rr)?;
+    )?;
     Ok(Summary {
         curves,
         ..Default::default()
@@ -1178,15 +1149,13 @@ fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
 
 /// A recording stream writing to `path` (.rrd).
 pub fn save_to(path: &Path) -> Result<RecordingStream, ViewerError> {
-    rerun::RecordingStreamBuilder::new(APP_ID)
-        .save(path)
-        .map_err(rr)
+    RecordingStream::save(APP_ID, path)
 }
 
 /// Convenience: logs `input` into a new `.rrd` at `out` and flushes it.
 pub fn save_rrd(input: &Path, out: &Path, episode: Option<usize>) -> Result<Summary, ViewerError> {
     let rec = save_to(out)?;
     let s = log_path(&rec, input, episode)?;
-    rec.flush_blocking().map_err(rr)?;
+    rec.flush_blocking()?;
     Ok(s)
 }

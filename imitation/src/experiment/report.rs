@@ -3,7 +3,9 @@
 //! curves against epochs, env steps and wall-clock time, and stage-improvement t-tests against
 //! a baseline, written as figures (PNG and SVG), `stages.md`, `stages.csv` and
 //! `comparison.json`; with Goal-SGAIL runs also its expert buffer over the epochs
-//! (`expert_buffer_size`, `expert_buffer_demo_share`, `expert_buffer.csv`).
+//! (`expert_buffer_size`, `expert_buffer_demo_share`, `expert_buffer.csv`); with Goal-GAIL or
+//! Goal-SGAIL runs the two populations of their batches, agent and expert rows (`populations_*`
+//! figures and `populations.csv`: Q, sigmoid(D), mixed reward, D's accuracy per side).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -212,6 +214,7 @@ pub fn compare_runs(
         }
     }
     expert_buffer_figures(&groups, &task, out)?;
+    population_figures(&groups, &task, out)?;
     let report = Report {
         baseline: baseline.to_string(),
         task: task.clone(),
@@ -302,7 +305,7 @@ fn expert_buffer_figures(
                 .map_err(|e| fail(e.to_string()))?;
         }
     }
-    let cols: [(&str, Col); 7] = [
+    let cols: [NamedCol; 7] = [
         ("re_far", |m| m.re_far as f64),
         ("re_better", |m| m.re_better as f64),
         ("re_rejected", |m| m.re_rejected as f64),
@@ -311,12 +314,24 @@ fn expert_buffer_figures(
         ("re_demo_share", |m| m.re_demo_share),
         ("re_mean_return", |m| m.re_mean_return),
     ];
+    write_column_means(&with_re, &cols, &out.join("expert_buffer.csv"))
+}
+
+/// A column of `metrics.csv`, by name and as a function of the row.
+type NamedCol = (&'static str, fn(&EpochMetrics) -> f64);
+
+/// `path` as CSV: per group and epoch, the seeds' mean of each of `cols`.
+fn write_column_means(
+    groups: &[(&String, &Vec<&Run>)],
+    cols: &[NamedCol],
+    path: &Path,
+) -> Result<(), TrainError> {
     let mut text = String::from("method,epoch,seeds");
-    for (c, _) in &cols {
+    for (c, _) in cols {
         text += &format!(",{c}");
     }
     text.push('\n');
-    for (m, rs) in &with_re {
+    for (m, rs) in groups {
         let per_col: Vec<Vec<(f64, f64, f64)>> = cols
             .iter()
             .map(|(_, f)| band(&curves(rs, *f), Band::MeanStd))
@@ -329,8 +344,95 @@ fn expert_buffer_figures(
             text.push('\n');
         }
     }
-    let p = out.join("expert_buffer.csv");
-    std::fs::write(&p, text).map_err(|e| fail(format!("{}: {e}", p.display())))
+    std::fs::write(path, text).map_err(|e| fail(format!("{}: {e}", path.display())))
+}
+
+/// The GAIL methods' two populations over the epochs, for the groups whose discriminator
+/// trained: the critic's Q, sigmoid(D) and the mixed reward on the agent's own rows and on the
+/// expert rows of the policy updates, and D's accuracy on each side (`populations_q`,
+/// `populations_d`, `populations_reward`, `populations_acc`; mean ± std over seeds), and
+/// `populations.csv` with those columns' means over seeds per epoch.
+fn population_figures(
+    groups: &BTreeMap<String, Vec<&Run>>,
+    task: &str,
+    out: &Path,
+) -> Result<(), TrainError> {
+    let gail: Vec<(&String, &Vec<&Run>)> = groups
+        .iter()
+        .filter(|(_, rs)| {
+            rs.iter()
+                .any(|r| r.metrics.iter().any(|m| m.disc_batches > 0))
+        })
+        .collect();
+    if gail.is_empty() {
+        return Ok(());
+    }
+    let epoch = |m: &EpochMetrics| m.epoch as f64;
+    type Col = fn(&EpochMetrics) -> f64;
+    /// File name, y label, the agent rows' and the expert rows' column, y range.
+    type Fig = (&'static str, &'static str, Col, Col, Option<(f64, f64)>);
+    let figs: [Fig; 4] = [
+        (
+            "populations_q",
+            "mean Q",
+            |m| m.agent_mean_q,
+            |m| m.expert_mean_q,
+            None,
+        ),
+        (
+            "populations_d",
+            "mean sigmoid(D)",
+            |m| m.agent_d_prob,
+            |m| m.expert_d_prob,
+            Some((0.0, 1.0)),
+        ),
+        (
+            "populations_reward",
+            "mean mixed reward",
+            |m| m.agent_reward,
+            |m| m.expert_reward,
+            None,
+        ),
+        (
+            "populations_acc",
+            "discriminator accuracy",
+            |m| m.disc_agent_acc,
+            |m| m.disc_expert_acc,
+            Some((0.0, 1.0)),
+        ),
+    ];
+    for (file, y_label, agent, expert, y_range) in figs {
+        let mut series = Vec::new();
+        for (m, rs) in &gail {
+            for (who, col) in [("agent rows", agent), ("expert rows", expert)] {
+                let mut b = group_band(m, rs, col, epoch, Band::MeanStd);
+                b.name = format!("{m}, {who} ({} seeds)", rs.len());
+                series.push(b);
+            }
+        }
+        let axes = Axes {
+            title: format!("{y_label} on agent and expert rows, {task} (mean ± std over seeds)"),
+            x_label: "epoch".into(),
+            y_label: y_label.into(),
+            y_range,
+        };
+        for ext in ["png", "svg"] {
+            figures::bands(&out.join(format!("{file}.{ext}")), &axes, &series)
+                .map_err(|e| fail(e.to_string()))?;
+        }
+    }
+    let cols: [NamedCol; 9] = [
+        ("disc_batches", |m| m.disc_batches as f64),
+        ("disc_agent_acc", |m| m.disc_agent_acc),
+        ("disc_expert_acc", |m| m.disc_expert_acc),
+        ("agent_mean_q", |m| m.agent_mean_q),
+        ("expert_mean_q", |m| m.expert_mean_q),
+        ("agent_d_prob", |m| m.agent_d_prob),
+        ("expert_d_prob", |m| m.expert_d_prob),
+        ("agent_reward", |m| m.agent_reward),
+        ("expert_reward", |m| m.expert_reward),
+    ];
+    write_column_means(&gail, &cols, &out.join("populations.csv"))
 }
 
 fn p_text(p: Option<f64>) -> String {

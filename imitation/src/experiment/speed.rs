@@ -1,12 +1,11 @@
 //! Training speed as the Stable-Baselines3 comparison measures it (`dexlfd bench train`,
 //! BENCHMARKS.md): end-to-end env steps/s over a few cycles, then gradient updates/s alone,
-//! with the backend's matrix product as the anchor measured in the same process.
+//! with gemm's matrix product as the anchor measured in the same process.
 
 use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::engine::EngineKind;
 use crate::{Envs, TrainConfig, TrainError, TrainState};
 
 /// What [`train_speed`] measured (the JSON of `dexlfd bench train`).
@@ -15,8 +14,6 @@ pub struct TrainBench {
     pub task: String,
     /// The task's configuration (`null`: its defaults).
     pub task_config: serde_json::Value,
-    /// `fused` or `burn`.
-    pub engine: String,
     pub hidden: Vec<usize>,
     pub batch_size: usize,
     pub replay_k: usize,
@@ -66,7 +63,6 @@ pub struct SpeedRun {
     pub cycles: usize,
     /// Updates of the updates/s part.
     pub updates: usize,
-    pub engine: EngineKind,
     pub hidden: Vec<usize>,
     pub batch: usize,
     /// Threads of the fused engine's passes.
@@ -75,14 +71,13 @@ pub struct SpeedRun {
 
 /// DDPG + HER as the SB3 comparison runs it: one environment, networks 3 x 256 (or `hidden`),
 /// batch 256 (or `batch`; the thesis's is 5120), k = 4, 2 episodes then 40 updates per cycle;
-/// on `engine`, its matrix products on `threads` threads (the fused engine; burn's stay on one).
+/// the fused engine's passes on `threads` threads.
 pub fn train_speed(run: &SpeedRun) -> Result<TrainBench, TrainError> {
     let SpeedRun {
         ref task,
         ref task_config,
         cycles,
         updates,
-        engine,
         ref hidden,
         batch,
         threads,
@@ -101,7 +96,6 @@ pub fn train_speed(run: &SpeedRun) -> Result<TrainBench, TrainError> {
     config.ddpg.hidden = hidden.to_vec();
     config.ddpg.batch_size = batch;
     config.ddpg.replay_k = 4;
-    config.ddpg.engine = engine;
     let spec = envs.spec()?;
     let mut state = TrainState::new(config.clone(), spec.clone(), Vec::new())?;
     // End to end: collection, normaliser updates, HER sampling, updates, target updates.
@@ -118,7 +112,6 @@ pub fn train_speed(run: &SpeedRun) -> Result<TrainBench, TrainError> {
     Ok(TrainBench {
         task: task.clone(),
         task_config: task_config.clone(),
-        engine: engine.name().into(),
         hidden: config.ddpg.hidden.clone(),
         batch_size: batch,
         replay_k: 4,
