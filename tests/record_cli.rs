@@ -204,10 +204,31 @@ fn lmc_frames_served_on_localhost_record_live_and_from_the_log() {
         "live",
         "--save-lmc",
         "live.jsonl",
+        // The live view into a file (as --view sends it to a viewer).
+        "--view-save",
+        "live.rrd",
     ];
     args.extend(common);
     let o = dexlfd_in(d, &args);
     fails_with(o, "is gone");
+    // The live view logged the robot, the block and the series on the session's timelines.
+    let (entities, timelines, blueprint) = common::rrd_contents(&d.join("live.rrd"));
+    assert!(blueprint, "the live view sends its blueprint");
+    common::assert_entities(
+        &entities,
+        &[
+            "/world/robot/palm",
+            "/world/block",
+            "/plots/joints/target",
+            "/plots/task/reward",
+        ],
+    );
+    for t in ["session_step", "episode", "step"] {
+        assert!(
+            timelines.iter().any(|x| x == t),
+            "timeline {t}: {timelines:?}"
+        );
+    }
     assert_eq!(server.frames_sent(), 120);
     let live = DatasetReader::open(&d.join("live")).unwrap();
     let logged = DatasetReader::open(&d.join("from_log")).unwrap();

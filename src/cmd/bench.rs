@@ -87,7 +87,8 @@ enum BenchCommand {
         #[arg(long, default_value_t = 3)]
         rounds: usize,
         /// JSON: {steps, episode_to_rrd_secs, episode_to_rrd_rounds, live_step_ms_median,
-        /// live_step_ms_p95, live_share_of_30hz}.
+        /// live_step_ms_p95, live_share_of_30hz, live_step_ms_mean, live_scene_share,
+        /// live_scene_ms_median}.
         #[arg(long)]
         json: bool,
     },
@@ -267,14 +268,17 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
                 println!("{}", serde_json::to_string_pretty(&b)?);
             } else {
                 println!(
-                    "{} ({} steps): episode -> .rrd {:.2} s (median of {}); live view {:.2} ms a step (p95 {:.2}), {:.1}% of a 30 Hz step",
+                    "{} ({} steps): episode -> .rrd {:.2} s (median of {}); live view {:.2} ms a step on average (median {:.2}, p95 {:.2}), {:.1}% of a 30 Hz step; the 3D scene in {:.0}% of the steps, {:.2} ms each (median)",
                     dir.display(),
                     b.steps,
                     b.episode_to_rrd_secs,
                     b.episode_to_rrd_rounds.len(),
+                    b.live_step_ms_mean,
                     b.live_step_ms_median,
                     b.live_step_ms_p95,
-                    100.0 * b.live_share_of_30hz
+                    100.0 * b.live_share_of_30hz,
+                    100.0 * b.live_scene_share,
+                    b.live_scene_ms_median
                 );
             }
             Ok(())

@@ -491,7 +491,17 @@ pub struct LiveView<'a> {
     logger: StepLogger,
     steps: i64,
     error: Option<String>,
+    /// Steps whose 3D scene is left out before the next one is logged (see [`LiveView::log`]).
+    skip: usize,
+    /// Steps logged with and without their scene.
+    pub scenes: usize,
+    pub series_only: usize,
 }
+
+/// The live view's share of a control step, milliseconds: a step whose 3D scene took longer
+/// to log is followed by as many steps without a scene as keep the average within it (a fifth
+/// of a 30 Hz step).
+pub const LIVE_SCENE_BUDGET_MS: f64 = 6.7;
 
 impl<'a> LiveView<'a> {
     /// Sends the episode blueprint and logs the robot (`urdf`, whose relative meshes resolve
@@ -522,21 +532,39 @@ impl<'a> LiveView<'a> {
             logger,
             steps: 0,
             error: None,
+            skip: 0,
+            scenes: 0,
+            series_only: 0,
         })
     }
 
     /// Logs one recorded step of `episode`. A failure is kept (the first one, see
     /// [`LiveView::error`]) rather than returned: the view must not stop the recording.
+    ///
+    /// The view keeps up with the control loop by dropping scene frames, never steps: every
+    /// step's time series are logged, and the 3D scene (about 30 rerun-sdk calls, 13-17 ms
+    /// here) of as many steps as keep the average cost within [`LIVE_SCENE_BUDGET_MS`] (the
+    /// recording itself is unaffected).
     pub fn log(&mut self, episode: usize, record: &StepRecord, viz: &VizFrame) {
         self.rec.set_time_sequence("session_step", self.steps);
         self.rec.set_time_sequence("episode", episode as i64);
         self.steps += 1;
+        let scene = self.skip == 0;
+        let t = std::time::Instant::now();
         if let Err(e) = self
             .logger
-            .log_step(self.rec, record.step as usize, record, Some(viz))
-            .and_then(|()| self.rec.flush())
+            .log_step_parts(self.rec, record.step as usize, record, Some(viz), scene)
+            .and_then(|()| self.rec.send())
         {
             self.error.get_or_insert(e.to_string());
+        }
+        if scene {
+            self.scenes += 1;
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            self.skip = (ms / LIVE_SCENE_BUDGET_MS).floor() as usize;
+        } else {
+            self.series_only += 1;
+            self.skip -= 1;
         }
     }
 
@@ -689,8 +717,24 @@ impl StepLogger {
         s: &StepRecord,
         f: Option<&VizFrame>,
     ) -> Result<(), ViewerError> {
+        self.log_step_parts(rec, k, s, f, true)
+    }
+
+    /// [`Self::log_step`], with the 3D scene (robot, hand, goals) left out unless `scene`:
+    /// the time series are logged either way.
+    pub fn log_step_parts(
+        &mut self,
+        rec: &RecordingStream,
+        k: usize,
+        s: &StepRecord,
+        f: Option<&VizFrame>,
+        scene: bool,
+    ) -> Result<(), ViewerError> {
         rec.set_time_sequence("step", k as i64);
         rec.set_duration_secs("sim_time", s.sim_time);
+        if !scene {
+            return self.log_series(rec, s);
+        }
         if let Some(f) = f {
             self.log_viz(rec, f)?;
         }
@@ -708,6 +752,12 @@ impl StepLogger {
             };
             self.log_position_goals(rec, &points(&s.achieved_goal), &points(&s.desired_goal))?;
         }
+        self.log_series(rec, s)
+    }
+
+    /// The step's time series: goal distance and height or angle, action, joints, reward and
+    /// success.
+    fn log_series(&mut self, rec: &RecordingStream, s: &StepRecord) -> Result<(), ViewerError> {
         if self.goal_series {
             self.log_goal_series(rec, &s.achieved_goal, &s.desired_goal)?;
         }

@@ -275,12 +275,12 @@ impl RecordingStream {
         let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
         inner.pending.push(cmd);
         if inner.pending.len() >= BATCH {
-            Self::send(&mut inner)?;
+            Self::send_batch(&mut inner)?;
         }
         Ok(())
     }
 
-    fn send(inner: &mut Inner) -> Result<(), ViewerError> {
+    fn send_batch(inner: &mut Inner) -> Result<(), ViewerError> {
         if inner.pending.is_empty() {
             return Ok(());
         }
@@ -342,10 +342,17 @@ impl RecordingStream {
         })
     }
 
+    /// Hands everything buffered to the rerun-sdk stream, which sends it on in the background
+    /// (the live view does this every step; [`Self::flush`] also waits for the sink).
+    pub fn send(&self) -> Result<(), ViewerError> {
+        let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
+        Self::send_batch(&mut inner)
+    }
+
     /// Sends everything buffered into the recording and flushes it to its sink.
     pub fn flush(&self) -> Result<(), ViewerError> {
         let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
-        Self::send(&mut inner)?;
+        Self::send_batch(&mut inner)?;
         let stream = &inner.py;
         with_python("flushing the rerun recording", |py| {
             stream.bind(py).call_method0("flush")?;
