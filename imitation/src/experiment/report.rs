@@ -208,10 +208,7 @@ pub fn compare_runs(
             y_label: "test success rate".into(),
             y_range: Some((0.0, 1.0)),
         };
-        for ext in ["png", "svg"] {
-            figures::bands(&out.join(format!("{file}.{ext}")), &axes, &series)
-                .map_err(|e| fail(e.to_string()))?;
-        }
+        save_bands(out, file, &axes, &series)?;
     }
     expert_buffer_figures(&groups, &task, out)?;
     population_figures(&groups, &task, out)?;
@@ -300,10 +297,7 @@ fn expert_buffer_figures(
             y_label: y_label.into(),
             y_range,
         };
-        for ext in ["png", "svg"] {
-            figures::bands(&out.join(format!("{file}.{ext}")), &axes, &series)
-                .map_err(|e| fail(e.to_string()))?;
-        }
+        save_bands(out, file, &axes, &series)?;
     }
     let cols: [NamedCol; 7] = [
         ("re_far", |m| m.re_far as f64),
@@ -315,6 +309,20 @@ fn expert_buffer_figures(
         ("re_mean_return", |m| m.re_mean_return),
     ];
     write_column_means(&with_re, &cols, &out.join("expert_buffer.csv"))
+}
+
+/// `out/file.png` and `out/file.svg`: `series` as bands on `axes`.
+fn save_bands(
+    out: &Path,
+    file: &str,
+    axes: &Axes,
+    series: &[figures::Band],
+) -> Result<(), TrainError> {
+    for ext in ["png", "svg"] {
+        figures::bands(&out.join(format!("{file}.{ext}")), axes, series)
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    Ok(())
 }
 
 /// A column of `metrics.csv`, by name and as a function of the row.
@@ -416,10 +424,7 @@ fn population_figures(
             y_label: y_label.into(),
             y_range,
         };
-        for ext in ["png", "svg"] {
-            figures::bands(&out.join(format!("{file}.{ext}")), &axes, &series)
-                .map_err(|e| fail(e.to_string()))?;
-        }
+        save_bands(out, file, &axes, &series)?;
     }
     let cols: [NamedCol; 9] = [
         ("disc_batches", |m| m.disc_batches as f64),
