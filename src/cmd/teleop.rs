@@ -103,7 +103,7 @@ pub fn teleop(a: TeleopArgs) -> anyhow::Result<()> {
     let view = live_view(&a)?;
     let r = with_tee(source.as_mut(), o, true, view.as_ref());
     if let Some(rec) = view {
-        let _ = rec.flush_blocking();
+        let _ = rec.flush();
     }
     r
 }

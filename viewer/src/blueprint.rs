@@ -82,14 +82,6 @@ impl Part {
         self.eye = eye;
         self
     }
-
-    /// The first view of `kind` in this part (itself included), depth first.
-    pub fn find(&self, kind: &str) -> Option<&Part> {
-        if self.kind == kind {
-            return Some(self);
-        }
-        self.children.iter().find_map(|c| c.find(kind))
-    }
 }
 
 /// A whole blueprint: its root part.

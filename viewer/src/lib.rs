@@ -578,7 +578,8 @@ impl<'a> LiveView<'a> {
 /// transforms, the human skeleton, block and goal, and the time series. Used for episode
 /// files and for live teleop sessions alike.
 pub struct StepLogger {
-    links: Vec<String>,
+    /// Links of the robot or scene.
+    links: usize,
     /// The links with visuals (the others need no transform), and the world transform last
     /// logged for each (an unchanged one is not logged again).
     shown: Vec<(String, Option<Isometry3<f64>>)>,
@@ -648,12 +649,12 @@ impl StepLogger {
         robot: Option<(&str, &Path)>,
         goals: GoalStyle,
     ) -> Result<Self, ViewerError> {
-        let mut links = Vec::new();
+        let mut links = 0;
         let mut shown = Vec::new();
         let mut joint_names: Vec<String> = Vec::new();
         if let Some((urdf, urdf_path)) = robot {
             let model = log_robot(rec, urdf, urdf_path)?;
-            links = model.links.iter().map(|l| l.name.clone()).collect();
+            links = model.links.len();
             shown = model
                 .links
                 .iter()
@@ -706,7 +707,7 @@ impl StepLogger {
 
     /// Robot links logged.
     pub fn link_count(&self) -> usize {
-        self.links.len()
+        self.links
     }
 
     /// Logs step `k` (on the `step` and `sim_time` timelines) with its viewer frame.
@@ -1206,6 +1207,6 @@ pub fn save_to(path: &Path) -> Result<RecordingStream, ViewerError> {
 pub fn save_rrd(input: &Path, out: &Path, episode: Option<usize>) -> Result<Summary, ViewerError> {
     let rec = save_to(out)?;
     let s = log_path(&rec, input, episode)?;
-    rec.flush_blocking()?;
+    rec.flush()?;
     Ok(s)
 }

@@ -271,10 +271,12 @@ impl RecordingStream {
         Self::new(app_id, Sink::File(path.to_path_buf()), true)
     }
 
-    fn push(&self, cmd: Cmd) -> Result<(), ViewerError> {
+    /// Buffers `cmd`; a full buffer is sent unless `may_send` is false (a time command only
+    /// buffers, so that a failure to send is always returned by a log or a flush).
+    fn push(&self, cmd: Cmd, may_send: bool) -> Result<(), ViewerError> {
         let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
         inner.pending.push(cmd);
-        if inner.pending.len() >= BATCH {
+        if may_send && inner.pending.len() >= BATCH {
             Self::send_batch(&mut inner)?;
         }
         Ok(())
@@ -301,31 +303,36 @@ impl RecordingStream {
 
     /// The time on a sequence timeline, for what is logged next.
     pub fn set_time_sequence(&self, timeline: &str, value: i64) {
-        // A failure to send is reported by the next log or flush.
-        let _ = self.push(Cmd::Seq(timeline.to_string(), value));
+        let _ = self.push(Cmd::Seq(timeline.to_string(), value), false);
     }
 
     /// The time on a duration timeline, in seconds.
     pub fn set_duration_secs(&self, timeline: &str, secs: f64) {
-        let _ = self.push(Cmd::Dur(timeline.to_string(), secs));
+        let _ = self.push(Cmd::Dur(timeline.to_string(), secs), false);
     }
 
     /// Logs `arch` at `entity` at the current time.
     pub fn log(&self, entity: impl Into<String>, arch: Arch) -> Result<(), ViewerError> {
-        self.push(Cmd::Log {
-            entity: entity.into(),
-            is_static: false,
-            arch,
-        })
+        self.push(
+            Cmd::Log {
+                entity: entity.into(),
+                is_static: false,
+                arch,
+            },
+            true,
+        )
     }
 
     /// Logs `arch` at `entity` for all times.
     pub fn log_static(&self, entity: impl Into<String>, arch: Arch) -> Result<(), ViewerError> {
-        self.push(Cmd::Log {
-            entity: entity.into(),
-            is_static: true,
-            arch,
-        })
+        self.push(
+            Cmd::Log {
+                entity: entity.into(),
+                is_static: true,
+                arch,
+            },
+            true,
+        )
     }
 
     /// Sends a blueprint (`crate::blueprint`, as JSON).
@@ -335,11 +342,14 @@ impl RecordingStream {
         make_active: bool,
         make_default: bool,
     ) -> Result<(), ViewerError> {
-        self.push(Cmd::Blueprint {
-            json,
-            make_active,
-            make_default,
-        })
+        self.push(
+            Cmd::Blueprint {
+                json,
+                make_active,
+                make_default,
+            },
+            true,
+        )
     }
 
     /// Hands everything buffered to the rerun-sdk stream, which sends it on in the background
@@ -349,7 +359,8 @@ impl RecordingStream {
         Self::send_batch(&mut inner)
     }
 
-    /// Sends everything buffered into the recording and flushes it to its sink.
+    /// Sends everything buffered into the recording and flushes it to its sink, waiting until
+    /// the sink has everything (a file is complete).
     pub fn flush(&self) -> Result<(), ViewerError> {
         let mut inner = self.inner.lock().unwrap_or_else(|e| e.into_inner());
         Self::send_batch(&mut inner)?;
@@ -359,11 +370,6 @@ impl RecordingStream {
             Ok(())
         })
         .map_err(python)
-    }
-
-    /// [`Self::flush`] and wait until the sink has everything (a file is complete).
-    pub fn flush_blocking(&self) -> Result<(), ViewerError> {
-        self.flush()
     }
 }
 
