@@ -34,7 +34,7 @@ export CARGO_TERM_COLOR ?= never
 BUILD_FLAGS := --release --workspace --all-targets
 BIN := $${CARGO_TARGET_DIR:-target}/release/dexlfd
 
-.PHONY: setup vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
+.PHONY: setup venv vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -77,11 +77,16 @@ else
 	@true
 endif
 
-$(STAMP): python/requirements.txt python/constraints.txt python/requirements-viewer.txt
+# The venv's interpreter alone, without its packages: all the workspace build needs of it (pyo3
+# reads its version and LIBDIR), so `make build` and `make test` install the packages while
+# the workspace compiles.
+venv:
 	@command -v $(PYTHON) >/dev/null || { echo "error: $(PYTHON) not found; dexlfd needs CPython 3.11"; exit 1; }
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else 1)' || \
 	  { echo "error: dexlfd's pinned packages need CPython 3.11 (found $$($(PYTHON) --version))"; exit 1; }
 	@[ -x $(VPY) ] || { echo "creating $(VENV)"; $(PYTHON) -m venv $(VENV); }
+
+$(STAMP): python/requirements.txt python/constraints.txt python/requirements-viewer.txt | venv
 	@echo "installing the pinned Python packages into $(VENV) (first time: a few minutes)"
 	$(PIP) install -r python/requirements.txt -c python/constraints.txt
 	@# mediapipe pulls opencv-contrib-python into the same cv2/ as the headless build; the
@@ -112,9 +117,21 @@ $(RAY_STAMP): python/requirements-ray.txt
 	$(RAY_VENV)/bin/python -c "import ray" >/dev/null
 	@touch $@
 
-build: setup
-	$(CARGO) build $(BUILD_FLAGS)
-	@bash scripts/install-python-package.sh target/release $(VENV)
+# $(call build_beside,TARGETS): the workspace build, with `make TARGETS` (set-up steps that
+# need no build: pip installs, apt packages) run beside it; their output goes to
+# out/setup.log, shown when they fail.
+define build_beside
+@mkdir -p out
+@echo "make $(1) beside the build (log: out/setup.log)"
+@$(MAKE) --no-print-directory $(1) > out/setup.log 2>&1 & s=$$!; \
+  $(CARGO) build $(BUILD_FLAGS); built=$$?; \
+  wait $$s || { echo "error: make $(1) failed (out/setup.log):"; tail -n 30 out/setup.log; exit 1; }; \
+  exit $$built
+@bash scripts/install-python-package.sh target/release $(VENV)
+endef
+
+build: venv
+	$(call build_beside,setup)
 
 # `import dexlfd` in .venv (python/dexlfd-py): the release build's extension module, linked in.
 python: build
@@ -139,13 +156,13 @@ TEST_RUN = $(shell $(CARGO) nextest --version >/dev/null 2>&1 && echo "nextest r
 
 # .venv-lerobot (torch, LeRobot, Stable-Baselines3: several GB from the package registry) is
 # created in the background while the workspace builds: two of the tests run in it.
-test: setup ray check-deps
+test: venv check-deps
 	@mkdir -p out
 	@echo "make lerobot in the background while the workspace builds (log: out/venv-lerobot.log)"
-	@$(MAKE) --no-print-directory lerobot > out/venv-lerobot.log 2>&1 & venv=$$!; \
-	  $(CARGO) build $(BUILD_FLAGS) && bash scripts/install-python-package.sh target/release $(VENV); built=$$?; \
-	  wait $$venv || { echo "error: make lerobot failed:"; tail -n 20 out/venv-lerobot.log; exit 1; }; \
-	  exit $$built
+	@$(MAKE) --no-print-directory lerobot > out/venv-lerobot.log 2>&1 & echo $$! > out/venv-lerobot.pid
+	$(call build_beside,setup ray)
+	@while kill -0 $$(cat out/venv-lerobot.pid) 2>/dev/null; do sleep 2; done; \
+	  [ -f $(LEROBOT_STAMP) ] || { echo "error: make lerobot failed:"; tail -n 20 out/venv-lerobot.log; exit 1; }
 	$(CARGO) $(TEST_RUN) --release --workspace --no-fail-fast
 	$(CARGO) test --release --workspace --doc
 	@# The binary the build just made (`cargo run` alone would resolve features without the

@@ -35,7 +35,53 @@ fn env_check_reports_rate_determinism_and_spec() {
             v["checks"].as_array().unwrap().iter().all(|c| c[1] == true),
             "{v}"
         );
+        // An object task is checked beside the MuJoCo reference, a point task alone.
+        if task == "point-push" {
+            assert!(v["objects_kept_exploring"].is_null() && v.get("beside").is_none());
+        } else {
+            assert!(v["objects_kept_exploring"].as_u64().unwrap() <= 1);
+            assert_eq!(v["beside"]["task"], "gym:HandManipulateBlockRotateZ-v1");
+            assert_eq!(v["beside"]["episodes"], 1);
+        }
     }
+}
+
+/// The thesis's task prints the numbers that decide whether HER can learn on it, beside the
+/// MuJoCo block task's.
+#[test]
+fn env_check_puts_the_thesis_task_beside_the_mujoco_block_task() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = dexlfd(
+        &["env", "check", "--task", "shadow-block-thesis", "--episodes", "1"],
+        tmp.path(),
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<&str> = out.lines().collect();
+    let header = lines
+        .iter()
+        .position(|l| l.contains("shadow-block-thesis  gym:HandManipulateBlockRotateZ-v1"))
+        .unwrap_or_else(|| panic!("no side-by-side header:\n{out}"));
+    for (row, name) in [
+        "objects kept under exploration noise",
+        "relabelled step pairs that succeed",
+        "holding still (zero action) succeeds",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let l = lines[header + 1 + row];
+        assert!(l.contains(name), "{l}");
+        // A value for each task.
+        let values = l[l.find(name).unwrap() + name.len()..].split_whitespace().count();
+        assert!(values >= 2, "{l}");
+    }
+    let o = dexlfd(
+        &["env", "check", "--task", "point-reach", "--episodes", "1", "--beside", "nope"],
+        tmp.path(),
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("--beside nope"), "{err}");
 }
 
 #[test]

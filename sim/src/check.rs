@@ -25,9 +25,17 @@ pub struct EnvReport {
     pub deterministic: bool,
     /// Each protocol check by name, and whether it held.
     pub checks: Vec<(String, bool)>,
-    /// Final-step success of the random-action episodes and of one zero-action episode.
+    /// Final-step success of the random-action episodes, and of as many zero-action
+    /// episodes (holding still; seeds 100, 101, ...).
     pub success_rate_random: f64,
     pub success_rate_zero: f64,
+    /// Episodes run for each of the rates.
+    pub episodes: usize,
+    /// Tasks whose goal is an object pose (7 entries, position first): of the exploring
+    /// episodes (below), how many end with the object no more than
+    /// [`OBJECT_FALL_M`] below where it was at the reset (a block flung off a hand falls:
+    /// there is no floor). `None` for other goals.
+    pub objects_kept_exploring: Option<usize>,
     /// Hindsight relabelling under the thesis's exploration (ALGORITHMS.md: Gaussian noise
     /// of 0.2 on the action, a uniformly random action with probability 0.3), around the zero
     /// action: the share of step pairs `(t, t' > t)` of the random-action episodes' seeds
@@ -57,6 +65,9 @@ impl EnvReport {
         f
     }
 }
+
+/// How far below its start an object's centre may end an episode and still count as kept.
+pub const OBJECT_FALL_M: f64 = 0.1;
 
 /// One episode of uniformly random (or zero) actions from `seed`.
 fn episode(env: &mut dyn GoalEnv, seed: u64, zero: bool) -> Result<(Vec<Step>, Obs), SimError> {
@@ -94,7 +105,7 @@ fn exploring_episode(env: &mut dyn GoalEnv, seed: u64) -> Result<Vec<Vec<f64>>, 
 }
 
 /// Checks `env` (freshly made: the first check steps it before any reset) over `episodes`
-/// random-action episodes (seeds 0, 1, ...), one zero-action episode and `episodes`
+/// random-action episodes (seeds 0, 1, ...), `episodes` zero-action ones and `episodes`
 /// exploring ones. An error of the
 /// environment itself (a crashed simulator) is returned as it is; a broken rule is a failed
 /// check in the report.
@@ -180,11 +191,19 @@ pub fn check_env(env: &mut dyn GoalEnv, episodes: usize) -> Result<EnvReport, Si
     ));
     let (again, _) = episode(env, 0, false)?;
     let deterministic = first.as_ref() == Some(&again);
-    let (zero, _) = episode(env, 100, true)?;
-    let success_rate_zero = zero.last().is_some_and(|s| s.info.is_success) as u8 as f64;
+    let mut still = 0usize;
+    for e in 0..episodes.max(1) {
+        let (zero, _) = episode(env, 100 + e as u64, true)?;
+        still += zero.last().is_some_and(|s| s.info.is_success) as usize;
+    }
     let (mut pairs, mut relabelled) = (0usize, 0usize);
+    let pose_goal = spec.goal_dim == 7;
+    let mut kept = 0usize;
     for e in 0..episodes.max(1) {
         let goals = exploring_episode(env, e as u64)?;
+        if let (Some(first), Some(last)) = (goals.first(), goals.last()) {
+            kept += (pose_goal && last[2] >= first[2] - OBJECT_FALL_M) as usize;
+        }
         for (t, a) in goals.iter().enumerate() {
             for g in &goals[t + 1..] {
                 pairs += 1;
@@ -199,7 +218,9 @@ pub fn check_env(env: &mut dyn GoalEnv, episodes: usize) -> Result<EnvReport, Si
         deterministic,
         checks,
         success_rate_random: succ as f64 / episodes.max(1) as f64,
-        success_rate_zero,
+        success_rate_zero: still as f64 / episodes.max(1) as f64,
+        episodes: episodes.max(1),
+        objects_kept_exploring: pose_goal.then_some(kept),
         relabel_success_exploring: relabelled as f64 / pairs.max(1) as f64,
     })
 }

@@ -27,6 +27,14 @@ pub enum GoalDistance {
         position_threshold: f64,
         rotation_threshold: f64,
     },
+    /// The thesis's PyBullet block task ([`crate::shadow`], `shadow-block-thesis`; thesis
+    /// section 4.3.1, the environment it cites, `szahlner/shadowhand-gym`): the orientations
+    /// (last four entries, w first) as Euler angles in PyBullet's order (roll about x, pitch
+    /// about y, yaw about z; `R = Rz Ry Rx`), the achieved pitch replaced by the desired one,
+    /// and the angle `2 acos(clip(w))` of the difference of the two rotations (as that code
+    /// computes it: no absolute value, which makes no difference for its target Euler (0, 0,
+    /// 0), where `w >= 0`).
+    RotationIgnoringPitch,
     /// Gymnasium-Robotics' hand-manipulation distance, as that code computes it: position part
     /// (first three entries) and the angle `2 acos(clip(<qa, qb>))` of the quaternion part (so a
     /// quaternion and its negation count as different); a part is ignored when its threshold
@@ -74,6 +82,22 @@ fn quat_angle(a: &[f64], b: &[f64]) -> f64 {
     2.0 * dot.abs().min(1.0).acos()
 }
 
+/// [`GoalDistance::RotationIgnoringPitch`] of two w-first quaternions.
+fn rotation_ignoring_pitch(a: &[f64], b: &[f64]) -> f64 {
+    use nalgebra::{Quaternion, UnitQuaternion};
+    let unit = |q: &[f64]| UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
+    let (qa, qb) = (&a[a.len() - 4..], &b[b.len() - 4..]);
+    if qa.iter().chain(qb).map(|v| v * v).sum::<f64>() < 1e-12 {
+        return std::f64::consts::PI;
+    }
+    let (roll, _, yaw) = unit(qa).euler_angles();
+    let (br, pitch, by) = unit(qb).euler_angles();
+    let a = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+    let b = UnitQuaternion::from_euler_angles(br, pitch, by);
+    let w = (a * b.conjugate()).w;
+    2.0 * w.clamp(-1.0, 1.0).acos()
+}
+
 impl EnvSpec {
     /// Distance between an achieved and a desired goal.
     pub fn distance(&self, achieved: &[f64], desired: &[f64]) -> f64 {
@@ -89,6 +113,12 @@ impl EnvSpec {
                     return f64::INFINITY;
                 }
                 quat_angle(achieved, desired)
+            }
+            GoalDistance::RotationIgnoringPitch => {
+                if achieved.len() < 4 || desired.len() < 4 {
+                    return f64::INFINITY;
+                }
+                rotation_ignoring_pitch(achieved, desired)
             }
             GoalDistance::Pose {
                 position_threshold,

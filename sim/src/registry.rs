@@ -13,6 +13,7 @@ pub const TASKS: &[&str] = &[
     "shadow-block-rotate-parallel",
     "shadow-block-rotate-xyz",
     "shadow-block-rotate",
+    "shadow-block-thesis",
     "shadow-reach",
     "gym:<id>",
 ];
@@ -25,6 +26,7 @@ pub fn shadow_task(name: &str) -> Option<ShadowTask> {
         "shadow-block-rotate-xyz" | "shadow-block-rotate" => {
             ShadowTask::BlockRotate(RotateVariant::Xyz)
         }
+        "shadow-block-thesis" => ShadowTask::BlockRotate(RotateVariant::Thesis),
         "shadow-reach" => ShadowTask::Reach,
         _ => return None,
     })
@@ -44,6 +46,20 @@ fn parse<T: serde::de::DeserializeOwned + Default>(
     })
 }
 
+/// A Shadow task's configuration: the task's own defaults ([`ShadowConfig::for_task`]) with
+/// the fields `config` sets.
+pub fn shadow_config(task: ShadowTask, config: &serde_json::Value) -> Result<ShadowConfig, SimError> {
+    let mut base = serde_json::to_value(ShadowConfig::for_task(task)).expect("a config is JSON");
+    match (config, &mut base) {
+        (serde_json::Value::Null, _) => {}
+        (serde_json::Value::Object(set), serde_json::Value::Object(fields)) => {
+            fields.extend(set.iter().map(|(k, v)| (k.clone(), v.clone())));
+        }
+        _ => base = config.clone(),
+    }
+    parse::<ShadowConfig>(task.name(), &base)
+}
+
 /// Creates an environment. `config` is the task's configuration as JSON (`null` for the
 /// defaults); unknown fields are an error.
 pub fn make(task: &str, config: &serde_json::Value) -> Result<Box<dyn GoalEnv>, SimError> {
@@ -54,10 +70,7 @@ pub fn make(task: &str, config: &serde_json::Value) -> Result<Box<dyn GoalEnv>, 
         )?));
     }
     if let Some(t) = shadow_task(task) {
-        return Ok(Box::new(ShadowEnv::new(
-            t,
-            parse::<ShadowConfig>(task, config)?,
-        )?));
+        return Ok(Box::new(ShadowEnv::new(t, shadow_config(t, config)?)?));
     }
     let point = match task {
         "point-reach" => PointTask::Reach,

@@ -1,5 +1,5 @@
 //! The PyBullet Shadow hand tasks (thesis section 4.3.1): `shadow-block-rotate` in three
-//! variants and `shadow-reach`.
+//! variants, the thesis's own block task `shadow-block-thesis`, and `shadow-reach`.
 //!
 //! The hand is dexlfd's generated URDF, fixed at the mount pose of the Gymnasium-Robotics
 //! MJCF (palm up). PyBullet (through the embedded runtime) builds the scene and steps the
@@ -19,6 +19,16 @@
 //! Observation (53): 20 actuated joint positions, 20 velocities, block position (3),
 //! orientation (w, x, y, z), linear and angular velocity. Goals (7): block position and
 //! orientation (w, x, y, z); the distance compares orientations only.
+//!
+//! `shadow-block-thesis`: the task of the PyBullet environment the thesis cites for its
+//! teleoperation study ([121], `szahlner/shadowhand-gym`, read for its facts): the block
+//! (4 cm, 0.5 kg, friction 5) starts at a random axis-angle orientation (axis uniform in
+//! `[-1, 1]^3`, angle uniform in `[-pi, pi]`) 7.5 cm above the palm and falls into the hand
+//! during the episode (no settling); the target is fixed, Euler (0, 0, 0); the distance
+//! ignores the pitch ([`GoalDistance::RotationIgnoringPitch`]); success under the thesis's
+//! 0.1 rad (that environment's own default is 0.05). Observations and goals as above. The
+//! hand stays on this crate's mount (the Gymnasium-Robotics MJCF's, palm up): that
+//! environment mounts its own URDF, whose frames differ from ours.
 //!
 //! `shadow-reach`: move the five fingertips to the positions they have in a random joint
 //! configuration. Goal (15): fingertip positions in the world. Success: Euclidean norm of the
@@ -53,6 +63,8 @@ pub enum RotateVariant {
     Z,
     Parallel,
     Xyz,
+    /// `shadow-block-thesis`: random axis-angle start dropped from above, fixed target.
+    Thesis,
 }
 
 /// Which Shadow task.
@@ -68,6 +80,7 @@ impl ShadowTask {
             ShadowTask::BlockRotate(RotateVariant::Z) => "shadow-block-rotate-z",
             ShadowTask::BlockRotate(RotateVariant::Parallel) => "shadow-block-rotate-parallel",
             ShadowTask::BlockRotate(RotateVariant::Xyz) => "shadow-block-rotate-xyz",
+            ShadowTask::BlockRotate(RotateVariant::Thesis) => "shadow-block-thesis",
             ShadowTask::Reach => "shadow-reach",
         }
     }
@@ -106,8 +119,12 @@ pub struct ShadowConfig {
     pub joint_damping: f64,
     /// Control steps per episode (block: 99, reach: 50 when left at 0).
     pub horizon: usize,
-    /// Control steps the block settles at the neutral pose before an episode starts.
+    /// Control steps the block settles at the neutral pose before an episode starts
+    /// (`shadow-block-thesis`: 0, the block falls during the episode).
     pub settle_steps: usize,
+    /// Height of the block's centre above the palm surface when it is placed, metres; 0 (the
+    /// default): its lowest corner 1 mm above the palm. `shadow-block-thesis`: 0.075.
+    pub drop_height_m: f64,
     /// Block-rotate success threshold, radians (thesis: 0.1).
     pub rotation_threshold_rad: f64,
     /// `shadow-block-rotate-z` only. 0 (the default): the target yaw is uniform over the full
@@ -146,6 +163,7 @@ impl Default for ShadowConfig {
             joint_damping: 0.1,
             horizon: 0,
             settle_steps: 10,
+            drop_height_m: 0.0,
             rotation_threshold_rad: 0.1,
             relative_target_max_rad: 0.0,
             reach_threshold_m: 0.02,
@@ -154,6 +172,25 @@ impl Default for ShadowConfig {
             palm_surface_z: 0.150,
             mjcf: None,
             data_dir: None,
+        }
+    }
+}
+
+impl ShadowConfig {
+    /// The task's defaults: [`ShadowConfig::default`], except for `shadow-block-thesis`'s
+    /// block (4 cm, 0.5 kg, friction 5), dropped 7.5 cm above the palm without settling.
+    pub fn for_task(task: ShadowTask) -> Self {
+        let base = ShadowConfig::default();
+        match task {
+            ShadowTask::BlockRotate(RotateVariant::Thesis) => ShadowConfig {
+                block_half_extent_m: 0.02,
+                block_mass_kg: 0.5,
+                block_friction: 5.0,
+                settle_steps: 0,
+                drop_height_m: 0.075,
+                ..base
+            },
+            _ => base,
         }
     }
 }
@@ -201,6 +238,9 @@ impl ShadowEnv {
                 "must be positive",
             ));
         }
+        if !(cfg.drop_height_m >= 0.0) {
+            return Err(config_err(task, "drop_height_m", "must be 0 or positive"));
+        }
         if !(cfg.block_half_extent_m > 0.0 && cfg.block_mass_kg > 0.0) {
             return Err(config_err(
                 task,
@@ -239,18 +279,24 @@ impl ShadowEnv {
             .map_err(|e| SimError::Robot(e.to_string()))?;
         let dt = cfg.timestep_secs * cfg.substeps as f64;
         let spec = match task {
-            ShadowTask::BlockRotate(_) => EnvSpec {
+            ShadowTask::BlockRotate(v) => EnvSpec {
                 name: task.name().into(),
                 observation_dim: 53,
                 action_dim: 20,
                 goal_dim: 7,
                 horizon: cfg.horizon,
                 dt_secs: dt,
-                goal_distance: GoalDistance::RotationAngle,
+                goal_distance: if v == RotateVariant::Thesis {
+                    GoalDistance::RotationIgnoringPitch
+                } else {
+                    GoalDistance::RotationAngle
+                },
                 success_threshold: cfg.rotation_threshold_rad,
                 max_action: 1.0,
                 // The targets' range: the full circle, or [-r, r] about the settled block's
-                // own z axis (`relative_target_max_rad`); Goal-SGAIL scales C_comb by it.
+                // own z axis (`relative_target_max_rad`); Goal-SGAIL scales C_comb by it. The
+                // thesis task's target is fixed, its starts cover the full circle: the
+                // thesis's own C_comb for it (1.0) is what the full circle gives.
                 goal_width: if cfg.relative_target_max_rad > 0.0 {
                     2.0 * cfg.relative_target_max_rad
                 } else {
@@ -530,6 +576,22 @@ fn random_rotation(rng: &mut impl Rng) -> UnitQuaternion<f64> {
     ))
 }
 
+/// A random axis-angle rotation as `shadowhand-gym` samples its block's start: axis uniform
+/// in `[-1, 1]^3` (normalised), angle uniform in `[-pi, pi]`.
+fn random_axis_angle(rng: &mut impl Rng) -> UnitQuaternion<f64> {
+    let pi = std::f64::consts::PI;
+    let angle = rng.random_range(-pi..pi);
+    let axis = Vector3::new(
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+        rng.random_range(-1.0..1.0),
+    );
+    match nalgebra::Unit::try_new(axis, 1e-9) {
+        Some(axis) => UnitQuaternion::from_axis_angle(&axis, angle),
+        None => UnitQuaternion::identity(),
+    }
+}
+
 /// One of the 24 rotations that map the cube's faces onto faces.
 fn face_rotation(k: usize) -> UnitQuaternion<f64> {
     let half = std::f64::consts::FRAC_PI_2;
@@ -553,6 +615,7 @@ fn sample_orientation(variant: RotateVariant, rng: &mut impl Rng) -> UnitQuatern
         RotateVariant::Z => yaw,
         RotateVariant::Parallel => yaw * face_rotation(rng.random_range(0..24)),
         RotateVariant::Xyz => random_rotation(rng),
+        RotateVariant::Thesis => random_axis_angle(rng),
     }
 }
 
@@ -625,14 +688,20 @@ impl GoalEnv for ShadowEnv {
             ShadowTask::BlockRotate(v) => {
                 let q = sample_orientation(v, &mut rng);
                 let m = q.to_rotation_matrix();
-                // Lowest corner just above the palm surface.
+                // Lowest corner just above the palm surface, or the centre dropped from
+                // `drop_height_m`.
                 let h = self.cfg.block_half_extent_m;
                 let extent_z = h * (m[(2, 0)].abs() + m[(2, 1)].abs() + m[(2, 2)].abs());
+                let z = if self.cfg.drop_height_m > 0.0 {
+                    self.cfg.drop_height_m
+                } else {
+                    extent_z + 0.001
+                };
                 (
                     [
                         self.cfg.block_x,
                         self.cfg.block_y,
-                        self.cfg.palm_surface_z + extent_z + 0.001,
+                        self.cfg.palm_surface_z + z,
                     ],
                     [q.i, q.j, q.k, q.w],
                 )
@@ -657,7 +726,10 @@ impl GoalEnv for ShadowEnv {
         self.desired = match self.task {
             ShadowTask::BlockRotate(v) => {
                 let r = self.cfg.relative_target_max_rad;
-                let target = if r > 0.0 {
+                let target = if v == RotateVariant::Thesis {
+                    // Euler (0, 0, 0).
+                    UnitQuaternion::identity()
+                } else if r > 0.0 {
                     let (_, [x, y, z, w]) = self.block_pose().expect("a block task has a block");
                     let settled = UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z));
                     let turn = rng.random_range(-r..=r);

@@ -511,3 +511,107 @@ fn the_block_stays_in_the_hand_under_exploration_noise() {
         }
     }
 }
+
+/// `shadow-block-thesis`'s distance is the one of the environment the thesis cites: Euler
+/// angles in PyBullet's order, the achieved pitch replaced by the target's, then the angle of
+/// the difference. Checked against PyBullet's own Euler conversions on random rotations.
+#[test]
+fn the_thesis_block_distance_ignores_pitch_as_pybullet_computes_it() {
+    let env = make("point-reach", &serde_json::Value::Null).unwrap();
+    let spec = EnvSpec {
+        goal_distance: GoalDistance::RotationIgnoringPitch,
+        success_threshold: 0.1,
+        goal_dim: 7,
+        ..env.spec().clone()
+    };
+    let pose = |q: nalgebra::UnitQuaternion<f64>| vec![0.0, 0.0, 0.0, q.w, q.i, q.j, q.k];
+    let id = pose(nalgebra::UnitQuaternion::identity());
+    // A pure pitch is ignored; a pure yaw or roll counts in full.
+    let pitch = pose(nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.7, 0.0));
+    assert!(spec.distance(&pitch, &id) < 1e-12);
+    let yaw = pose(nalgebra::UnitQuaternion::from_euler_angles(0.0, 0.0, 0.7));
+    assert!((spec.distance(&yaw, &id) - 0.7).abs() < 1e-12);
+    let roll = pose(nalgebra::UnitQuaternion::from_euler_angles(-0.4, 0.0, 0.0));
+    assert!((spec.distance(&roll, &id) - 0.4).abs() < 1e-12);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let mut pairs = Vec::new();
+    for _ in 0..200 {
+        let mut q = || {
+            let v: [f64; 4] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+            let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                v[0], v[1], v[2], v[3],
+            ));
+            pose(q)
+        };
+        let (a, b) = (q(), q());
+        pairs.push((a.clone(), b.clone()));
+        // The fixed target of the task, too.
+        pairs.push((a, id.clone()));
+    }
+    let code = c"
+import math, pybullet as p
+def distance(a, b):
+    ea = list(p.getEulerFromQuaternion([a[4], a[5], a[6], a[3]]))
+    eb = p.getEulerFromQuaternion([b[4], b[5], b[6], b[3]])
+    ea[1] = eb[1]
+    x1, y1, z1, w1 = p.getQuaternionFromEuler(ea)
+    x2, y2, z2, w2 = p.getQuaternionFromEuler(eb)
+    w = w1 * w2 + x1 * x2 + y1 * y2 + z1 * z2
+    return 2 * math.acos(max(-1.0, min(1.0, w)))
+";
+    let expected: Vec<f64> = dexlfd_python::with_python("pybullet distance", |py| {
+        use pyo3::types::PyAnyMethods;
+        let m = pyo3::types::PyModule::from_code(py, code, c"thesis_distance.py", c"thesis_distance")?;
+        let f = m.getattr("distance")?;
+        pairs
+            .iter()
+            .map(|(a, b)| f.call1((a.clone(), b.clone()))?.extract::<f64>())
+            .collect()
+    })
+    .unwrap();
+    for ((a, b), e) in pairs.iter().zip(&expected) {
+        let d = spec.distance(a, b);
+        assert!((d - e).abs() < 1e-6, "{a:?} {b:?}: ours {d}, PyBullet's {e}");
+    }
+    assert!(expected.iter().any(|&e| e > 2.0) && expected.iter().any(|&e| e < 1.0));
+}
+
+/// `shadow-block-thesis` is the task of the environment the thesis cites: its block (4 cm,
+/// 0.5 kg, friction 5) starts at a random orientation 7.5 cm above the palm and falls into
+/// the hand during the episode; the target is Euler (0, 0, 0) at the start position.
+#[test]
+fn the_thesis_block_task_drops_the_block_into_the_hand_towards_a_fixed_target() {
+    let cfg = dexlfd_sim::registry::shadow_config(
+        ShadowTask::BlockRotate(RotateVariant::Thesis),
+        &serde_json::json!({"horizon": 40}),
+    )
+    .unwrap();
+    assert_eq!(
+        (cfg.block_mass_kg, cfg.block_friction, cfg.block_half_extent_m),
+        (0.5, 5.0, 0.02)
+    );
+    assert_eq!((cfg.settle_steps, cfg.drop_height_m, cfg.horizon), (0, 0.075, 40));
+    let mut env = ShadowEnv::new(ShadowTask::BlockRotate(RotateVariant::Thesis), cfg.clone()).unwrap();
+    assert_eq!(env.spec().name, "shadow-block-thesis");
+    assert_eq!(env.spec().goal_distance, GoalDistance::RotationIgnoringPitch);
+    let mut starts = Vec::new();
+    for seed in 0..3 {
+        let o = env.reset(seed).unwrap();
+        let p = &o.achieved_goal[..3];
+        assert!((p[2] - (cfg.palm_surface_z + 0.075)).abs() < 1e-6, "seed {seed}: {p:?}");
+        assert_eq!(o.desired_goal[..3], o.achieved_goal[..3]);
+        assert_eq!(o.desired_goal[3..], [1.0, 0.0, 0.0, 0.0]);
+        starts.push(o.achieved_goal[3..].to_vec());
+        let mut last = o;
+        for _ in 0..40 {
+            last = env.step(&[0.0; 20]).unwrap().obs;
+        }
+        let z = last.achieved_goal[2];
+        assert!(
+            z < cfg.palm_surface_z + 0.04 && env.block_in_hand() == Some(true),
+            "seed {seed}: the block should have fallen into the palm (centre {:.3} m above it)",
+            z - cfg.palm_surface_z
+        );
+    }
+    assert!(starts[0] != starts[1] && starts[1] != starts[2], "random starts: {starts:?}");
+}

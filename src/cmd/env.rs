@@ -15,17 +15,24 @@ pub struct EnvArgs {
 #[derive(Debug, Subcommand)]
 enum EnvCommand {
     /// Runs random and zero actions: steps/s, determinism (same seed -> same trajectory) and
-    /// spec sanity.
+    /// spec sanity; on object tasks also how many objects stay under the thesis's exploration
+    /// noise, the hindsight successes it leaves, and holding-still success, beside a reference
+    /// task (for the Shadow block tasks Gymnasium-Robotics' MuJoCo block task).
     Check {
         #[arg(long)]
         task: String,
-        /// Random-action episodes.
+        /// Episodes of each kind: random actions, zero action (holding still), exploration
+        /// noise (the thesis's comparisons use 20).
         #[arg(long, default_value_t = 2)]
         episodes: usize,
+        /// Checks this task as well and prints its numbers beside the first's ("none": no
+        /// reference; default for the Shadow block tasks: gym:HandManipulateBlockRotateZ-v1).
+        #[arg(long)]
+        beside: Option<String>,
         /// Task configuration as JSON (fields of the task's config; defaults otherwise).
         #[arg(long)]
         config: Option<String>,
-        /// JSON: {task, steps_per_sec, deterministic, spec, checks, success_rate_random, success_rate_zero, relabel_success_exploring}.
+        /// JSON: {task, steps_per_sec, deterministic, spec, checks, success_rate_random, success_rate_zero, episodes, objects_kept_exploring, relabel_success_exploring}, and {"beside": the same for the reference task} when there is one.
         #[arg(long)]
         json: bool,
     },
@@ -80,16 +87,39 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
         EnvCommand::Check {
             task,
             episodes,
+            beside,
             config,
             json,
         } => {
             let cfg = config_value(config.as_deref())?;
             let mut env = make(&task, &cfg)?;
             let c = dexlfd_sim::check_env(env.as_mut(), episodes)?;
+            drop(env);
+            let beside = match beside.as_deref() {
+                Some("none") => None,
+                Some(t) => Some(t.to_string()),
+                None => matches!(
+                    dexlfd_sim::registry::shadow_task(&task),
+                    Some(dexlfd_sim::shadow::ShadowTask::BlockRotate(_))
+                )
+                .then(|| REFERENCE_BLOCK_TASK.to_string()),
+            };
+            let reference = match &beside {
+                Some(t) => {
+                    let mut env = make(t, &serde_json::Value::Null)
+                        .with_context(|| format!("--beside {t}"))?;
+                    Some(dexlfd_sim::check_env(env.as_mut(), episodes)?)
+                }
+                None => None,
+            };
             let n = episodes.max(1) * c.spec.horizon;
             let ok = c.ok();
             if json {
-                println!("{}", serde_json::to_string_pretty(&c)?);
+                let mut v = serde_json::to_value(&c)?;
+                if let Some(r) = &reference {
+                    v["beside"] = serde_json::to_value(r)?;
+                }
+                println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
                 println!(
                     "{task}: {:.0} steps/s over {n} random-action steps",
@@ -121,6 +151,7 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
                     "  hindsight relabelling under exploration noise: {:.1}% of step pairs succeed",
                     100.0 * c.relabel_success_exploring
                 );
+                print!("{}", side_by_side(&c, reference.as_ref()));
             }
             if !ok {
                 anyhow::bail!(
@@ -131,6 +162,49 @@ pub fn run(args: EnvArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The reference for the Shadow block tasks' check: Gymnasium-Robotics' MuJoCo block task.
+const REFERENCE_BLOCK_TASK: &str = "gym:HandManipulateBlockRotateZ-v1";
+
+/// The exploration and holding-still numbers of a check, beside a reference task's: the
+/// comparison that shows whether HER has anything to learn from (REPRODUCTION.md, "teleop").
+fn side_by_side(c: &dexlfd_sim::EnvReport, reference: Option<&dexlfd_sim::EnvReport>) -> String {
+    let kept = |r: &dexlfd_sim::EnvReport| match r.objects_kept_exploring {
+        Some(k) => format!("{k} of {}", r.episodes),
+        None => "-".into(),
+    };
+    let still = |r: &dexlfd_sim::EnvReport| {
+        format!(
+            "{} of {}",
+            (r.success_rate_zero * r.episodes as f64).round(),
+            r.episodes
+        )
+    };
+    let relabel = |r: &dexlfd_sim::EnvReport| format!("{:.3}", r.relabel_success_exploring);
+    let rows: [(&str, &dyn Fn(&dexlfd_sim::EnvReport) -> String); 3] = [
+        (
+            "objects kept under exploration noise (0.2, 30% random)",
+            &kept,
+        ),
+        ("relabelled step pairs that succeed", &relabel),
+        ("holding still (zero action) succeeds", &still),
+    ];
+    let mut out = String::new();
+    let Some(r) = reference else {
+        if c.objects_kept_exploring.is_some() {
+            out += &format!("  {}: {}\n", rows[0].0, kept(c));
+            out += &format!("  {}: {}\n", rows[2].0, still(c));
+        }
+        return out;
+    };
+    let w = rows.iter().map(|(n, _)| n.len()).max().unwrap_or(0);
+    let a = c.task.len().max(10);
+    out += &format!("  {:w$}  {:>a$}  {}\n", "", c.task, r.task);
+    for (name, f) in rows {
+        out += &format!("  {name:w$}  {:>a$}  {}\n", f(c), f(r));
+    }
+    out
 }
 
 /// An RGB image (8 bits per channel, row-major) as a PNG file.

@@ -96,16 +96,13 @@ impl Recording {
     /// Makes the task's env, the retargeting pipeline and opens (or creates) the dataset.
     pub fn open(s: RecordingSettings) -> Result<Self, RecordingError> {
         let task = shadow_task(&s.task).ok_or_else(|| RecordingError::NotShadow(s.task.clone()))?;
-        let cfg: ShadowConfig = if s.task_config.is_null() {
-            ShadowConfig::default()
-        } else {
-            serde_json::from_value(s.task_config.clone()).map_err(|e| {
+        let cfg: ShadowConfig =
+            dexlfd_sim::registry::shadow_config(task, &s.task_config).map_err(|e| {
                 RecordingError::TaskConfig {
                     task: s.task.clone(),
                     message: e.to_string(),
                 }
-            })?
-        };
+            })?;
         let env = ShadowEnv::new(task, cfg.clone()).map_err(SessionError::from)?;
         let env_config = serde_json::to_value(&cfg).map_err(|e| RecordingError::TaskConfig {
             task: s.task.clone(),

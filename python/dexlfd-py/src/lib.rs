@@ -458,6 +458,7 @@ pub const GYM_IDS: &[(&str, &str)] = &[
         "shadow-block-rotate-parallel",
     ),
     ("dexlfd/ShadowBlockRotateXYZ-v0", "shadow-block-rotate-xyz"),
+    ("dexlfd/ShadowBlockThesis-v0", "shadow-block-thesis"),
     ("dexlfd/ShadowReach-v0", "shadow-reach"),
 ];
 
