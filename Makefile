@@ -23,6 +23,9 @@ PYTHON ?= python3
 VENV := .venv
 VPY := $(VENV)/bin/python
 PIP := $(VPY) -m pip --disable-pip-version-check -q
+# Installs skip compiling every module to bytecode up front (CPU time while the workspace
+# builds beside them); Python compiles the modules it imports on first use.
+PIP_INSTALL := install --no-compile
 STAMP := $(VENV)/.dexlfd-setup
 CARGO ?= cargo
 # Tests and the demo build with these; one target directory for everything.
@@ -34,7 +37,7 @@ export CARGO_TERM_COLOR ?= never
 BUILD_FLAGS := --release --workspace --all-targets
 BIN := $${CARGO_TARGET_DIR:-target}/release/dexlfd
 
-.PHONY: setup venv vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
+.PHONY: setup venv zstd vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -67,6 +70,20 @@ else
 	@true
 endif
 
+# The MCAP datasets' zstd: Debian's libzstd (libzstd-dev, found through pkg-config) instead of
+# zstd's C sources, which took 3.7 CPU-minutes of a cold build, on its critical path (every
+# workspace crate waited for them). `cargo` run by hand without this variable compiles the
+# bundled sources as before.
+ZSTD_PC := $(shell pkg-config --exists libzstd 2>/dev/null && echo yes)
+zstd:
+ifeq ($(ZSTD_PC),)
+	@echo "installing libzstd-dev and pkg-config (the system zstd for the MCAP datasets)"
+	@$(call apt_install,libzstd-dev pkg-config,needed to link the system zstd)
+else
+	@true
+endif
+export ZSTD_SYS_USE_PKG_CONFIG := 1
+
 # Figures (plotters) draw their text with DejaVu Sans (dexlfd_imitation::figures).
 FONT := $(wildcard /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf)
 fonts:
@@ -88,12 +105,12 @@ venv:
 
 $(STAMP): python/requirements.txt python/constraints.txt python/requirements-viewer.txt | venv
 	@echo "installing the pinned Python packages into $(VENV) (first time: a few minutes)"
-	$(PIP) install -r python/requirements.txt -c python/constraints.txt
+	$(PIP) $(PIP_INSTALL) -r python/requirements.txt -c python/constraints.txt
 	@# mediapipe pulls opencv-contrib-python into the same cv2/ as the headless build; the
 	@# contrib build needs libGL/X11, so the headless one must be what is installed.
 	$(PIP) uninstall -y opencv-contrib-python opencv-python 2>/dev/null || true
-	$(PIP) install --force-reinstall --no-deps -c python/constraints.txt opencv-python-headless
-	$(PIP) install --no-deps -r python/requirements-viewer.txt
+	$(PIP) $(PIP_INSTALL) --force-reinstall --no-deps -c python/constraints.txt opencv-python-headless
+	$(PIP) $(PIP_INSTALL) --no-deps -r python/requirements-viewer.txt
 	@# No usage-data prompt or uploads from the rerun viewer (CI and most labs are offline).
 	-@$(VENV)/bin/rerun analytics disable >/dev/null 2>&1
 	$(VPY) -c "import cv2, mediapipe, pybullet, mujoco, gymnasium_robotics, mcap, rerun" 2>/dev/null >/dev/null
@@ -104,7 +121,7 @@ $(STAMP): python/requirements.txt python/constraints.txt python/requirements-vie
 define side_venv
 @[ -x $(1)/bin/python ] || { echo "creating $(1)"; $(PYTHON) -m venv $(1); }
 @echo "installing the pinned $(3) into $(1)"
-$(1)/bin/python -m pip --disable-pip-version-check -q install -r $(2)
+$(1)/bin/python -m pip --disable-pip-version-check -q $(PIP_INSTALL) -r $(2)
 endef
 
 # Ray for `dexlfd sweep --engine ray`, in its own venv (about 300 MB, 30 s from the package
@@ -130,7 +147,7 @@ define build_beside
 @bash scripts/install-python-package.sh target/release $(VENV)
 endef
 
-build: venv
+build: venv zstd
 	$(call build_beside,setup)
 
 # `import dexlfd` in .venv (python/dexlfd-py): the release build's extension module, linked in.
@@ -141,8 +158,8 @@ python: build
 # The first build takes minutes: building the package alone resolves its dependencies'
 # features apart from the workspace's.
 MATURIN := maturin==1.16.0
-wheel: setup
-	@$(VENV)/bin/maturin --version 2>/dev/null | grep -q "$(subst ==, ,$(MATURIN))" || { echo "installing $(MATURIN) into $(VENV)"; $(PIP) install $(MATURIN); }
+wheel: setup zstd
+	@$(VENV)/bin/maturin --version 2>/dev/null | grep -q "$(subst ==, ,$(MATURIN))" || { echo "installing $(MATURIN) into $(VENV)"; $(PIP) $(PIP_INSTALL) $(MATURIN); }
 	$(VENV)/bin/maturin build --release -m python/dexlfd-py/Cargo.toml -i $(VPY) --out target/wheels
 
 # That wheel installed into a new venv and used from outside the checkout.
@@ -156,7 +173,7 @@ TEST_RUN = $(shell $(CARGO) nextest --version >/dev/null 2>&1 && echo "nextest r
 
 # .venv-lerobot (torch, LeRobot, Stable-Baselines3: several GB from the package registry) is
 # created in the background while the workspace builds: two of the tests run in it.
-test: venv check-deps
+test: venv zstd check-deps
 	@mkdir -p out
 	@echo "make lerobot in the background while the workspace builds (log: out/venv-lerobot.log)"
 	@$(MAKE) --no-print-directory lerobot > out/venv-lerobot.log 2>&1 & echo $$! > out/venv-lerobot.pid
@@ -177,7 +194,7 @@ test: venv check-deps
 # A sweep's Slurm job array submitted for real to a single-node Slurm cluster started for the
 # test (Debian's slurmctld, slurmd and munge; needs root or sudo to install them, and runs
 # slurmd as root). Not part of make test: it needs those daemons.
-test-slurm: setup
+test-slurm: setup zstd
 	@command -v slurmctld >/dev/null && command -v slurmd >/dev/null && command -v sbatch >/dev/null && command -v munged >/dev/null || \
 	  { echo "installing Slurm and munge (slurmctld slurmd slurm-client munge)"; $(call apt_install,slurmctld slurmd slurm-client munge,needed by make test-slurm); }
 	$(CARGO) build $(BUILD_FLAGS)

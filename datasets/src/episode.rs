@@ -233,7 +233,7 @@ impl CameraImage {
         }
         let mut data = Vec::new();
         image::codecs::jpeg::JpegEncoder::new_with_quality(&mut data, 90)
-            .encode(rgb, width, height, image::ExtendedColorType::Rgb8)
+            .encode(rgb, width, height, image::ColorType::Rgb8)
             .map_err(|e| e.to_string())?;
         Ok(CameraImage {
             format: "jpeg".into(),

@@ -219,26 +219,12 @@ fn mm_serial(p: Product, also: Also, own: bool) {
     // SAFETY: the three views stay inside their slices (asserted above), and `dst` is borrowed
     // mutably, so it aliases neither input.
     unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            p.dst.as_mut_ptr(),
-            1,
-            p.rs as isize,
+        crate::nets::gemm_f32(
+            (m, n, k),
+            (p.dst.as_mut_ptr(), 1, p.rs as isize),
             p.accumulate,
-            lhs.0.as_ptr(),
-            lhs.2 as isize,
-            lhs.1 as isize,
-            rhs.0.as_ptr(),
-            rhs.2 as isize,
-            rhs.1 as isize,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
+            (lhs.0.as_ptr(), lhs.2 as isize, lhs.1 as isize),
+            (rhs.0.as_ptr(), rhs.2 as isize, rhs.1 as isize),
         );
     }
     apply_also(p, also);

@@ -30,28 +30,15 @@ pub fn matmul_gflops(n: usize) -> f64 {
         .map(|_| {
             let t = std::time::Instant::now();
             for _ in 0..reps {
+                let (ni, nn) = (n as isize, n);
                 // SAFETY: a, b and c are n x n row-major and c aliases neither input.
                 unsafe {
-                    gemm::gemm(
-                        n,
-                        n,
-                        n,
-                        c.as_mut_ptr(),
-                        1,
-                        n as isize,
+                    gemm_f32(
+                        (nn, nn, nn),
+                        (c.as_mut_ptr(), 1, ni),
                         false,
-                        a.as_ptr(),
-                        1,
-                        n as isize,
-                        b.as_ptr(),
-                        1,
-                        n as isize,
-                        1.0,
-                        1.0,
-                        false,
-                        false,
-                        false,
-                        gemm::Parallelism::None,
+                        (a.as_ptr(), 1, ni),
+                        (b.as_ptr(), 1, ni),
                     );
                 }
                 std::hint::black_box(&mut c);
@@ -61,4 +48,39 @@ pub fn matmul_gflops(n: usize) -> f64 {
         .collect();
     rates.sort_by(f64::total_cmp);
     rates[2]
+}
+
+/// `dst = A B` (or `dst += A B` with `accumulate`) of f32 matrices given as (pointer, column
+/// stride, row stride), `(m, n, k)` the sizes: gemm's f32 kernels called directly (its `gemm`
+/// front end also builds the f64 and complex kernels, which nothing here uses). Like that
+/// front end, a destination stored by rows is computed as the transposed product, which the
+/// kernels prefer; every stride must be positive. One thread.
+///
+/// # Safety
+/// Each matrix must lie inside its allocation at these sizes and strides, and `dst` must
+/// alias neither input.
+pub unsafe fn gemm_f32(
+    (m, n, k): (usize, usize, usize),
+    (dst, dst_cs, dst_rs): (*mut f32, isize, isize),
+    accumulate: bool,
+    (lhs, lhs_cs, lhs_rs): (*const f32, isize, isize),
+    (rhs, rhs_cs, rhs_rs): (*const f32, isize, isize),
+) {
+    debug_assert!([dst_cs, dst_rs, lhs_cs, lhs_rs, rhs_cs, rhs_rs]
+        .iter()
+        .all(|&s| s > 0));
+    let kernel = gemm_f32::gemm::f32::get_gemm_fn();
+    let none = gemm_common::Parallelism::None;
+    if dst_cs < dst_rs {
+        // (A B)^T = B^T A^T: the destination's rows become its columns.
+        kernel(
+            n, m, k, dst, dst_rs, dst_cs, accumulate, rhs, rhs_rs, rhs_cs, lhs, lhs_rs, lhs_cs,
+            1.0, 1.0, false, false, false, none,
+        )
+    } else {
+        kernel(
+            m, n, k, dst, dst_cs, dst_rs, accumulate, lhs, lhs_cs, lhs_rs, rhs, rhs_cs, rhs_rs,
+            1.0, 1.0, false, false, false, none,
+        )
+    }
 }
