@@ -301,6 +301,13 @@ fn compare_draws_the_gail_populations_apart() {
                 expert_d_prob: 0.8 + 0.1 * seed as f64,
                 agent_reward: -0.5,
                 expert_reward: 0.2,
+                collect_secs: 2.0,
+                update_secs: 4.0 + seed as f64,
+                disc_secs: 3.0,
+                test_secs: 0.5,
+                fit_secs: 0.0,
+                checkpoint_secs: 0.5,
+                disc_score_secs: 1.0,
                 ..Default::default()
             };
             run::append_metrics(&dir, &m).unwrap();
@@ -335,4 +342,15 @@ fn compare_draws_the_gail_populations_apart() {
     assert_eq!(row[..3], [1.0, 2.0, 100.0]);
     assert_eq!(row[5], -1.5, "agent Q, mean over seeds");
     assert_eq!(row[8], 0.85, "expert sigmoid(D), mean over seeds");
+    // The split of an epoch's time, for the timed runs only (the HER runs predate it here).
+    let md = std::fs::read_to_string(root.join("cmp/stages.md")).unwrap();
+    let table = &md[md.find("## Time per epoch").expect("a time table")..];
+    let gail = table.lines().find(|l| l.starts_with("| goal-gail |")).unwrap();
+    assert_eq!(
+        gail,
+        "| goal-gail | 10.50 | 2.00 (19%) | 4.50 (43%) | 3.00 (29%) | 0.50 (5%) | 0.00 (0%) | 0.50 (5%) | 1.00 |"
+    );
+    assert!(!table.contains("| her |"), "{table}");
+    let phases = std::fs::read_to_string(root.join("cmp/phases.csv")).unwrap();
+    assert!(phases.contains("goal-gail,update_secs,4.5\n"), "{phases}");
 }

@@ -190,19 +190,8 @@ fn training_in_a_worker_process_equals_training_in_process() {
     // wall-clock time is the same (same episodes, same updates). With N workers the
     // environments step in lockstep and exploration noise is drawn in another order, so runs
     // are reproducible for the same seed and the same --workers.
-    let rows = |run: &str| -> Vec<Vec<String>> {
-        let t = std::fs::read_to_string(dir.join(run).join("metrics.csv")).unwrap();
-        t.lines()
-            .map(|l| {
-                let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
-                f.remove(4); // wall_secs
-                f
-            })
-            .collect()
-    };
-    let (local, pool) = (rows("local"), rows("pool"));
-    assert_eq!(local.len(), 3);
-    assert_eq!(local, pool);
+    assert_eq!(metrics(&dir.join("local")).len(), 2, "two epochs");
+    common::assert_same_metrics(&dir.join("local"), &dir.join("pool"));
 }
 
 #[test]

@@ -158,6 +158,8 @@ pub struct GoalGail {
 pub struct Populations {
     pub agent: RowSums,
     pub expert: RowSums,
+    /// Seconds spent scoring the batches with the discriminator.
+    pub score_secs: f64,
 }
 
 /// Sums of one population's rows.
@@ -314,6 +316,7 @@ impl Method for GoalGail {
         let rows = std::mem::take(&mut self.epoch_rows);
         (row.agent_mean_q, row.agent_d_prob, row.agent_reward) = rows.agent.means();
         (row.expert_mean_q, row.expert_d_prob, row.expert_reward) = rows.expert.means();
+        row.disc_score_secs = rows.score_secs;
         row.gail_weight = self.cfg.gail_weight;
         row.expert_ratio = self.cfg.expert_ratio;
         row.expert_buffer_size = self.expert.buffer.len_episodes();
@@ -516,7 +519,9 @@ pub fn update(
     let n_agent = agent_batch.n;
     let mut batch = agent_batch;
     batch.extend(expert);
+    let t = std::time::Instant::now();
     let logits = disc.logits(agent, &batch);
+    let score_secs = t.elapsed().as_secs_f64();
     let rewards = mixed_rewards(cfg, &logits, &batch.rewards);
 
     // Bellman target with the mixed reward, clipped to its return range.
@@ -524,6 +529,7 @@ pub fn update(
     let y = bellman_target_within(agent, &batch, &rewards, range);
     let stats = ddpg_step(agent, &batch, &y);
     if let Some(p) = rows {
+        p.score_secs += score_secs;
         let q = agent.last_q();
         if q.len() == batch.n {
             p.agent

@@ -87,6 +87,75 @@ pub struct EpochMetrics {
     pub pses_selected: usize,
     pub pses_best: usize,
     pub pses_optimality: f64,
+    /// Where the epoch's time went, seconds of this epoch (measured, [`PHASES`]): collecting
+    /// the training episodes (env steps, the policy's actions, the episodes into the replay
+    /// and the normalisers); the policy updates, target updates included; the method's
+    /// per-cycle work beside them (Goal-GAIL, Goal-SGAIL: training the discriminator); the
+    /// test episodes; the goal sampler's and the curriculum's fits; writing the checkpoint
+    /// after the epoch (0 in the rows a resumed run reads back from its checkpoint, which was
+    /// written before its own time was known). `disc_score_secs` is the part of
+    /// `update_secs` spent scoring the batches with the discriminator (GAIL rewards).
+    pub collect_secs: f64,
+    pub update_secs: f64,
+    pub disc_secs: f64,
+    pub test_secs: f64,
+    pub fit_secs: f64,
+    pub checkpoint_secs: f64,
+    pub disc_score_secs: f64,
+}
+
+/// The per-phase timing columns of [`EpochMetrics`] that add up to an epoch's time (with
+/// `disc_score_secs` inside `update_secs`), with their labels.
+pub const PHASES: [(&str, &str); 6] = [
+    ("collect_secs", "collection"),
+    ("update_secs", "policy updates"),
+    ("disc_secs", "discriminator"),
+    ("test_secs", "test episodes"),
+    ("fit_secs", "goal-sampler fits"),
+    ("checkpoint_secs", "checkpoint"),
+];
+
+impl EpochMetrics {
+    /// A phase's seconds by its column name in [`PHASES`] (or `disc_score_secs`).
+    pub fn phase_secs(&self, column: &str) -> Option<f64> {
+        self.clone().phase_slot(column).copied()
+    }
+
+    /// Sets a phase's seconds by its column name (see [`Self::phase_secs`]); an unknown name
+    /// is ignored.
+    pub fn set_phase_secs(&mut self, column: &str, secs: f64) {
+        if let Some(slot) = self.phase_slot(column) {
+            *slot = secs;
+        }
+    }
+
+    /// The row with every timing column (`*_secs`: the wall time, the per-phase seconds, the
+    /// sampler's fit time) at 0: what two runs of one seed must agree in (straight and
+    /// resumed, in process and in workers).
+    pub fn without_timings(&self) -> EpochMetrics {
+        let mut m = EpochMetrics {
+            wall_secs: 0.0,
+            sampler_fit_secs: 0.0,
+            ..self.clone()
+        };
+        for (c, _) in PHASES.iter().chain(&[("disc_score_secs", "")]) {
+            m.set_phase_secs(c, 0.0);
+        }
+        m
+    }
+
+    fn phase_slot(&mut self, column: &str) -> Option<&mut f64> {
+        Some(match column {
+            "collect_secs" => &mut self.collect_secs,
+            "update_secs" => &mut self.update_secs,
+            "disc_secs" => &mut self.disc_secs,
+            "test_secs" => &mut self.test_secs,
+            "fit_secs" => &mut self.fit_secs,
+            "checkpoint_secs" => &mut self.checkpoint_secs,
+            "disc_score_secs" => &mut self.disc_score_secs,
+            _ => return None,
+        })
+    }
 }
 
 fn err(path: &Path, e: impl std::fmt::Display) -> TrainError {

@@ -10,7 +10,7 @@
 //! variant's row, with `pses_selected`, `pses_best` and `pses_optimality` (the share of epochs
 //! so far whose selected variant had the best test success of that epoch, ties counting as
 //! best: thesis Table 3.2), and the compute of all variants together in `env_steps`,
-//! `updates` and `wall_secs`.
+//! `updates`, `wall_secs` and the per-phase timings.
 
 use std::path::{Path, PathBuf};
 
@@ -90,6 +90,11 @@ pub fn combine(variants: &[Vec<EpochMetrics>], window: usize) -> Vec<EpochMetric
             row.env_steps = variants.iter().map(|h| h[e].env_steps).sum();
             row.updates = variants.iter().map(|h| h[e].updates).sum();
             row.wall_secs = variants.iter().map(|h| h[e].wall_secs).sum();
+            for (column, _) in crate::metrics::PHASES {
+                let total = variants.iter().filter_map(|h| h[e].phase_secs(column)).sum();
+                row.set_phase_secs(column, total);
+            }
+            row.disc_score_secs = variants.iter().map(|h| h[e].disc_score_secs).sum();
             row.pses_selected = s;
             row.pses_best = best;
             row.pses_optimality = optimal as f64 / (e + 1) as f64;

@@ -168,7 +168,19 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
         std::fs::remove_dir_all(&ck).map_err(|e| err(&ck, e))?;
     }
     std::fs::rename(&tmp, &ck).map_err(|e| err(&ck, e))?;
-    save_policy(&dir.join("policy.json"), &state.agent, &state.spec)
+    let epoch = Some(state.epoch);
+    if state.config.keep_policies {
+        let p = policy_of_epoch(dir, state.epoch);
+        std::fs::create_dir_all(p.parent().expect("a file in policies/")).map_err(|e| err(&p, e))?;
+        save_policy(&p, &state.agent, &state.spec, epoch)?;
+    }
+    save_policy(&dir.join("policy.json"), &state.agent, &state.spec, epoch)
+}
+
+/// Where a run that keeps its policies (`keep_policies`) has the one of `epoch`:
+/// `policies/epoch-NNN.json`.
+pub fn policy_of_epoch(dir: &Path, epoch: usize) -> PathBuf {
+    dir.join("policies").join(format!("epoch-{epoch:03}.json"))
 }
 
 /// The error of a checkpoint that the burn engine wrote (module docs).
@@ -237,12 +249,21 @@ pub struct Policy {
     pub o_norm: Normalizer,
     pub g_norm: Normalizer,
     pub clip_obs: f64,
+    /// Epochs trained when it was saved (absent in files of earlier versions).
+    #[serde(default)]
+    pub epoch: Option<usize>,
 }
 
-pub fn save_policy(path: &Path, agent: &Agent, spec: &EnvSpec) -> Result<(), TrainError> {
+pub fn save_policy(
+    path: &Path,
+    agent: &Agent,
+    spec: &EnvSpec,
+    epoch: Option<usize>,
+) -> Result<(), TrainError> {
     write_json(
         path,
         &Policy {
+            epoch,
             spec: spec.clone(),
             actor: agent.layers(Role::Actor),
             o_norm: agent.o_norm.clone(),
@@ -254,6 +275,19 @@ pub fn save_policy(path: &Path, agent: &Agent, spec: &EnvSpec) -> Result<(), Tra
 
 /// Loads `policy.json` of a run (or a path to the file) into an agent that can act.
 pub fn load_policy(path: &Path) -> Result<Agent, TrainError> {
+    load_policy_file(path).map(|p| p.agent)
+}
+
+/// A policy file loaded: the agent that acts, the task it was trained on, and the epochs it
+/// was trained (when the file says).
+pub struct LoadedPolicy {
+    pub agent: Agent,
+    pub spec: EnvSpec,
+    pub epoch: Option<usize>,
+}
+
+/// [`load_policy`], with what the file says about the policy.
+pub fn load_policy_file(path: &Path) -> Result<LoadedPolicy, TrainError> {
     let file = if path.is_dir() {
         path.join("policy.json")
     } else {
@@ -277,5 +311,9 @@ pub fn load_policy(path: &Path) -> Result<Agent, TrainError> {
     agent.set_layers(Role::Actor, &p.actor);
     agent.o_norm = p.o_norm;
     agent.g_norm = p.g_norm;
-    Ok(agent)
+    Ok(LoadedPolicy {
+        agent,
+        spec: p.spec,
+        epoch: p.epoch,
+    })
 }

@@ -73,6 +73,9 @@ pub struct TrainConfig {
     pub pl_cgs: PlCgsConfig,
     /// `method = "pses"`: the variants and the selection window ([`crate::pses`]).
     pub pses: PsesConfig,
+    /// Also keep every epoch's policy (`policies/epoch-NNN.json`, [`crate::run::policy_of_epoch`]):
+    /// an operator of a chosen skill for `dexlfd record --source operator:FILE`.
+    pub keep_policies: bool,
 }
 
 /// The goal samplers a run may name.
@@ -100,6 +103,7 @@ impl Default for TrainConfig {
             mep: Default::default(),
             pl_cgs: Default::default(),
             pses: Default::default(),
+            keep_policies: false,
         }
     }
 }
@@ -588,8 +592,10 @@ impl TrainState {
         let t0 = Instant::now();
         let mut stats = Vec::new();
         let (mut train_success, mut train_count, mut rejected) = (0usize, 0usize, 0usize);
+        let mut phase = PhaseClock::default();
         for cycle in 0..self.config.cycles {
             // Collect.
+            phase.start();
             let seeds = self.train_seeds(cycle);
             let (episodes, r) = collect_with(
                 &self.agent,
@@ -611,22 +617,31 @@ impl TrainState {
                 fresh.push(e.clone());
                 self.replay.push(e);
             }
+            phase.lap(Phase::Collect);
             self.sampler.after_collect(&self.replay);
+            phase.lap(Phase::Fit);
             // The normalisers see HER-relabelled transitions of the new episodes (baselines).
             let (mut ctx, method) = self.ctx();
             let nb = ctx.sample(&fresh, fresh.len_transitions().max(1));
             ctx.agent.update_normalizers(&nb);
+            phase.lap(Phase::Collect);
             method.after_collect(&mut ctx);
+            phase.lap(Phase::Disc);
             // Updates.
             stats.extend(self.train_batches(self.config.batches_per_cycle));
             self.agent.update_targets();
+            phase.lap(Phase::Update);
             let (mut ctx, method) = self.ctx();
             method.end_cycle(&mut ctx);
+            phase.lap(Phase::Disc);
             self.curriculum.end_cycle(&mut self.rng);
+            phase.lap(Phase::Fit);
             on_cycle(self.epoch, cycle);
         }
         // Evaluate (the task's own goals: no curriculum).
+        phase.start();
         let test = collect(&self.agent, envs, &self.test_seeds(), false, &mut self.rng)?;
+        phase.lap(Phase::Test);
         let test_success =
             test.iter().filter(|e| e.success).count() as f64 / test.len().max(1) as f64;
         let mean = |f: &dyn Fn(&UpdateStats) -> f64| {
@@ -653,8 +668,12 @@ impl TrainState {
         };
         self.method.metrics(&mut m);
         self.method.end_epoch(self.epoch + 1);
+        phase.start();
         self.sampler.end_epoch(&self.replay, &mut self.rng);
         self.curriculum.end_epoch(&self.replay, test_success);
+        phase.lap(Phase::Fit);
+        (m.collect_secs, m.update_secs, m.disc_secs) = (phase.collect, phase.update, phase.disc);
+        (m.test_secs, m.fit_secs) = (phase.test, phase.fit);
         self.sampler.metrics(&mut m);
         self.curriculum.metrics(&mut m);
         self.wall_secs += t0.elapsed().as_secs_f64();
@@ -662,6 +681,18 @@ impl TrainState {
         m.wall_secs = self.wall_secs;
         self.history.push(m.clone());
         Ok(m)
+    }
+
+    /// Writes the checkpoint of the epoch just run into `dir` ([`crate::run::save_checkpoint`])
+    /// and records how long that took in its row of the history (`checkpoint_secs`). The
+    /// checkpoint's own copy of the row was written before that was known (0 there).
+    pub fn checkpoint(&mut self, dir: &std::path::Path) -> Result<(), TrainError> {
+        let t = Instant::now();
+        crate::run::save_checkpoint(dir, self)?;
+        if let Some(m) = self.history.last_mut() {
+            m.checkpoint_secs = t.elapsed().as_secs_f64();
+        }
+        Ok(())
     }
 
     /// `n` gradient updates of the method (each samples its own batch), without the target
@@ -680,5 +711,47 @@ impl TrainState {
     pub fn evaluate(&mut self, envs: &mut Envs, seeds: &[u64]) -> Result<f64, TrainError> {
         let eps = collect(&self.agent, envs, seeds, false, &mut self.rng)?;
         Ok(eps.iter().filter(|e| e.success).count() as f64 / eps.len().max(1) as f64)
+    }
+}
+
+/// The phases of an epoch that [`PhaseClock`] times.
+#[derive(Clone, Copy)]
+enum Phase {
+    Collect,
+    Update,
+    Disc,
+    Test,
+    Fit,
+}
+
+/// Seconds per phase of an epoch ([`crate::metrics::PHASES`]): each [`PhaseClock::lap`] adds
+/// the time since the previous lap (or [`PhaseClock::start`]) to one phase.
+#[derive(Default)]
+struct PhaseClock {
+    last: Option<Instant>,
+    collect: f64,
+    update: f64,
+    disc: f64,
+    test: f64,
+    fit: f64,
+}
+
+impl PhaseClock {
+    fn start(&mut self) {
+        self.last = Some(Instant::now());
+    }
+
+    /// Adds the time since the last mark to `phase`, and marks now.
+    fn lap(&mut self, phase: Phase) {
+        let now = Instant::now();
+        let dt = self.last.map_or(0.0, |l| (now - l).as_secs_f64());
+        self.last = Some(now);
+        *match phase {
+            Phase::Collect => &mut self.collect,
+            Phase::Update => &mut self.update,
+            Phase::Disc => &mut self.disc,
+            Phase::Test => &mut self.test,
+            Phase::Fit => &mut self.fit,
+        } += dt;
     }
 }

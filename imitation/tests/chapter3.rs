@@ -248,11 +248,7 @@ fn resume_keeps_the_mixture_models() {
     assert!(!r.sampler.state()["model"].is_null());
     let resumed = r.run_epoch(&mut e, &mut |_, _| {}).unwrap();
     assert!(going_on.sampler_fit_points > 0 && going_on.curriculum_positives > 0);
-    let strip = |m: &EpochMetrics| EpochMetrics {
-        wall_secs: 0.0,
-        sampler_fit_secs: 0.0,
-        ..m.clone()
-    };
+    let strip = |m: &EpochMetrics| m.without_timings();
     assert_eq!(strip(&going_on), strip(&resumed));
 }
 

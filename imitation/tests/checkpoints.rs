@@ -117,10 +117,7 @@ fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
         let mut resumed = load_checkpoint(dir.path()).unwrap();
         assert_eq!(resumed.epoch, 1);
         let b2 = resumed.run_epoch(&mut e, &mut |_, _| {}).unwrap();
-        let strip = |m: &EpochMetrics| EpochMetrics {
-            wall_secs: 0.0,
-            ..m.clone()
-        };
+        let strip = |m: &EpochMetrics| m.without_timings();
         assert_eq!(strip(&a1), strip(&b1), "{method:?}: first epoch");
         assert_eq!(
             strip(&a2),
@@ -141,5 +138,42 @@ fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
                 .map(|p| &p.weight)
                 .collect::<Vec<_>>()
         );
+    }
+}
+
+/// Every epoch's time is split into measured phases: the phases other than the checkpoint
+/// add up to no more than the epoch's own wall time, each is there when its work was done
+/// (the discriminator's only for the GAIL methods), and the checkpoint written after the
+/// epoch is timed into its row.
+#[test]
+fn each_epoch_records_where_its_time_went() {
+    for method in [Builtin::Her, Builtin::GoalGail] {
+        let d = if method == Builtin::Her { Vec::new() } else { demos() };
+        let mut e = envs();
+        let mut s = TrainState::new(config(method), e.spec().unwrap(), d).unwrap();
+        let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+        let phases: f64 = dexlfd_imitation::metrics::PHASES
+            .iter()
+            .map(|(c, _)| m.phase_secs(c).unwrap())
+            .sum();
+        assert!(
+            m.collect_secs > 0.0 && m.update_secs > 0.0 && m.test_secs > 0.0,
+            "{method:?}: {m:?}"
+        );
+        assert!(phases <= m.wall_secs + 1e-9, "{method:?}: {phases} of {}", m.wall_secs);
+        assert!(phases > 0.5 * m.wall_secs, "{method:?}: {phases} of {}", m.wall_secs);
+        assert_eq!(m.checkpoint_secs, 0.0, "not yet written");
+        if method == Builtin::GoalGail {
+            assert!(m.disc_secs > 0.0 && m.disc_score_secs > 0.0, "{m:?}");
+            assert!(m.disc_score_secs < m.update_secs, "{m:?}");
+        } else {
+            // HER has no per-cycle work beside its updates: only the clock's own cost.
+            assert_eq!(m.disc_score_secs, 0.0);
+            assert!(m.disc_secs < 0.01 * m.wall_secs, "{m:?}");
+        }
+        let dir = tempfile::tempdir().unwrap();
+        s.checkpoint(dir.path()).unwrap();
+        assert!(s.history[0].checkpoint_secs > 0.0);
+        assert!(dir.path().join("checkpoint/state.json").exists());
     }
 }

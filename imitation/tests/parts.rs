@@ -196,10 +196,7 @@ fn a_sampler_and_a_curriculum_of_our_own_shape_training_and_resume() {
         serde_json::json!({ "seen": s_seen_after_epoch_1(&m1, &cfg) })
     );
     let r2 = r.run_epoch(&mut e, &mut |_, _| {}).unwrap();
-    let strip = |m: &EpochMetrics| EpochMetrics {
-        wall_secs: 0.0,
-        ..m.clone()
-    };
+    let strip = |m: &EpochMetrics| m.without_timings();
     assert_eq!(strip(&m2), strip(&r2));
 }
 

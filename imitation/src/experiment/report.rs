@@ -5,7 +5,9 @@
 //! `comparison.json`; with Goal-SGAIL runs also its expert buffer over the epochs
 //! (`expert_buffer_size`, `expert_buffer_demo_share`, `expert_buffer.csv`); with Goal-GAIL or
 //! Goal-SGAIL runs the two populations of their batches, agent and expert rows (`populations_*`
-//! figures and `populations.csv`: Q, sigmoid(D), mixed reward, D's accuracy per side).
+//! figures and `populations.csv`: Q, sigmoid(D), mixed reward, D's accuracy per side); and
+//! where the runs' epochs were timed, the split of an epoch's time by phase (`stages.md`'s
+//! "Time per epoch", `phases.csv`).
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -15,6 +17,7 @@ use serde::Serialize;
 
 use crate::compare::{band, compare, mean_std, Band, SeedCurve, Stage};
 use crate::figures::{self, Axes};
+use crate::metrics::PHASES;
 use crate::{run, EpochMetrics, TrainError};
 
 fn fail(msg: String) -> TrainError {
@@ -89,6 +92,10 @@ pub struct MethodReport {
     /// Mean test success over seeds at the last epoch every run of the method has.
     pub final_mean: f64,
     pub stages: Vec<Stage>,
+    /// Where an epoch's time went: per timing column of `metrics.csv` ([`PHASES`] and
+    /// `disc_score_secs`), the mean seconds per epoch over the runs' epochs that were timed
+    /// (rows written before the columns existed, all zero, are left out); empty when none was.
+    pub epoch_secs: BTreeMap<String, f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -182,6 +189,7 @@ pub fn compare_runs(
                 seeds,
                 final_mean: mean_std(&final_vals).0,
                 stages,
+                epoch_secs: epoch_secs(rs),
             },
         );
     }
@@ -225,11 +233,33 @@ pub fn compare_runs(
     };
     write("stages.md", markdown(&report))?;
     write("stages.csv", csv(&report))?;
+    write("phases.csv", phases_csv(&report))?;
     write(
         "comparison.json",
         serde_json::to_string_pretty(&report).map_err(|e| fail(e.to_string()))?,
     )?;
     Ok(report)
+}
+
+/// [`MethodReport::epoch_secs`] of a group's runs.
+fn epoch_secs(runs: &[&Run]) -> BTreeMap<String, f64> {
+    let timed: Vec<&EpochMetrics> = runs
+        .iter()
+        .flat_map(|r| &r.metrics)
+        .filter(|m| PHASES.iter().any(|(c, _)| m.phase_secs(c).unwrap_or(0.0) > 0.0))
+        .collect();
+    if timed.is_empty() {
+        return BTreeMap::new();
+    }
+    PHASES
+        .iter()
+        .map(|(c, _)| *c)
+        .chain(["disc_score_secs"])
+        .map(|c| {
+            let total: f64 = timed.iter().filter_map(|m| m.phase_secs(c)).sum();
+            (c.to_string(), total / timed.len() as f64)
+        })
+        .collect()
 }
 
 /// One group's band of `y` (centre and spread over seeds per epoch) against the seeds' mean
@@ -499,10 +529,55 @@ pub fn markdown(r: &Report) -> String {
             );
         }
     }
+    s += &phase_table(r);
     if !r.warnings.is_empty() {
         let _ = writeln!(s, "\nNot averaged:");
         for w in &r.warnings {
             let _ = writeln!(s, "- {w}");
+        }
+    }
+    s
+}
+
+/// The per-phase split of an epoch's time, one row per method (empty when no run was timed).
+fn phase_table(r: &Report) -> String {
+    let timed: Vec<(&String, &MethodReport)> = r
+        .methods
+        .iter()
+        .filter(|(_, mr)| !mr.epoch_secs.is_empty())
+        .collect();
+    if timed.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "\n## Time per epoch\n\nMean seconds per epoch over the runs' timed epochs (`metrics.csv`'s \
+         per-phase columns), and each phase's share of their sum; the discriminator's scoring \
+         of the policy batches is part of the policy updates.\n\n| method | epoch (s) |",
+    );
+    for (_, label) in PHASES {
+        let _ = write!(s, " {label} |");
+    }
+    s += " of which D scoring |\n|---|---|";
+    s += &"---|".repeat(PHASES.len() + 1);
+    s.push('\n');
+    for (m, mr) in timed {
+        let secs = |c: &str| mr.epoch_secs.get(c).copied().unwrap_or(0.0);
+        let total: f64 = PHASES.iter().map(|(c, _)| secs(c)).sum();
+        let _ = write!(s, "| {m} | {total:.2} |");
+        for (c, _) in PHASES {
+            let _ = write!(s, " {:.2} ({:.0}%) |", secs(c), 100.0 * secs(c) / total.max(1e-12));
+        }
+        let _ = writeln!(s, " {:.2} |", secs("disc_score_secs"));
+    }
+    s
+}
+
+/// The per-phase seconds per epoch as CSV, one row per method and column.
+pub fn phases_csv(r: &Report) -> String {
+    let mut s = String::from("method,column,secs_per_epoch\n");
+    for (m, mr) in &r.methods {
+        for (c, v) in &mr.epoch_secs {
+            let _ = writeln!(s, "{m},{c},{v}");
         }
     }
     s
