@@ -317,8 +317,7 @@ impl ShadowEnv {
             },
         };
         let scene = make_scene(task, &cfg, &model)?;
-        let neutral_act: Vec<f64> = lo.iter().zip(&hi).map(|(l, h)| 0.5 * (l + h)).collect();
-        let targets = coupling.expand(&neutral_act);
+        let targets = neutral_targets(&model.model);
         Ok(ShadowEnv {
             task,
             cfg,
@@ -563,6 +562,19 @@ impl ShadowEnv {
     }
 }
 
+/// The 24 joint targets of the neutral pose of `model` (the zero action: the middle of every
+/// actuated joint's range, each J1 at its J2's target), as [`ShadowEnv`] resets to.
+pub fn neutral_targets(model: &RobotModel) -> Vec<f64> {
+    let kin = Kinematics::new(model);
+    let coupling = Coupling::new(model);
+    let mid: Vec<f64> = coupling
+        .actuated_full_indices()
+        .iter()
+        .map(|&f| 0.5 * (kin.lower()[f] + kin.upper()[f]))
+        .collect();
+    coupling.expand(&mid)
+}
+
 /// Uniform random rotation (Shoemake's method).
 fn random_rotation(rng: &mut impl Rng) -> UnitQuaternion<f64> {
     let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
@@ -677,13 +689,7 @@ impl GoalEnv for ShadowEnv {
 
     fn reset(&mut self, seed: u64) -> Result<Obs, SimError> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let neutral_act: Vec<f64> = self
-            .lo
-            .iter()
-            .zip(&self.hi)
-            .map(|(l, h)| 0.5 * (l + h))
-            .collect();
-        let neutral = self.coupling.expand(&neutral_act);
+        let neutral = neutral_targets(&self.model.model);
         let (block_pos, block_orn) = match self.task {
             ShadowTask::BlockRotate(v) => {
                 let q = sample_orientation(v, &mut rng);

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _};
 use clap::Args;
 use dexlfd_teleop::lmc::HandChoice;
+use dexlfd_teleop::operator::{OperatorPolicy, OperatorSettings, OperatorSource};
 use dexlfd_teleop::recording::{Recording, RecordingSettings};
 use dexlfd_teleop::session::{Boundaries, Event, SessionConfig, SessionStats};
 use dexlfd_teleop::source::{HandSource, Replay, Tee, VideoSource};
@@ -88,8 +89,100 @@ pub struct RecordArgs {
     /// A keypoint log (.jsonl) or MediaPipe-style .npz arrays.
     #[arg(long, group = "input")]
     keypoints: Option<PathBuf>,
+    /// A goal-directed operator instead of a recorded hand: `operator:POLICY`, a trained run
+    /// (its `policy.json`) or one of its kept epochs (`RUN/policies/epoch-NNN.json`, its
+    /// skill). It watches the simulation and the episode's real target; its joint targets are
+    /// drawn as a hand image, tracked by MediaPipe and retargeted, as a person's hand would
+    /// be. No hindsight goals; needs --episodes.
+    #[arg(long, group = "input")]
+    source: Option<String>,
+    #[command(flatten)]
+    operator: OperatorOptions,
     #[command(flatten)]
     session: SessionOptions,
+}
+
+/// The goal-directed operator's imperfections (`--source operator:POLICY`), recorded in each
+/// episode's metadata.
+#[derive(Debug, Args, Clone)]
+pub struct OperatorOptions {
+    /// Control steps between the state the operator acts on and the step it decides for,
+    /// beyond the pipeline's own one (4 + 1 = 200 ms at the block tasks' 40 ms step).
+    #[arg(long, default_value_t = 4)]
+    reaction_delay_steps: usize,
+    /// Standard deviation of the Gaussian noise on the operator's normalised actions.
+    #[arg(long, default_value_t = 0.05)]
+    motor_noise: f64,
+    /// Seed of the operator's noise (default: --seed).
+    #[arg(long)]
+    operator_seed: Option<u64>,
+}
+
+/// A trained run's policy as the operator's decisions.
+struct RunPolicy {
+    agent: dexlfd_imitation::agent::Agent,
+    path: PathBuf,
+    epoch: Option<usize>,
+}
+
+impl OperatorPolicy for RunPolicy {
+    fn act(&mut self, observation: &[f64], desired_goal: &[f64]) -> Vec<f64> {
+        self.agent.act(observation, desired_goal)
+    }
+    fn describe(&self) -> String {
+        self.path.display().to_string()
+    }
+    fn epoch(&self) -> Option<usize> {
+        self.epoch
+    }
+}
+
+/// The operator of `--source operator:POLICY`.
+fn operator_source(
+    spec: &str,
+    a: &OperatorOptions,
+    o: &SessionOptions,
+) -> anyhow::Result<OperatorSource> {
+    let Some(path) = spec.strip_prefix("operator:") else {
+        bail!(
+            "--source {spec}: record takes --source operator:POLICY (a run directory or a policy \
+             file); for a video, a Leap Motion log or keypoints use --video, --lmc-log or --keypoints"
+        );
+    };
+    if o.hindsight_goals {
+        bail!("--source operator: records goal-directed episodes; --hindsight-goals does not apply");
+    }
+    if o.episodes.is_none() {
+        bail!("--source operator: never ends on its own; say how many episodes with --episodes N");
+    }
+    let path = PathBuf::from(path);
+    let dexlfd_imitation::run::LoadedPolicy { agent, spec, epoch } =
+        dexlfd_imitation::run::load_policy_file(&path)
+            .with_context(|| format!("--source operator:{}", path.display()))?;
+    if spec.name != o.task {
+        bail!(
+            "--source operator:{}: the policy was trained on {}, not on --task {}",
+            path.display(),
+            spec.name,
+            o.task
+        );
+    }
+    if !(a.motor_noise >= 0.0 && a.motor_noise.is_finite()) {
+        bail!("--motor-noise must be 0 or positive, not {}", a.motor_noise);
+    }
+    let tracker = tracker_config(o);
+    let settings = OperatorSettings {
+        reaction_delay_steps: a.reaction_delay_steps,
+        motor_noise: a.motor_noise,
+        seed: a.operator_seed.unwrap_or(o.seed),
+        tracker,
+        handedness: o.retarget.handedness,
+        ..OperatorSettings::new(spec.dt_secs)
+    };
+    Ok(OperatorSource::for_installed_hand(
+        Box::new(RunPolicy { agent, path, epoch }),
+        settings,
+    )?)
 }
 
 /// The recording's settings from the command line.
@@ -218,8 +311,13 @@ pub fn record(a: RecordArgs) -> anyhow::Result<()> {
         Box::new(Replay::lmc_log(l, HandChoice::PreferRight)?)
     } else if let Some(k) = &a.keypoints {
         Box::new(Replay::keypoints(k, rule)?)
+    } else if let Some(spec) = &a.source {
+        Box::new(operator_source(spec, &a.operator, o)?)
     } else {
-        bail!("record needs one input: --video FILE, --lmc-log FILE or --keypoints FILE");
+        bail!(
+            "record needs one input: --video FILE, --lmc-log FILE, --keypoints FILE or --source \
+             operator:POLICY"
+        );
     };
     with_tee(source.as_mut(), o, false, None)
 }

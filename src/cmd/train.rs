@@ -65,6 +65,10 @@ pub struct TrainArgs {
     /// The name `dexlfd compare` groups this run under (default: the method's name).
     #[arg(long)]
     label: Option<String>,
+    /// Keep every epoch's policy (`policies/epoch-NNN.json`), e.g. for operators of several
+    /// skills (`dexlfd record --source operator:RUN/policies/epoch-005.json`).
+    #[arg(long)]
+    keep_policies: bool,
 }
 
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
@@ -115,6 +119,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         if let Some(n) = a.epochs {
             train.epochs = n;
         }
+        train.keep_policies |= a.keep_policies;
         if a.demos.is_some() && !needs_demos {
             eprintln!(
                 "note: --method {} does not use demonstrations; --demos is ignored",

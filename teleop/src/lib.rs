@@ -10,6 +10,8 @@
 //!   into joint targets (.csv, .npz);
 //! - [`session`]: the teleop loop (source -> filter -> retarget -> env at the control rate ->
 //!   episode recorder), episode boundaries, tracking-loss policy and hindsight goals;
+//! - [`operator`]: a goal-directed operator (a policy that watches the simulation) shown to
+//!   MediaPipe as a rendered hand, a closed-loop hand source;
 //! - [`recording`]: a recording assembled in one place (task, retargeting, filter, session
 //!   rules, dataset), which `dexlfd record`, `dexlfd teleop` and `dexlfd bench record` call;
 //! - [`synthetic`]: the project's own hand video with ground-truth joint angles, and Leap
@@ -22,6 +24,7 @@ pub mod keypoints;
 pub mod lmc;
 pub mod npz;
 pub mod offline;
+pub mod operator;
 pub mod pipeline;
 pub mod recording;
 pub mod session;

@@ -60,7 +60,7 @@ use sha2::Digest;
 
 use crate::keypoints::HandFrame;
 use crate::pipeline::RetargetPipeline;
-use crate::source::{HandSource, SourceError, SourceItem};
+use crate::source::{HandSource, Seen, SourceError, SourceItem};
 
 /// Where episodes start and end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -310,9 +310,16 @@ struct Loop {
     last_detected: Option<f64>,
     first_t: Option<f64>,
     next_index: usize,
-    source_kind: &'static str,
-    source_path: String,
-    source_hash: String,
+    source: SourceInfo,
+}
+
+/// What each written episode's metadata says about its source.
+struct SourceInfo {
+    kind: &'static str,
+    path: String,
+    hash: String,
+    /// The source's own settings ([`HandSource::metadata`]), into the metadata's `extra`.
+    settings: Vec<(String, String)>,
 }
 
 /// Progress callback argument.
@@ -408,9 +415,12 @@ impl<'a> Session<'a> {
             last_detected: None,
             first_t: None,
             next_index: 0,
-            source_kind: source.kind(),
-            source_path: source.describe(),
-            source_hash: source.path().map(file_sha256).unwrap_or_default(),
+            source: SourceInfo {
+                kind: source.kind(),
+                path: source.describe(),
+                hash: source.path().map(file_sha256).unwrap_or_default(),
+                settings: source.metadata(),
+            },
         };
         let armed = self.cfg.boundaries == Boundaries::Horizon;
         let mut phase = match self.cfg.calibrate_frames {
@@ -420,8 +430,33 @@ impl<'a> Session<'a> {
             },
             None => Phase::Waiting { armed },
         };
+        let dt = self.env.spec().dt_secs;
         let result = (|| -> Result<(), SessionError> {
+            // The (episode, step) a closed-loop source was last shown.
+            let mut shown: Option<(usize, usize)> = None;
             while !matches!(phase, Phase::Finished) {
+                match &phase {
+                    Phase::Running(r) | Phase::Holding(r) if shown != Some((r.index, r.k)) => {
+                        shown = Some((r.index, r.k));
+                        if let Some((rec, _)) = r.steps.last() {
+                            source.observe(Some(&Seen {
+                                episode: r.index,
+                                step: rec.step as usize,
+                                t_secs: r.t0 + rec.step as f64 * dt,
+                                observation: &rec.observation,
+                                achieved_goal: &rec.achieved_goal,
+                                desired_goal: &rec.desired_goal,
+                                env: &*self.env,
+                            }));
+                        }
+                    }
+                    Phase::Running(_) | Phase::Holding(_) => {}
+                    _ if shown.is_some() => {
+                        shown = None;
+                        source.observe(None);
+                    }
+                    _ => {}
+                }
                 let t_src = Instant::now();
                 let item = source.next_item()?;
                 lp.stats.timing.source += t_src.elapsed().as_secs_f64();
@@ -487,12 +522,7 @@ impl<'a> Session<'a> {
                 else {
                     unreachable!("the phase was an episode")
                 };
-                let source = (
-                    lp.source_kind,
-                    lp.source_path.as_str(),
-                    lp.source_hash.as_str(),
-                );
-                self.end_episode(r, reason, &mut lp.stats, on_event, source)?;
+                self.end_episode(r, reason, &mut lp.stats, on_event, &lp.source)?;
             }
         }
         if self
@@ -747,7 +777,7 @@ impl<'a> Session<'a> {
         reason: &str,
         stats: &mut SessionStats,
         on_event: &mut dyn FnMut(Event<'_>),
-        source: (&str, &str, &str),
+        source: &SourceInfo,
     ) -> Result<(), SessionError> {
         let t_rec = Instant::now();
         let spec = self.env.spec().clone();
@@ -789,11 +819,12 @@ impl<'a> Session<'a> {
             extra.insert("start_t_secs".into(), format!("{:.4}", r.t0));
             extra.insert("end_reason".into(), reason.clone());
             extra.insert("goal_source".into(), goal_source.into());
+            extra.extend(source.settings.iter().cloned());
             let meta = EpisodeMeta {
                 seed: r.seed,
-                source_kind: source.0.into(),
-                source_path: source.1.into(),
-                source_hash: source.2.into(),
+                source_kind: source.kind.into(),
+                source_path: source.path.clone(),
+                source_hash: source.hash.clone(),
                 operator: self.cfg.operator.clone(),
                 hindsight_goals: goal_source == "hindsight",
                 extra,

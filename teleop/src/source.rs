@@ -45,6 +45,25 @@ pub enum SourceError {
     Tracking(#[from] TrackingError),
     #[error(transparent)]
     Lmc(#[from] LmcError),
+    /// A source that renders the hand could not load the hand model.
+    #[error("the Shadow hand model: {0}")]
+    Model(String),
+}
+
+/// What a closed-loop source (an operator who watches the simulation, [`crate::operator`])
+/// is shown of a running episode after its reset and after each control step.
+pub struct Seen<'a> {
+    /// The episode's index and the step just taken (0: the reset).
+    pub episode: usize,
+    pub step: usize,
+    /// Source time of that step, seconds.
+    pub t_secs: f64,
+    pub observation: &'a [f64],
+    pub achieved_goal: &'a [f64],
+    /// The episode's target (never a hindsight goal: those are set after the episode).
+    pub desired_goal: &'a [f64],
+    /// The task being teleoperated (its action scaling, joint limits, spec).
+    pub env: &'a dexlfd_sim::shadow::ShadowEnv,
 }
 
 /// A stream of hand frames.
@@ -71,6 +90,15 @@ pub trait HandSource {
     fn tracker_ms(&self) -> f64 {
         0.0
     }
+    /// The session's state, for closed-loop sources: `Some` after an episode's reset and each
+    /// of its control steps, `None` once when no episode is running any more. Open-loop
+    /// sources (video, logs, a person in front of a camera) ignore it.
+    fn observe(&mut self, _seen: Option<&Seen<'_>>) {}
+    /// Settings of the source to record in each episode's metadata (`extra`), e.g. an
+    /// operator's reaction delay.
+    fn metadata(&self) -> Vec<(String, String)> {
+        Vec::new()
+    }
 }
 
 /// A borrowed source is a source (so a [`Tee`] can wrap a `&mut dyn HandSource`).
@@ -95,6 +123,12 @@ impl<S: HandSource + ?Sized> HandSource for &mut S {
     }
     fn tracker_ms(&self) -> f64 {
         (**self).tracker_ms()
+    }
+    fn observe(&mut self, seen: Option<&Seen<'_>>) {
+        (**self).observe(seen)
+    }
+    fn metadata(&self) -> Vec<(String, String)> {
+        (**self).metadata()
     }
 }
 
@@ -344,5 +378,11 @@ impl<S: HandSource> HandSource for Tee<S> {
     }
     fn tracker_ms(&self) -> f64 {
         self.inner.tracker_ms()
+    }
+    fn observe(&mut self, seen: Option<&Seen<'_>>) {
+        self.inner.observe(seen)
+    }
+    fn metadata(&self) -> Vec<(String, String)> {
+        self.inner.metadata()
     }
 }

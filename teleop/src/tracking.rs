@@ -116,22 +116,7 @@ impl VideoTracker {
     }
 
     fn open(source: &str, camera: bool, cfg: &TrackerConfig) -> Result<Self, TrackingError> {
-        if cfg.model_complexity > 1 {
-            return Err(TrackingError::Config(format!(
-                "model_complexity must be 0 or 1, not {}",
-                cfg.model_complexity
-            )));
-        }
-        for (name, v) in [
-            ("min_detection_confidence", cfg.min_detection_confidence),
-            ("min_tracking_confidence", cfg.min_tracking_confidence),
-        ] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(TrackingError::Config(format!(
-                    "{name} must be in [0, 1], not {v}"
-                )));
-            }
-        }
+        cfg.validate()?;
         let name = if camera {
             format!("camera {source}")
         } else {
@@ -186,21 +171,115 @@ impl VideoTracker {
 
     /// The next frame, or `None` at the end of the video.
     pub fn next_frame(&mut self) -> Result<Option<TrackedFrame>, TrackingError> {
-        type Raw = (f64, bool, Vec<f64>, Vec<f64>, String, f64, f64, f64);
-        let raw: Option<Raw> = with_python("tracking a video frame", |py| {
+        let raw: Option<RawFrame> = with_python("tracking a video frame", |py| {
             self.obj.bind(py).call_method0("next")?.extract()
         })?;
-        Ok(raw.map(
-            |(t_secs, _, world, image, label, score, decode_ms, track_ms)| TrackedFrame {
-                t_secs,
-                world,
-                image,
-                label,
-                score,
-                decode_ms,
-                track_ms,
-            },
-        ))
+        Ok(raw.map(TrackedFrame::from_raw))
+    }
+}
+
+/// A tracked frame as `hand_video.py` returns it: (t, detected, world, image, label, score,
+/// decode_ms, track_ms).
+type RawFrame = (f64, bool, Vec<f64>, Vec<f64>, String, f64, f64, f64);
+
+impl TrackedFrame {
+    fn from_raw((t_secs, _, world, image, label, score, decode_ms, track_ms): RawFrame) -> Self {
+        TrackedFrame {
+            t_secs,
+            world,
+            image,
+            label,
+            score,
+            decode_ms,
+            track_ms,
+        }
+    }
+}
+
+impl TrackerConfig {
+    /// The settings MediaPipe accepts, or a clear error.
+    pub fn validate(&self) -> Result<(), TrackingError> {
+        if self.model_complexity > 1 {
+            return Err(TrackingError::Config(format!(
+                "model_complexity must be 0 or 1, not {}",
+                self.model_complexity
+            )));
+        }
+        for (name, v) in [
+            ("min_detection_confidence", self.min_detection_confidence),
+            ("min_tracking_confidence", self.min_tracking_confidence),
+        ] {
+            if !(0.0..=1.0).contains(&v) {
+                return Err(TrackingError::Config(format!(
+                    "{name} must be in [0, 1], not {v}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A hand drawn at given joint configurations (the synthetic hand camera of
+/// [`render_hand_video`], [`RenderConfig`]) and tracked by MediaPipe Hands frame by frame, as
+/// a camera frame of a person's hand would be: what dexlfd's goal-directed operator
+/// (`crate::operator`) shows the tracker.
+pub struct RenderedHandTracker {
+    obj: Py<PyAny>,
+}
+
+impl RenderedHandTracker {
+    /// The hand of `urdf` with its joints in `joint_names` order.
+    pub fn new(
+        urdf: &Path,
+        joint_names: &[String],
+        render: &RenderConfig,
+        cfg: &TrackerConfig,
+    ) -> Result<Self, TrackingError> {
+        cfg.validate()?;
+        let urdf = urdf.to_string_lossy().into_owned();
+        let names = joint_names.to_vec();
+        let (r, cfg) = (render.clone(), cfg.clone());
+        let obj = with_python("starting the rendered hand's tracker", move |py| {
+            let m = import_module(py, &HAND_VIDEO)?;
+            let renderer = (
+                urdf,
+                names,
+                r.width,
+                r.height,
+                r.distance_m,
+                r.fov_deg,
+                r.skin_rgba.to_vec(),
+                r.yaw_deg,
+                r.pitch_deg,
+            );
+            let obj = m.getattr("RenderedHandTracker")?.call1((
+                renderer,
+                cfg.model_complexity,
+                cfg.min_detection_confidence,
+                cfg.min_tracking_confidence,
+                cfg.max_num_hands.max(1),
+            ))?;
+            Ok(obj.unbind())
+        })?;
+        Ok(RenderedHandTracker { obj })
+    }
+
+    /// The hand at configuration `q`, rendered as the frame at `t_secs` and tracked.
+    pub fn track(&mut self, q: &[f64], t_secs: f64) -> Result<TrackedFrame, TrackingError> {
+        let q = q.to_vec();
+        let raw: RawFrame = with_python("tracking the rendered hand", |py| {
+            self.obj.bind(py).call_method1("track", (q, t_secs))?.extract()
+        })?;
+        Ok(TrackedFrame::from_raw(raw))
+    }
+}
+
+impl Drop for RenderedHandTracker {
+    fn drop(&mut self) {
+        let _ = with_python("closing the rendered hand's tracker", |py| {
+            self.obj.bind(py).call_method0("close")?;
+            Ok(())
+        });
     }
 }
 

@@ -1,0 +1,285 @@
+//! A goal-directed operator through the whole teleop pipeline: a hand source that behaves like
+//! a person at the screen (thesis section 4.3.2: the demonstrators watched the hand, the block
+//! and its target, and steered towards the target).
+//!
+//! After each reset and control step the session shows the operator the state
+//! ([`HandSource::observe`]): the observation and the episode's real target, never a
+//! hindsight goal. The operator decides with a policy ([`OperatorPolicy`], e.g. a trained
+//! run's policy at a chosen epoch: its *skill*), turns the action into the hand's 24 joint
+//! targets, and shows them as a hand image: the project's synthetic hand camera
+//! ([`RenderedHandTracker`]). MediaPipe tracks that image and the session's filter and
+//! retargeter drive the simulation, so the operator's intention passes through the tracking and
+//! retargeting errors a person's would. Its imperfections are explicit and recorded in every
+//! episode's metadata ([`OperatorSettings`]):
+//! - a reaction delay: the policy acts on the state of `reaction_delay_steps` control steps
+//!   ago; the pipeline adds one more (a frame shown after step `k` drives step `k + 2`), so the
+//!   default 4 makes the 200 ms of a person's visual reaction at the block tasks' 40 ms step;
+//! - motor noise: Gaussian noise on the normalised action;
+//! - skill: which policy (an early checkpoint gives sub-optimal, easy-goal demos, as the
+//!   thesis's humans gave).
+//!
+//! The retargeter keeps the wrist neutral (as it does for a person's hand), so the policy's
+//! two wrist actions do not reach the simulation.
+
+use std::collections::VecDeque;
+use std::path::Path;
+
+use dexlfd_retarget::HandKeypoints;
+use rand::SeedableRng;
+use serde::Serialize;
+
+use crate::keypoints::{HandFrame, HandednessRule};
+use crate::source::{HandSource, Seen, SourceError, SourceItem};
+use crate::tracking::{RenderConfig, RenderedHandTracker, TrackerConfig};
+
+/// What decides the operator's actions.
+pub trait OperatorPolicy {
+    /// The normalised action (in `[-1, 1]` per dimension) for an observation and the goal
+    /// the operator aims at.
+    fn act(&mut self, observation: &[f64], desired_goal: &[f64]) -> Vec<f64>;
+    /// What the policy is (a file, a run's epoch), for metadata.
+    fn describe(&self) -> String;
+    /// The training epoch the policy is from, when known (the operator's skill).
+    fn epoch(&self) -> Option<usize> {
+        None
+    }
+}
+
+/// The operator's imperfections and how it is filmed.
+#[derive(Debug, Clone, Serialize)]
+pub struct OperatorSettings {
+    /// Control steps between the state the policy sees and the step it decides for, beyond
+    /// the pipeline's own one.
+    pub reaction_delay_steps: usize,
+    /// Standard deviation of the Gaussian noise added to each normalised action entry
+    /// (clipped back into `[-1, 1]`).
+    pub motor_noise: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+    /// Frames per second the hand is shown at (one per control step: `1 / dt`).
+    pub fps: f64,
+    #[serde(skip)]
+    pub render: RenderConfig,
+    #[serde(skip)]
+    pub tracker: TrackerConfig,
+    #[serde(skip)]
+    pub handedness: HandednessRule,
+}
+
+impl OperatorSettings {
+    /// The default imperfections at a control step of `dt_secs`: 4 + 1 steps of delay (200 ms
+    /// at 40 ms), noise 0.05.
+    pub fn new(dt_secs: f64) -> Self {
+        OperatorSettings {
+            reaction_delay_steps: 4,
+            motor_noise: 0.05,
+            seed: 0,
+            fps: 1.0 / dt_secs,
+            render: RenderConfig::default(),
+            tracker: TrackerConfig::default(),
+            handedness: HandednessRule::default(),
+        }
+    }
+}
+
+/// The operator's decisions without the camera: delayed states in, joint targets out. Kept
+/// apart from [`OperatorSource`] so the delay and the noise can be checked on their own.
+pub struct Operator {
+    policy: Box<dyn OperatorPolicy>,
+    settings: OperatorSettings,
+    /// States seen and not yet acted on (observation, desired goal).
+    seen: VecDeque<(Vec<f64>, Vec<f64>)>,
+    /// The 24 joint targets the operator is showing.
+    pose: Vec<f64>,
+    /// The pose between episodes (the first one shown).
+    rest: Vec<f64>,
+    rng: rand_chacha::ChaCha8Rng,
+    /// Decisions taken so far.
+    pub decisions: usize,
+}
+
+impl Operator {
+    /// An operator showing `rest` (24 joint targets) until its first decision and between
+    /// episodes.
+    pub fn new(policy: Box<dyn OperatorPolicy>, settings: OperatorSettings, rest: Vec<f64>) -> Self {
+        let rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
+        Operator {
+            policy,
+            settings,
+            seen: VecDeque::new(),
+            pose: rest.clone(),
+            rest,
+            rng,
+            decisions: 0,
+        }
+    }
+
+    /// The joint targets shown now.
+    pub fn pose(&self) -> &[f64] {
+        &self.pose
+    }
+
+    pub fn settings(&self) -> &OperatorSettings {
+        &self.settings
+    }
+
+    /// Takes in a state; once `reaction_delay_steps` newer ones have come, decides on the
+    /// oldest: its action, with motor noise, as joint targets (`to_targets`: the task's
+    /// action scaling). `None` (no episode running) forgets the states not acted on and goes
+    /// back to the resting pose.
+    pub fn observe(
+        &mut self,
+        state: Option<(&[f64], &[f64])>,
+        to_targets: &dyn Fn(&[f64]) -> Vec<f64>,
+    ) {
+        let Some((observation, goal)) = state else {
+            self.seen.clear();
+            self.pose = self.rest.clone();
+            return;
+        };
+        self.seen.push_back((observation.to_vec(), goal.to_vec()));
+        if self.seen.len() <= self.settings.reaction_delay_steps {
+            return;
+        }
+        let (o, g) = self.seen.pop_front().expect("more states than the delay");
+        let mut a = self.policy.act(&o, &g);
+        if self.settings.motor_noise > 0.0 {
+            // Gaussian noise only (no random actions), clipped into [-1, 1].
+            a = dexlfd_sim::explore(&a, self.settings.motor_noise, 0.0, 1.0, &mut self.rng);
+        }
+        self.pose = to_targets(&a);
+        self.decisions += 1;
+    }
+
+    /// The settings for episode metadata.
+    pub fn metadata(&self) -> Vec<(String, String)> {
+        let s = &self.settings;
+        let mut m = vec![
+            ("operator_policy".to_string(), self.policy.describe()),
+            (
+                "operator_reaction_delay_steps".into(),
+                s.reaction_delay_steps.to_string(),
+            ),
+            (
+                "operator_delay_ms".into(),
+                format!("{:.0}", 1e3 * (s.reaction_delay_steps + 1) as f64 / s.fps),
+            ),
+            ("operator_motor_noise".into(), s.motor_noise.to_string()),
+            ("operator_seed".into(), s.seed.to_string()),
+        ];
+        if let Some(e) = self.policy.epoch() {
+            m.push(("operator_policy_epoch".into(), e.to_string()));
+        }
+        m
+    }
+}
+
+/// [`Operator`] filmed: each frame is its current pose, rendered and tracked by MediaPipe.
+/// The stream ends after [`OperatorSource::MAX_IDLE_FRAMES`] frames in a row without an
+/// episode (its hand is not found, so none starts).
+pub struct OperatorSource {
+    operator: Operator,
+    tracker: RenderedHandTracker,
+    frame: usize,
+    tracker_ms: f64,
+    /// Frames since the last state the session showed.
+    idle: usize,
+}
+
+impl OperatorSource {
+    /// The operator of `policy`, filmed as the hand of `urdf` (joints in `joint_names` order,
+    /// the order of the 24 joint targets).
+    pub fn new(
+        policy: Box<dyn OperatorPolicy>,
+        settings: OperatorSettings,
+        pose: Vec<f64>,
+        urdf: &Path,
+        joint_names: &[String],
+    ) -> Result<Self, SourceError> {
+        let tracker =
+            RenderedHandTracker::new(urdf, joint_names, &settings.render, &settings.tracker)?;
+        Ok(OperatorSource {
+            operator: Operator::new(policy, settings, pose),
+            tracker,
+            frame: 0,
+            tracker_ms: 0.0,
+            idle: 0,
+        })
+    }
+
+    /// Frames in a row without an episode after which the stream ends (10 s at 25 frames/s).
+    pub const MAX_IDLE_FRAMES: usize = 250;
+
+    /// The operator filmed as the installed Shadow hand (the model the tasks use), resting
+    /// with an open hand (the synthetic fixture's first pose, where MediaPipe finds the
+    /// rendered hand; the neutral pose's half-flexed fingers it may not).
+    pub fn for_installed_hand(
+        policy: Box<dyn OperatorPolicy>,
+        settings: OperatorSettings,
+    ) -> Result<Self, SourceError> {
+        use dexlfd_sim::robot::{shadow_model, ModelSource};
+        let hand =
+            shadow_model(&ModelSource::default()).map_err(|e| SourceError::Model(e.to_string()))?;
+        let kin = dexlfd_robot::Kinematics::new(&hand.model);
+        let coupling = dexlfd_robot::Coupling::new(&hand.model);
+        let open = crate::synthetic::hand_motion(&kin, &coupling, 1.0 / settings.fps, settings.fps);
+        let rest = open.joints[0].clone();
+        Self::new(policy, settings, rest, &hand.urdf, kin.dof_names())
+    }
+
+    pub fn operator(&self) -> &Operator {
+        &self.operator
+    }
+}
+
+impl HandSource for OperatorSource {
+    fn next_item(&mut self) -> Result<Option<SourceItem>, SourceError> {
+        if self.idle >= Self::MAX_IDLE_FRAMES {
+            return Ok(None);
+        }
+        self.idle += 1;
+        let t_secs = self.frame as f64 / self.operator.settings.fps;
+        self.frame += 1;
+        let f = self.tracker.track(self.operator.pose(), t_secs)?;
+        self.tracker_ms += f.decode_ms + f.track_ms;
+        let rule = self.operator.settings.handedness;
+        let hand = if f.detected() {
+            HandKeypoints::from_flat(&f.world, rule.apply(&f.label)).ok()
+        } else {
+            None
+        };
+        Ok(Some(SourceItem::Frame(HandFrame {
+            t_secs,
+            confidence: if hand.is_some() { f.score } else { 0.0 },
+            hand,
+        })))
+    }
+    fn describe(&self) -> String {
+        format!("operator:{}", self.operator.policy.describe())
+    }
+    fn kind(&self) -> &'static str {
+        "operator"
+    }
+    fn fps(&self) -> Option<f64> {
+        Some(self.operator.settings.fps)
+    }
+    fn tracker_ms(&self) -> f64 {
+        self.tracker_ms
+    }
+    fn observe(&mut self, seen: Option<&Seen<'_>>) {
+        match seen {
+            Some(s) => {
+                self.idle = 0;
+                let env = s.env;
+                self.operator.observe(
+                    Some((s.observation, s.desired_goal)),
+                    &|a: &[f64]| env.action_to_targets(a),
+                )
+            }
+            None => self.operator.observe(None, &|_: &[f64]| Vec::new()),
+        }
+    }
+    fn metadata(&self) -> Vec<(String, String)> {
+        self.operator.metadata()
+    }
+}
