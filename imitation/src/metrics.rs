@@ -92,8 +92,8 @@ pub struct EpochMetrics {
     /// and the normalisers); the policy updates, target updates included; the method's
     /// per-cycle work beside them (Goal-GAIL, Goal-SGAIL: training the discriminator); the
     /// test episodes; the goal sampler's and the curriculum's fits; writing the checkpoint
-    /// after the epoch (0 in the rows a resumed run reads back from its checkpoint, which was
-    /// written before its own time was known). `disc_score_secs` is the part of
+    /// before the epoch (after the previous one; 0 in a run's first row and in the first row
+    /// after a resume). `disc_score_secs` is the part of
     /// `update_secs` spent scoring the batches with the discriminator (GAIL rewards).
     pub collect_secs: f64,
     pub update_secs: f64,

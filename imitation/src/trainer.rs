@@ -467,6 +467,9 @@ pub struct TrainState {
     pub updates: usize,
     pub wall_secs: f64,
     pub history: Vec<EpochMetrics>,
+    /// Seconds the last [`TrainState::checkpoint`] took, for the next epoch's row (not kept
+    /// in checkpoints: a resumed run's first row has 0).
+    pub last_checkpoint_secs: f64,
 }
 
 /// Why training could not start or go on.
@@ -551,6 +554,7 @@ impl TrainState {
             updates: 0,
             wall_secs: 0.0,
             history: Vec::new(),
+            last_checkpoint_secs: 0.0,
             config,
         }
     }
@@ -674,6 +678,7 @@ impl TrainState {
         phase.lap(Phase::Fit);
         (m.collect_secs, m.update_secs, m.disc_secs) = (phase.collect, phase.update, phase.disc);
         (m.test_secs, m.fit_secs) = (phase.test, phase.fit);
+        m.checkpoint_secs = std::mem::take(&mut self.last_checkpoint_secs);
         self.sampler.metrics(&mut m);
         self.curriculum.metrics(&mut m);
         self.wall_secs += t0.elapsed().as_secs_f64();
@@ -683,15 +688,13 @@ impl TrainState {
         Ok(m)
     }
 
-    /// Writes the checkpoint of the epoch just run into `dir` ([`crate::run::save_checkpoint`])
-    /// and records how long that took in its row of the history (`checkpoint_secs`). The
-    /// checkpoint's own copy of the row was written before that was known (0 there).
+    /// Writes the checkpoint of the epoch just run into `dir` ([`crate::run::save_checkpoint`]);
+    /// how long that took goes into the next epoch's row (`checkpoint_secs`), so that the rows
+    /// in the checkpoint, in memory and in `metrics.csv` are the same.
     pub fn checkpoint(&mut self, dir: &std::path::Path) -> Result<(), TrainError> {
         let t = Instant::now();
         crate::run::save_checkpoint(dir, self)?;
-        if let Some(m) = self.history.last_mut() {
-            m.checkpoint_secs = t.elapsed().as_secs_f64();
-        }
+        self.last_checkpoint_secs = t.elapsed().as_secs_f64();
         Ok(())
     }
 

@@ -143,8 +143,8 @@ fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
 
 /// Every epoch's time is split into measured phases: the phases other than the checkpoint
 /// add up to no more than the epoch's own wall time, each is there when its work was done
-/// (the discriminator's only for the GAIL methods), and the checkpoint written after the
-/// epoch is timed into its row.
+/// (the discriminator's only for the GAIL methods), and the checkpoint written after an
+/// epoch is timed into the next epoch's row.
 #[test]
 fn each_epoch_records_where_its_time_went() {
     for method in [Builtin::Her, Builtin::GoalGail] {
@@ -162,7 +162,7 @@ fn each_epoch_records_where_its_time_went() {
         );
         assert!(phases <= m.wall_secs + 1e-9, "{method:?}: {phases} of {}", m.wall_secs);
         assert!(phases > 0.5 * m.wall_secs, "{method:?}: {phases} of {}", m.wall_secs);
-        assert_eq!(m.checkpoint_secs, 0.0, "not yet written");
+        assert_eq!(m.checkpoint_secs, 0.0, "no checkpoint before the first epoch");
         if method == Builtin::GoalGail {
             assert!(m.disc_secs > 0.0 && m.disc_score_secs > 0.0, "{m:?}");
             assert!(m.disc_score_secs < m.update_secs, "{m:?}");
@@ -173,7 +173,9 @@ fn each_epoch_records_where_its_time_went() {
         }
         let dir = tempfile::tempdir().unwrap();
         s.checkpoint(dir.path()).unwrap();
-        assert!(s.history[0].checkpoint_secs > 0.0);
         assert!(dir.path().join("checkpoint/state.json").exists());
+        let m2 = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+        assert!(m2.checkpoint_secs > 0.0, "{m2:?}");
+        assert_eq!(s.last_checkpoint_secs, 0.0, "taken by the row");
     }
 }

@@ -253,7 +253,6 @@ pub fn train(
     while state.epoch < epochs {
         let m = state.run_epoch(&mut envs, &mut |_, _| progress.inc())?;
         state.checkpoint(dir)?;
-        let m = state.history.last().cloned().unwrap_or(m);
         run::append_metrics(dir, &m)?;
         figures::run_curve(dir, &title, &state.history)
             .map_err(|e| TrainError::Run(e.to_string()))?;
