@@ -358,7 +358,7 @@ impl DatasetWriter {
         self.index.episodes.push(EpisodeEntry {
             file,
             seed: meta.seed,
-            source: format!("{}:{}", meta.source_kind, meta.source_path),
+            source: meta.source_label(),
             success: summary.success,
             return_: summary.return_,
             steps: summary.steps,

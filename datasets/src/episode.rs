@@ -39,6 +39,18 @@ pub struct EpisodeMeta {
     pub extra: BTreeMap<String, String>,
 }
 
+impl EpisodeMeta {
+    /// `kind:path` for the dataset index (`video:hand.mp4`); a path that already starts with
+    /// its kind (a source that describes itself as `operator:...`) is not prefixed twice.
+    pub fn source_label(&self) -> String {
+        let kind = &self.source_kind;
+        match self.source_path.strip_prefix(kind.as_str()) {
+            Some(rest) if rest.starts_with(':') => self.source_path.clone(),
+            _ => format!("{kind}:{}", self.source_path),
+        }
+    }
+}
+
 /// The [`EpisodeMeta::extra`] key of a position goal's success threshold (metres), which
 /// viewers draw as a sphere of that radius around the desired goal.
 pub const GOAL_THRESHOLD_KEY: &str = "goal_threshold_m";

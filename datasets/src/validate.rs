@@ -261,7 +261,7 @@ pub fn repair(dir: &Path) -> Result<RepairReport, DatasetError> {
                 index.episodes.push(EpisodeEntry {
                     file: file.clone(),
                     seed: ep.meta.seed,
-                    source: format!("{}:{}", ep.meta.source_kind, ep.meta.source_path),
+                    source: ep.meta.source_label(),
                     success: ep.success,
                     return_: ep.return_,
                     steps: ep.steps.len() - 1,
