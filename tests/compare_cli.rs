@@ -345,7 +345,10 @@ fn compare_draws_the_gail_populations_apart() {
     // The split of an epoch's time, for the timed runs only (the HER runs predate it here).
     let md = std::fs::read_to_string(root.join("cmp/stages.md")).unwrap();
     let table = &md[md.find("## Time per epoch").expect("a time table")..];
-    let gail = table.lines().find(|l| l.starts_with("| goal-gail |")).unwrap();
+    let gail = table
+        .lines()
+        .find(|l| l.starts_with("| goal-gail |"))
+        .unwrap();
     assert_eq!(
         gail,
         "| goal-gail | 10.50 | 2.00 (19%) | 4.50 (43%) | 3.00 (29%) | 0.50 (5%) | 0.00 (0%) | 0.50 (5%) | 1.00 |"

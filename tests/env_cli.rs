@@ -52,11 +52,22 @@ fn env_check_reports_rate_determinism_and_spec() {
 fn env_check_puts_the_thesis_task_beside_the_mujoco_block_task() {
     let tmp = tempfile::tempdir().unwrap();
     let o = dexlfd(
-        &["env", "check", "--task", "shadow-block-thesis", "--episodes", "1"],
+        &[
+            "env",
+            "check",
+            "--task",
+            "shadow-block-thesis",
+            "--episodes",
+            "1",
+        ],
         tmp.path(),
     );
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let lines: Vec<&str> = out.lines().collect();
     let header = lines
         .iter()
@@ -73,15 +84,29 @@ fn env_check_puts_the_thesis_task_beside_the_mujoco_block_task() {
         let l = lines[header + 1 + row];
         assert!(l.contains(name), "{l}");
         // A value for each task.
-        let values = l[l.find(name).unwrap() + name.len()..].split_whitespace().count();
+        let values = l[l.find(name).unwrap() + name.len()..]
+            .split_whitespace()
+            .count();
         assert!(values >= 2, "{l}");
     }
     let o = dexlfd(
-        &["env", "check", "--task", "point-reach", "--episodes", "1", "--beside", "nope"],
+        &[
+            "env",
+            "check",
+            "--task",
+            "point-reach",
+            "--episodes",
+            "1",
+            "--beside",
+            "nope",
+        ],
         tmp.path(),
     );
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(!o.status.success() && err.contains("--beside nope"), "{err}");
+    assert!(
+        !o.status.success() && err.contains("--beside nope"),
+        "{err}"
+    );
 }
 
 #[test]

@@ -91,7 +91,10 @@ pub fn combine(variants: &[Vec<EpochMetrics>], window: usize) -> Vec<EpochMetric
             row.updates = variants.iter().map(|h| h[e].updates).sum();
             row.wall_secs = variants.iter().map(|h| h[e].wall_secs).sum();
             for (column, _) in crate::metrics::PHASES {
-                let total = variants.iter().filter_map(|h| h[e].phase_secs(column)).sum();
+                let total = variants
+                    .iter()
+                    .filter_map(|h| h[e].phase_secs(column))
+                    .sum();
                 row.set_phase_secs(column, total);
             }
             row.disc_score_secs = variants.iter().map(|h| h[e].disc_score_secs).sum();

@@ -171,7 +171,8 @@ pub fn save_checkpoint(dir: &Path, state: &TrainState) -> Result<(), TrainError>
     let epoch = Some(state.epoch);
     if state.config.keep_policies {
         let p = policy_of_epoch(dir, state.epoch);
-        std::fs::create_dir_all(p.parent().expect("a file in policies/")).map_err(|e| err(&p, e))?;
+        std::fs::create_dir_all(p.parent().expect("a file in policies/"))
+            .map_err(|e| err(&p, e))?;
         save_policy(&p, &state.agent, &state.spec, epoch)?;
     }
     save_policy(&dir.join("policy.json"), &state.agent, &state.spec, epoch)

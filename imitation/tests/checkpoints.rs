@@ -148,7 +148,11 @@ fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
 #[test]
 fn each_epoch_records_where_its_time_went() {
     for method in [Builtin::Her, Builtin::GoalGail] {
-        let d = if method == Builtin::Her { Vec::new() } else { demos() };
+        let d = if method == Builtin::Her {
+            Vec::new()
+        } else {
+            demos()
+        };
         let mut e = envs();
         let mut s = TrainState::new(config(method), e.spec().unwrap(), d).unwrap();
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
@@ -160,9 +164,20 @@ fn each_epoch_records_where_its_time_went() {
             m.collect_secs > 0.0 && m.update_secs > 0.0 && m.test_secs > 0.0,
             "{method:?}: {m:?}"
         );
-        assert!(phases <= m.wall_secs + 1e-9, "{method:?}: {phases} of {}", m.wall_secs);
-        assert!(phases > 0.5 * m.wall_secs, "{method:?}: {phases} of {}", m.wall_secs);
-        assert_eq!(m.checkpoint_secs, 0.0, "no checkpoint before the first epoch");
+        assert!(
+            phases <= m.wall_secs + 1e-9,
+            "{method:?}: {phases} of {}",
+            m.wall_secs
+        );
+        assert!(
+            phases > 0.5 * m.wall_secs,
+            "{method:?}: {phases} of {}",
+            m.wall_secs
+        );
+        assert_eq!(
+            m.checkpoint_secs, 0.0,
+            "no checkpoint before the first epoch"
+        );
         if method == Builtin::GoalGail {
             assert!(m.disc_secs > 0.0 && m.disc_score_secs > 0.0, "{m:?}");
             assert!(m.disc_score_secs < m.update_secs, "{m:?}");

@@ -48,7 +48,10 @@ fn parse<T: serde::de::DeserializeOwned + Default>(
 
 /// A Shadow task's configuration: the task's own defaults ([`ShadowConfig::for_task`]) with
 /// the fields `config` sets.
-pub fn shadow_config(task: ShadowTask, config: &serde_json::Value) -> Result<ShadowConfig, SimError> {
+pub fn shadow_config(
+    task: ShadowTask,
+    config: &serde_json::Value,
+) -> Result<ShadowConfig, SimError> {
     let mut base = serde_json::to_value(ShadowConfig::for_task(task)).expect("a config is JSON");
     match (config, &mut base) {
         (serde_json::Value::Null, _) => {}

@@ -238,7 +238,7 @@ impl ShadowEnv {
                 "must be positive",
             ));
         }
-        if !(cfg.drop_height_m >= 0.0) {
+        if cfg.drop_height_m.is_nan() || cfg.drop_height_m < 0.0 {
             return Err(config_err(task, "drop_height_m", "must be 0 or positive"));
         }
         if !(cfg.block_half_extent_m > 0.0 && cfg.block_mass_kg > 0.0) {

@@ -561,7 +561,8 @@ def distance(a, b):
 ";
     let expected: Vec<f64> = dexlfd_python::with_python("pybullet distance", |py| {
         use pyo3::types::PyAnyMethods;
-        let m = pyo3::types::PyModule::from_code(py, code, c"thesis_distance.py", c"thesis_distance")?;
+        let m =
+            pyo3::types::PyModule::from_code(py, code, c"thesis_distance.py", c"thesis_distance")?;
         let f = m.getattr("distance")?;
         pairs
             .iter()
@@ -571,7 +572,10 @@ def distance(a, b):
     .unwrap();
     for ((a, b), e) in pairs.iter().zip(&expected) {
         let d = spec.distance(a, b);
-        assert!((d - e).abs() < 1e-6, "{a:?} {b:?}: ours {d}, PyBullet's {e}");
+        assert!(
+            (d - e).abs() < 1e-6,
+            "{a:?} {b:?}: ours {d}, PyBullet's {e}"
+        );
     }
     assert!(expected.iter().any(|&e| e > 2.0) && expected.iter().any(|&e| e < 1.0));
 }
@@ -587,18 +591,32 @@ fn the_thesis_block_task_drops_the_block_into_the_hand_towards_a_fixed_target() 
     )
     .unwrap();
     assert_eq!(
-        (cfg.block_mass_kg, cfg.block_friction, cfg.block_half_extent_m),
+        (
+            cfg.block_mass_kg,
+            cfg.block_friction,
+            cfg.block_half_extent_m
+        ),
         (0.5, 5.0, 0.02)
     );
-    assert_eq!((cfg.settle_steps, cfg.drop_height_m, cfg.horizon), (0, 0.075, 40));
-    let mut env = ShadowEnv::new(ShadowTask::BlockRotate(RotateVariant::Thesis), cfg.clone()).unwrap();
+    assert_eq!(
+        (cfg.settle_steps, cfg.drop_height_m, cfg.horizon),
+        (0, 0.075, 40)
+    );
+    let mut env =
+        ShadowEnv::new(ShadowTask::BlockRotate(RotateVariant::Thesis), cfg.clone()).unwrap();
     assert_eq!(env.spec().name, "shadow-block-thesis");
-    assert_eq!(env.spec().goal_distance, GoalDistance::RotationIgnoringPitch);
+    assert_eq!(
+        env.spec().goal_distance,
+        GoalDistance::RotationIgnoringPitch
+    );
     let mut starts = Vec::new();
     for seed in 0..3 {
         let o = env.reset(seed).unwrap();
         let p = &o.achieved_goal[..3];
-        assert!((p[2] - (cfg.palm_surface_z + 0.075)).abs() < 1e-6, "seed {seed}: {p:?}");
+        assert!(
+            (p[2] - (cfg.palm_surface_z + 0.075)).abs() < 1e-6,
+            "seed {seed}: {p:?}"
+        );
         assert_eq!(o.desired_goal[..3], o.achieved_goal[..3]);
         assert_eq!(o.desired_goal[3..], [1.0, 0.0, 0.0, 0.0]);
         starts.push(o.achieved_goal[3..].to_vec());
@@ -613,5 +631,8 @@ fn the_thesis_block_task_drops_the_block_into_the_hand_towards_a_fixed_target() 
             z - cfg.palm_surface_z
         );
     }
-    assert!(starts[0] != starts[1] && starts[1] != starts[2], "random starts: {starts:?}");
+    assert!(
+        starts[0] != starts[1] && starts[1] != starts[2],
+        "random starts: {starts:?}"
+    );
 }

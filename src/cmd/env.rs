@@ -182,7 +182,8 @@ fn side_by_side(c: &dexlfd_sim::EnvReport, reference: Option<&dexlfd_sim::EnvRep
         )
     };
     let relabel = |r: &dexlfd_sim::EnvReport| format!("{:.3}", r.relabel_success_exploring);
-    let rows: [(&str, &dyn Fn(&dexlfd_sim::EnvReport) -> String); 3] = [
+    type Cell<'a> = &'a dyn Fn(&dexlfd_sim::EnvReport) -> String;
+    let rows: [(&str, Cell); 3] = [
         (
             "objects kept under exploration noise (0.2, 30% random)",
             &kept,

@@ -150,7 +150,9 @@ fn operator_source(
         );
     };
     if o.hindsight_goals {
-        bail!("--source operator: records goal-directed episodes; --hindsight-goals does not apply");
+        bail!(
+            "--source operator: records goal-directed episodes; --hindsight-goals does not apply"
+        );
     }
     if o.episodes.is_none() {
         bail!("--source operator: never ends on its own; say how many episodes with --episodes N");

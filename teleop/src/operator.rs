@@ -101,7 +101,11 @@ pub struct Operator {
 impl Operator {
     /// An operator showing `rest` (24 joint targets) until its first decision and between
     /// episodes.
-    pub fn new(policy: Box<dyn OperatorPolicy>, settings: OperatorSettings, rest: Vec<f64>) -> Self {
+    pub fn new(
+        policy: Box<dyn OperatorPolicy>,
+        settings: OperatorSettings,
+        rest: Vec<f64>,
+    ) -> Self {
         let rng = rand_chacha::ChaCha8Rng::seed_from_u64(settings.seed);
         Operator {
             policy,
@@ -271,10 +275,10 @@ impl HandSource for OperatorSource {
             Some(s) => {
                 self.idle = 0;
                 let env = s.env;
-                self.operator.observe(
-                    Some((s.observation, s.desired_goal)),
-                    &|a: &[f64]| env.action_to_targets(a),
-                )
+                self.operator
+                    .observe(Some((s.observation, s.desired_goal)), &|a: &[f64]| {
+                        env.action_to_targets(a)
+                    })
             }
             None => self.operator.observe(None, &|_: &[f64]| Vec::new()),
         }

@@ -268,7 +268,10 @@ impl RenderedHandTracker {
     pub fn track(&mut self, q: &[f64], t_secs: f64) -> Result<TrackedFrame, TrackingError> {
         let q = q.to_vec();
         let raw: RawFrame = with_python("tracking the rendered hand", |py| {
-            self.obj.bind(py).call_method1("track", (q, t_secs))?.extract()
+            self.obj
+                .bind(py)
+                .call_method1("track", (q, t_secs))?
+                .extract()
         })?;
         Ok(TrackedFrame::from_raw(raw))
     }

@@ -82,7 +82,11 @@ fn a_reaction_delay_of_n_steps_shifts_the_decisions_by_n_steps() {
     assert_eq!(d0, 31, "no delay: a decision on every state");
     for n in [1, 4] {
         let (pn, dn) = poses(n, 0.0);
-        assert_eq!(dn, 30 - n, "delay {n}: the last {n} states of the episode were not acted on");
+        assert_eq!(
+            dn,
+            30 - n,
+            "delay {n}: the last {n} states of the episode were not acted on"
+        );
         for k in 0..30 {
             if k < n {
                 assert_eq!(pn[k], vec![9.0; 3], "delay {n}, state {k}: still at rest");
@@ -153,7 +157,10 @@ fn record(delay: usize, actions: &[Vec<f64>], dir: &Path) -> (Vec<Vec<f32>>, Vec
         e.meta.extra["operator_reaction_delay_steps"],
         delay.to_string()
     );
-    assert_eq!(e.meta.extra["operator_delay_ms"], format!("{}", (delay + 1) * 40));
+    assert_eq!(
+        e.meta.extra["operator_delay_ms"],
+        format!("{}", (delay + 1) * 40)
+    );
     assert_eq!(e.meta.extra["goal_source"], "sampled");
     assert!(!e.meta.hindsight_goals);
     // Every step's keypoints came from MediaPipe's view of the rendered hand.
@@ -196,15 +203,20 @@ fn the_operator_drives_the_sim_through_mediapipe_and_its_delay_shifts_the_trajec
     assert_eq!((t0.len(), t4.len()), (HORIZON + 1, HORIZON + 1));
     // Flexion joints (J3, J2 of the four fingers: indices of `kin`'s names).
     let names = kin.dof_names();
-    let flex: Vec<usize> = ["FFJ3", "FFJ2", "MFJ3", "MFJ2", "RFJ3", "RFJ2", "LFJ3", "LFJ2"]
-        .iter()
-        .map(|n| names.iter().position(|x| x == n).unwrap())
-        .collect();
+    let flex: Vec<usize> = [
+        "FFJ3", "FFJ2", "MFJ3", "MFJ2", "RFJ3", "RFJ2", "LFJ3", "LFJ2",
+    ]
+    .iter()
+    .map(|n| names.iter().position(|x| x == n).unwrap())
+    .collect();
     let gap = |a: &[Vec<f32>], b: &[Vec<f32>], shift: usize| -> f64 {
         let steps = 18..=HORIZON;
         let n = steps.clone().count() * flex.len();
         steps
-            .flat_map(|k| flex.iter().map(move |&j| (a[k][j] - b[k - shift][j]).abs() as f64))
+            .flat_map(|k| {
+                flex.iter()
+                    .map(move |&j| (a[k][j] - b[k - shift][j]).abs() as f64)
+            })
             .sum::<f64>()
             / n as f64
     };
@@ -213,7 +225,9 @@ fn the_operator_drives_the_sim_through_mediapipe_and_its_delay_shifts_the_trajec
     // video tracking and the retargeter start from their previous frame).
     let lags: Vec<f64> = (0..=8).map(|l| gap(&t4, &t0, l)).collect();
     eprintln!("mean |flexion difference| at shifts 0..=8: {lags:.4?}");
-    let best = (0..lags.len()).min_by(|&a, &b| lags[a].total_cmp(&lags[b])).unwrap();
+    let best = (0..lags.len())
+        .min_by(|&a, &b| lags[a].total_cmp(&lags[b]))
+        .unwrap();
     assert_eq!(best, 4, "delay 4 is delay 0 four steps later: {lags:.4?}");
     assert!(lags[4] < 0.5 * lags[0], "the shift matters: {lags:.4?}");
     // The fingers moved: the motion reached the sim.

@@ -62,7 +62,7 @@ pub fn bench_view(
     let robot = index.robot.as_ref().map(|r| dir.join(&r.urdf));
     let urdf = robot
         .as_ref()
-        .map(|p| std::fs::read_to_string(p))
+        .map(std::fs::read_to_string)
         .transpose()
         .map_err(|e| ViewerError::Input {
             path: dir.to_path_buf(),

@@ -246,7 +246,11 @@ fn epoch_secs(runs: &[&Run]) -> BTreeMap<String, f64> {
     let timed: Vec<&EpochMetrics> = runs
         .iter()
         .flat_map(|r| &r.metrics)
-        .filter(|m| PHASES.iter().any(|(c, _)| m.phase_secs(c).unwrap_or(0.0) > 0.0))
+        .filter(|m| {
+            PHASES
+                .iter()
+                .any(|(c, _)| m.phase_secs(c).unwrap_or(0.0) > 0.0)
+        })
         .collect();
     if timed.is_empty() {
         return BTreeMap::new();
@@ -565,7 +569,12 @@ fn phase_table(r: &Report) -> String {
         let total: f64 = PHASES.iter().map(|(c, _)| secs(c)).sum();
         let _ = write!(s, "| {m} | {total:.2} |");
         for (c, _) in PHASES {
-            let _ = write!(s, " {:.2} ({:.0}%) |", secs(c), 100.0 * secs(c) / total.max(1e-12));
+            let _ = write!(
+                s,
+                " {:.2} ({:.0}%) |",
+                secs(c),
+                100.0 * secs(c) / total.max(1e-12)
+            );
         }
         let _ = writeln!(s, " {:.2} |", secs("disc_score_secs"));
     }
