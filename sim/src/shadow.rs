@@ -210,6 +210,8 @@ pub struct ShadowEnv {
     scene: Py<PyAny>,
     state: Vec<f64>,
     targets: Vec<f64>,
+    /// The neutral pose's joint targets ([`neutral_targets`]), what every reset starts from.
+    neutral: Vec<f64>,
     desired: Vec<f64>,
     clock: EpisodeClock,
 }
@@ -317,7 +319,7 @@ impl ShadowEnv {
             },
         };
         let scene = make_scene(task, &cfg, &model)?;
-        let targets = neutral_targets(&model.model);
+        let neutral = neutral_targets(&model.model);
         Ok(ShadowEnv {
             task,
             cfg,
@@ -330,7 +332,8 @@ impl ShadowEnv {
             tips,
             scene,
             state: Vec::new(),
-            targets,
+            targets: neutral.clone(),
+            neutral,
             desired: Vec::new(),
             clock: EpisodeClock::default(),
         })
@@ -689,7 +692,7 @@ impl GoalEnv for ShadowEnv {
 
     fn reset(&mut self, seed: u64) -> Result<Obs, SimError> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let neutral = neutral_targets(&self.model.model);
+        let neutral = self.neutral.clone();
         let (block_pos, block_orn) = match self.task {
             ShadowTask::BlockRotate(v) => {
                 let q = sample_orientation(v, &mut rng);

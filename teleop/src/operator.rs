@@ -24,11 +24,9 @@
 use std::collections::VecDeque;
 use std::path::Path;
 
-use dexlfd_retarget::HandKeypoints;
 use rand::SeedableRng;
-use serde::Serialize;
 
-use crate::keypoints::{HandFrame, HandednessRule};
+use crate::keypoints::HandednessRule;
 use crate::source::{HandSource, Seen, SourceError, SourceItem};
 use crate::tracking::{RenderConfig, RenderedHandTracker, TrackerConfig};
 
@@ -46,7 +44,7 @@ pub trait OperatorPolicy {
 }
 
 /// The operator's imperfections and how it is filmed.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct OperatorSettings {
     /// Control steps between the state the policy sees and the step it decides for, beyond
     /// the pipeline's own one.
@@ -58,11 +56,8 @@ pub struct OperatorSettings {
     pub seed: u64,
     /// Frames per second the hand is shown at (one per control step: `1 / dt`).
     pub fps: f64,
-    #[serde(skip)]
     pub render: RenderConfig,
-    #[serde(skip)]
     pub tracker: TrackerConfig,
-    #[serde(skip)]
     pub handedness: HandednessRule,
 }
 
@@ -246,17 +241,9 @@ impl HandSource for OperatorSource {
         self.frame += 1;
         let f = self.tracker.track(self.operator.pose(), t_secs)?;
         self.tracker_ms += f.decode_ms + f.track_ms;
-        let rule = self.operator.settings.handedness;
-        let hand = if f.detected() {
-            HandKeypoints::from_flat(&f.world, rule.apply(&f.label)).ok()
-        } else {
-            None
-        };
-        Ok(Some(SourceItem::Frame(HandFrame {
-            t_secs,
-            confidence: if hand.is_some() { f.score } else { 0.0 },
-            hand,
-        })))
+        Ok(Some(SourceItem::Frame(
+            f.hand_frame(self.operator.settings.handedness),
+        )))
     }
     fn describe(&self) -> String {
         format!("operator:{}", self.operator.policy.describe())

@@ -16,7 +16,6 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use crate::tracking::{TrackerConfig, TrackingError, VideoTracker};
-use dexlfd_retarget::HandKeypoints;
 
 use crate::keypoints::{
     read_log_items, read_npz, HandFrame, HandednessRule, KeypointFileError, LogWriter,
@@ -256,18 +255,7 @@ impl HandSource for VideoSource {
             return Ok(None);
         };
         self.tracker_ms += f.decode_ms + f.track_ms;
-        let hand = if f.detected() {
-            // MediaPipe's world landmarks are finite when present; a malformed frame is
-            // marked as "no hand" rather than stopping a recording.
-            HandKeypoints::from_flat(&f.world, self.rule.apply(&f.label)).ok()
-        } else {
-            None
-        };
-        Ok(Some(SourceItem::Frame(HandFrame {
-            t_secs: f.t_secs,
-            confidence: if hand.is_some() { f.score } else { 0.0 },
-            hand,
-        })))
+        Ok(Some(SourceItem::Frame(f.hand_frame(self.rule))))
     }
     fn describe(&self) -> String {
         match &self.path {

@@ -183,6 +183,25 @@ impl VideoTracker {
 type RawFrame = (f64, bool, Vec<f64>, Vec<f64>, String, f64, f64, f64);
 
 impl TrackedFrame {
+    /// This frame as a source's [`HandFrame`]: MediaPipe's world landmarks as the keypoints,
+    /// with the hand `rule` makes of its label; a malformed frame (MediaPipe's landmarks are
+    /// finite when present) is marked as "no hand" rather than stopping a recording.
+    pub fn hand_frame(
+        &self,
+        rule: crate::keypoints::HandednessRule,
+    ) -> crate::keypoints::HandFrame {
+        let hand = if self.detected() {
+            dexlfd_retarget::HandKeypoints::from_flat(&self.world, rule.apply(&self.label)).ok()
+        } else {
+            None
+        };
+        crate::keypoints::HandFrame {
+            t_secs: self.t_secs,
+            confidence: if hand.is_some() { self.score } else { 0.0 },
+            hand,
+        }
+    }
+
     fn from_raw((t_secs, _, world, image, label, score, decode_ms, track_ms): RawFrame) -> Self {
         TrackedFrame {
             t_secs,
