@@ -452,6 +452,19 @@ impl Retargeter {
         }))
     }
 
+    /// The same 21 points in the model's root frame (the forearm's), where the wrist joints
+    /// turn the palm: what a fixed camera in front of the robot hand would measure.
+    pub fn robot_keypoints_in_root(
+        &mut self,
+        joints: &[f64],
+    ) -> Result<[Vector3<f64>; KEYPOINT_COUNT], RetargetError> {
+        self.kin.forward_into(joints, &mut self.poses)?;
+        Ok(self
+            .marks
+            .keypoints
+            .map(|l| self.poses[l].translation.vector))
+    }
+
     /// Palm -> fingertip vectors of the robot (palm frame) for a full joint vector, thumb first.
     pub fn robot_tip_vectors(
         &mut self,

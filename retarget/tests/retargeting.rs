@@ -326,6 +326,39 @@ fn wrist_joints_follow_the_palm_orientation_after_calibration() {
     assert_eq!(out.joints[0], 0.14, "WRJ2 upper limit");
 }
 
+/// A fixed camera in front of the robot hand sees the wrist joints turn the palm: keypoints in
+/// the model's root frame at real WRJ2/WRJ1 angles are retargeted back to those angles (the
+/// joint axes of the model, not rotations chosen by the test).
+#[test]
+fn wrist_joints_are_recovered_from_the_robots_own_wrist_motion() {
+    let mut cfg = RetargetConfig {
+        scale: 1.0,
+        wrist: WristMode::FromOrientation,
+        ..Default::default()
+    };
+    cfg.solver.max_iterations = 5;
+    let mut r = Retargeter::new(&common::shadow().model, cfg).unwrap();
+    let neutral = clamp(&r, &r.coupling().expand(&[0.0; 20]));
+    let seen = |r: &mut Retargeter, q: &[f64]| HandKeypoints {
+        points: r.robot_keypoints_in_root(q).unwrap(),
+        handedness: Handedness::Right,
+    };
+    let open = seen(&mut r, &neutral);
+    r.calibrate(&[open]).unwrap();
+    for (wrj2, wrj1) in [(0.1, -0.3), (-0.4, 0.4), (0.0, -0.6)] {
+        let mut q = neutral.clone();
+        q[0] = wrj2;
+        q[1] = wrj1;
+        let hand = seen(&mut r, &q);
+        let out = r.retarget(&hand).unwrap();
+        assert!(
+            (out.joints[0] - wrj2).abs() < 1e-6 && (out.joints[1] - wrj1).abs() < 1e-6,
+            "set ({wrj2}, {wrj1}), retargeted {:?}",
+            &out.joints[..2]
+        );
+    }
+}
+
 #[test]
 fn invalid_frames_error_or_hold_by_policy() {
     let mut r = retargeter(Method::Vector);

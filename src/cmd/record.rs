@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _};
 use clap::Args;
 use dexlfd_teleop::lmc::HandChoice;
-use dexlfd_teleop::operator::{OperatorPolicy, OperatorSettings, OperatorSource};
+use dexlfd_teleop::operator::{OperatorCamera, OperatorPolicy, OperatorSettings, OperatorSource};
 use dexlfd_teleop::recording::{Recording, RecordingSettings};
 use dexlfd_teleop::session::{Boundaries, Event, SessionConfig, SessionStats};
 use dexlfd_teleop::source::{HandSource, Replay, Tee, VideoSource};
@@ -116,6 +116,11 @@ pub struct OperatorOptions {
     /// Seed of the operator's noise (default: --seed).
     #[arg(long)]
     operator_seed: Option<u64>,
+    /// How the operator's hand is seen: `mediapipe` (rendered as the synthetic hand camera
+    /// and tracked, as a webcam sees a person) or `perfect` (the pose's own keypoints, to
+    /// measure what the tracking costs).
+    #[arg(long, default_value = "mediapipe")]
+    operator_camera: OperatorCamera,
 }
 
 /// A trained run's policy as the operator's decisions.
@@ -179,6 +184,7 @@ fn operator_source(
         seed: a.operator_seed.unwrap_or(o.seed),
         tracker,
         handedness: o.retarget.handedness,
+        camera: a.operator_camera,
         ..OperatorSettings::new(spec.dt_secs)
     };
     Ok(OperatorSource::for_installed_hand(
@@ -200,6 +206,7 @@ fn recording_settings(o: &SessionOptions) -> anyhow::Result<RecordingSettings> {
         task_config,
         method: o.retarget.method,
         scale: o.retarget.scale,
+        wrist: o.retarget.wrist,
         filter: filter_config(&o.filter)?,
         session: SessionConfig {
             seed: o.seed,

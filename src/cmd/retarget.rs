@@ -24,6 +24,10 @@ pub struct RetargetOptions {
     /// unmirrored video), as-labeled, right, left.
     #[arg(long, default_value = "flip")]
     pub handedness: HandednessRule,
+    /// Wrist joints: neutral, or from-orientation (the palm's turn from its orientation in the
+    /// calibration frames; needs --calibrate).
+    #[arg(long, default_value = "neutral")]
+    pub wrist: WristMode,
 }
 
 #[derive(Debug, Args)]
@@ -43,9 +47,6 @@ pub struct RetargetArgs {
     /// Calibrate scale and wrist reference on the first N frames with a hand (open, flat hand).
     #[arg(long)]
     calibrate: Option<usize>,
-    /// Wrist joints: neutral, or from-orientation (relative to the calibration frames).
-    #[arg(long, default_value = "neutral")]
-    wrist: String,
 }
 
 pub fn filter_config(name: &str) -> anyhow::Result<FilterConfig> {
@@ -53,13 +54,12 @@ pub fn filter_config(name: &str) -> anyhow::Result<FilterConfig> {
 }
 
 pub fn run(args: RetargetArgs) -> anyhow::Result<()> {
-    let wrist: WristMode = args.wrist.parse().map_err(anyhow::Error::msg)?;
     let settings = OfflineSettings {
         handedness: args.options.handedness,
         retarget: RetargetConfig {
             method: args.options.method,
             scale: args.options.scale,
-            wrist,
+            wrist: args.options.wrist,
             ..Default::default()
         },
         filter: filter_config(&args.filter)?,

@@ -18,8 +18,14 @@
 //! - skill: which policy (an early checkpoint gives sub-optimal, easy-goal demos, as the
 //!   thesis's humans gave).
 //!
-//! The retargeter keeps the wrist neutral (as it does for a person's hand), so the policy's
-//! two wrist actions do not reach the simulation.
+//! A perfect camera ([`OperatorCamera::Perfect`]) skips the renderer and MediaPipe: the
+//! retargeter gets the keypoints of the pose itself (the robot's keypoint-equivalent points),
+//! so a recording with it measures what the tracking costs, apart from delay, noise and
+//! retargeting.
+//!
+//! The retargeter keeps the wrist neutral by default (`--wrist neutral`), so the policy's two
+//! wrist actions reach the simulation only with `--wrist from-orientation`, which turns the
+//! palm's orientation against its calibration frames into WRJ2/WRJ1.
 
 use std::collections::VecDeque;
 use std::path::Path;
@@ -59,6 +65,43 @@ pub struct OperatorSettings {
     pub render: RenderConfig,
     pub tracker: TrackerConfig,
     pub handedness: HandednessRule,
+    /// How the operator's hand is seen.
+    pub camera: OperatorCamera,
+}
+
+/// How the operator's hand reaches the retargeter.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OperatorCamera {
+    /// Rendered as the synthetic hand camera's image and tracked by MediaPipe, as a person's
+    /// hand on a webcam is.
+    #[default]
+    MediaPipe,
+    /// The pose's own keypoints in the forearm's frame (so the wrist shows), exact and never
+    /// lost: what a perfect tracker would give.
+    Perfect,
+}
+
+impl OperatorCamera {
+    pub fn name(self) -> &'static str {
+        match self {
+            OperatorCamera::MediaPipe => "mediapipe",
+            OperatorCamera::Perfect => "perfect",
+        }
+    }
+}
+
+impl std::str::FromStr for OperatorCamera {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "mediapipe" => Ok(OperatorCamera::MediaPipe),
+            "perfect" => Ok(OperatorCamera::Perfect),
+            _ => Err(format!(
+                "unknown operator camera {s:?} (mediapipe: rendered and tracked; perfect: the \
+                 pose's own keypoints)"
+            )),
+        }
+    }
 }
 
 impl OperatorSettings {
@@ -73,6 +116,7 @@ impl OperatorSettings {
             render: RenderConfig::default(),
             tracker: TrackerConfig::default(),
             handedness: HandednessRule::default(),
+            camera: OperatorCamera::MediaPipe,
         }
     }
 }
@@ -165,6 +209,7 @@ impl Operator {
             ),
             ("operator_motor_noise".into(), s.motor_noise.to_string()),
             ("operator_seed".into(), s.seed.to_string()),
+            ("operator_camera".into(), s.camera.name().to_string()),
         ];
         if let Some(e) = self.policy.epoch() {
             m.push(("operator_policy_epoch".into(), e.to_string()));
@@ -173,12 +218,18 @@ impl Operator {
     }
 }
 
-/// [`Operator`] filmed: each frame is its current pose, rendered and tracked by MediaPipe.
-/// The stream ends after [`OperatorSource::MAX_IDLE_FRAMES`] frames in a row without an
+/// What sees the operator's hand.
+enum Eye {
+    Rendered(RenderedHandTracker),
+    Perfect(Box<dexlfd_retarget::Retargeter>),
+}
+
+/// [`Operator`] filmed: each frame is its current pose, rendered and tracked by MediaPipe (or
+/// seen by a perfect camera, [`OperatorCamera::Perfect`]). The stream ends after [`OperatorSource::MAX_IDLE_FRAMES`] frames in a row without an
 /// episode (its hand is not found, so none starts).
 pub struct OperatorSource {
     operator: Operator,
-    tracker: RenderedHandTracker,
+    eye: Eye,
     frame: usize,
     tracker_ms: f64,
     /// Frames since the last state the session showed.
@@ -186,20 +237,31 @@ pub struct OperatorSource {
 }
 
 impl OperatorSource {
-    /// The operator of `policy`, filmed as the hand of `urdf` (joints in `joint_names` order,
-    /// the order of the 24 joint targets).
+    /// The operator of `policy`, filmed as the hand `model` of `urdf` (joints in
+    /// `joint_names` order, the order of the 24 joint targets).
     pub fn new(
         policy: Box<dyn OperatorPolicy>,
         settings: OperatorSettings,
         pose: Vec<f64>,
+        model: &dexlfd_robot::RobotModel,
         urdf: &Path,
         joint_names: &[String],
     ) -> Result<Self, SourceError> {
-        let tracker =
-            RenderedHandTracker::new(urdf, joint_names, &settings.render, &settings.tracker)?;
+        let eye = match settings.camera {
+            OperatorCamera::MediaPipe => Eye::Rendered(RenderedHandTracker::new(
+                urdf,
+                joint_names,
+                &settings.render,
+                &settings.tracker,
+            )?),
+            OperatorCamera::Perfect => Eye::Perfect(Box::new(
+                dexlfd_retarget::Retargeter::new(model, Default::default())
+                    .map_err(|e| SourceError::Model(e.to_string()))?,
+            )),
+        };
         Ok(OperatorSource {
             operator: Operator::new(policy, settings, pose),
-            tracker,
+            eye,
             frame: 0,
             tracker_ms: 0.0,
             idle: 0,
@@ -223,7 +285,14 @@ impl OperatorSource {
         let coupling = dexlfd_robot::Coupling::new(&hand.model);
         let open = crate::synthetic::hand_motion(&kin, &coupling, 1.0 / settings.fps, settings.fps);
         let rest = open.joints[0].clone();
-        Self::new(policy, settings, rest, &hand.urdf, kin.dof_names())
+        Self::new(
+            policy,
+            settings,
+            rest,
+            &hand.model,
+            &hand.urdf,
+            kin.dof_names(),
+        )
     }
 
     pub fn operator(&self) -> &Operator {
@@ -239,11 +308,27 @@ impl HandSource for OperatorSource {
         self.idle += 1;
         let t_secs = self.frame as f64 / self.operator.settings.fps;
         self.frame += 1;
-        let f = self.tracker.track(self.operator.pose(), t_secs)?;
-        self.tracker_ms += f.decode_ms + f.track_ms;
-        Ok(Some(SourceItem::Frame(
-            f.hand_frame(self.operator.settings.handedness),
-        )))
+        let frame = match &mut self.eye {
+            Eye::Rendered(tracker) => {
+                let f = tracker.track(self.operator.pose(), t_secs)?;
+                self.tracker_ms += f.decode_ms + f.track_ms;
+                f.hand_frame(self.operator.settings.handedness)
+            }
+            Eye::Perfect(retargeter) => {
+                let points = retargeter
+                    .robot_keypoints_in_root(self.operator.pose())
+                    .map_err(|e| SourceError::Model(e.to_string()))?;
+                crate::keypoints::HandFrame {
+                    t_secs,
+                    confidence: 1.0,
+                    hand: Some(dexlfd_retarget::HandKeypoints {
+                        points,
+                        handedness: dexlfd_retarget::Handedness::Right,
+                    }),
+                }
+            }
+        };
+        Ok(Some(SourceItem::Frame(frame)))
     }
     fn describe(&self) -> String {
         format!("operator:{}", self.operator.policy.describe())

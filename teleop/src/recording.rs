@@ -27,6 +27,8 @@ pub struct RecordingSettings {
     pub method: Method,
     /// Hand-to-robot scale.
     pub scale: f64,
+    /// The wrist joints: neutral, or from the palm's orientation against the calibration's.
+    pub wrist: WristMode,
     pub filter: FilterConfig,
     pub session: SessionConfig,
     /// The dataset directory (created, or appended to when it is a dataset of the task).
@@ -42,6 +44,7 @@ impl RecordingSettings {
             task_config: serde_json::Value::Null,
             method: r.method,
             scale: r.scale,
+            wrist: r.wrist,
             filter: FilterConfig::OneEuro(Default::default()),
             session: SessionConfig::default(),
             out: out.into(),
@@ -113,7 +116,7 @@ impl Recording {
         let config = RetargetConfig {
             method: s.method,
             scale: s.scale,
-            wrist: WristMode::Neutral,
+            wrist: s.wrist,
             invalid_frames: InvalidFramePolicy::HoldLast,
             ..Default::default()
         };

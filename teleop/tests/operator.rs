@@ -1,6 +1,7 @@
 //! The goal-directed operator: its reaction delay and motor noise on their own, and the
 //! whole loop (policy -> rendered hand -> MediaPipe -> retargeter -> the sim -> the policy)
-//! recording goal-directed episodes.
+//! recording goal-directed episodes; the perfect camera, through which the wrist reaches the
+//! sim.
 
 use std::path::Path;
 
@@ -13,7 +14,9 @@ use dexlfd_robot::{Coupling, Kinematics};
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use dexlfd_sim::shadow::{RotateVariant, ShadowConfig, ShadowEnv, ShadowTask};
 use dexlfd_sim::GoalEnv;
-use dexlfd_teleop::operator::{Operator, OperatorPolicy, OperatorSettings, OperatorSource};
+use dexlfd_teleop::operator::{
+    Operator, OperatorCamera, OperatorPolicy, OperatorSettings, OperatorSource,
+};
 use dexlfd_teleop::pipeline::RetargetPipeline;
 use dexlfd_teleop::session::{open_dataset, Session, SessionConfig};
 use dexlfd_teleop::synthetic::hand_motion;
@@ -116,6 +119,22 @@ const HORIZON: usize = 40;
 /// One goal-directed episode recorded through the whole pipeline with `delay`; the recorded
 /// joint targets of its steps and the goals the policy was shown.
 fn record(delay: usize, actions: &[Vec<f64>], dir: &Path) -> (Vec<Vec<f32>>, Vec<Vec<f64>>) {
+    record_with(
+        delay,
+        OperatorCamera::MediaPipe,
+        WristMode::Neutral,
+        actions,
+        dir,
+    )
+}
+
+fn record_with(
+    delay: usize,
+    camera: OperatorCamera,
+    wrist: WristMode,
+    actions: &[Vec<f64>],
+    dir: &Path,
+) -> (Vec<Vec<f32>>, Vec<Vec<f64>>) {
     let hand = shadow_model(&ModelSource::default()).unwrap();
     let env_cfg = ShadowConfig {
         horizon: HORIZON,
@@ -127,7 +146,7 @@ fn record(delay: usize, actions: &[Vec<f64>], dir: &Path) -> (Vec<Vec<f32>>, Vec
     let mut ds = open_dataset(dir, &env, &ec).unwrap();
     let rc = RetargetConfig {
         invalid_frames: InvalidFramePolicy::HoldLast,
-        wrist: WristMode::Neutral,
+        wrist,
         ..Default::default()
     };
     let pipe = RetargetPipeline::new(
@@ -135,8 +154,14 @@ fn record(delay: usize, actions: &[Vec<f64>], dir: &Path) -> (Vec<Vec<f32>>, Vec
         FilterConfig::None,
     );
     let (policy, goals) = script(actions.to_vec());
-    let mut source =
-        OperatorSource::for_installed_hand(Box::new(policy), settings(delay, 0.0)).unwrap();
+    let mut source = OperatorSource::for_installed_hand(
+        Box::new(policy),
+        OperatorSettings {
+            camera,
+            ..settings(delay, 0.0)
+        },
+    )
+    .unwrap();
     let cfg = SessionConfig {
         episodes: Some(1),
         keep_failures: true,
@@ -161,9 +186,10 @@ fn record(delay: usize, actions: &[Vec<f64>], dir: &Path) -> (Vec<Vec<f32>>, Vec
         e.meta.extra["operator_delay_ms"],
         format!("{}", (delay + 1) * 40)
     );
+    assert_eq!(e.meta.extra["operator_camera"], camera.name());
     assert_eq!(e.meta.extra["goal_source"], "sampled");
     assert!(!e.meta.hindsight_goals);
-    // Every step's keypoints came from MediaPipe's view of the rendered hand.
+    // Every step's keypoints came from the camera's view of the hand.
     assert!(e.steps.iter().all(|s| s.human_keypoints.is_some()));
     // The goal of the episode is the env's own target for its seed, and the one the policy
     // aimed at.
@@ -236,4 +262,76 @@ fn the_operator_drives_the_sim_through_mediapipe_and_its_delay_shifts_the_trajec
         v.iter().cloned().fold(f32::MIN, f32::max) - v.iter().cloned().fold(f32::MAX, f32::min)
     };
     assert!(flex.iter().any(|&j| range(j) > 0.2), "the fingers moved");
+}
+
+/// The perfect camera hands the retargeter the pose's own keypoints in the forearm's frame:
+/// with `--wrist from-orientation` the operator's wrist targets reach the sim (after the
+/// pipeline's own frame), and with the neutral wrist they do not.
+#[test]
+fn through_the_perfect_camera_the_operators_wrist_reaches_the_sim() {
+    let hand = shadow_model(&ModelSource::default()).unwrap();
+    let kin = Kinematics::new(&hand.model);
+    let open = hand_motion(&kin, &Coupling::new(&hand.model), 0.04, 25.0).joints[0].clone();
+    let names = kin.dof_names();
+    let (w2, w1) = (
+        names.iter().position(|n| n == "WRJ2").unwrap(),
+        names.iter().position(|n| n == "WRJ1").unwrap(),
+    );
+    let env = ShadowEnv::new(
+        ShadowTask::BlockRotate(RotateVariant::Z),
+        ShadowConfig::default(),
+    )
+    .unwrap();
+    // The open hand with the wrist swept through its range: WRJ2 in [-0.4, 0.1], WRJ1 in
+    // [-0.5, 0.4].
+    let wanted: Vec<(f64, f64)> = (0..HORIZON + 1)
+        .map(|k| {
+            let t = k as f64 / HORIZON as f64 * std::f64::consts::TAU;
+            (-0.15 + 0.25 * t.sin(), -0.05 + 0.45 * t.cos())
+        })
+        .collect();
+    let actions: Vec<Vec<f64>> = wanted
+        .iter()
+        .map(|&(a, b)| {
+            let mut q = open.clone();
+            q[w2] = a;
+            q[w1] = b;
+            env.targets_to_action(&q).unwrap().1
+        })
+        .collect();
+    drop(env);
+    let (d, n) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (t, _) = record_with(
+        0,
+        OperatorCamera::Perfect,
+        WristMode::FromOrientation,
+        &actions,
+        d.path(),
+    );
+    // A frame shown after step k drives step k + 2 (the pipeline's own frame): row k of the
+    // episode holds decision k - 2.
+    for k in 2..t.len() {
+        let (a, b) = wanted[k - 2];
+        let got = (t[k][w2] as f64, t[k][w1] as f64);
+        assert!(
+            (got.0 - a).abs() < 0.02 && (got.1 - b).abs() < 0.02,
+            "step {k}: the operator's wrist ({a:.3}, {b:.3}), the sim's targets ({:.3}, {:.3})",
+            got.0,
+            got.1
+        );
+    }
+    let (t, _) = record_with(
+        0,
+        OperatorCamera::Perfect,
+        WristMode::Neutral,
+        &actions,
+        n.path(),
+    );
+    // Row 0 is the env's own starting pose; from the first retargeted frame on, the wrist
+    // is the retargeter's neutral.
+    assert!(
+        t[1..].iter().all(|q| (q[w2], q[w1]) == (0.0, 0.0)),
+        "the neutral wrist stays put: {:?}",
+        t.iter().map(|q| (q[w2], q[w1])).collect::<Vec<_>>()
+    );
 }
