@@ -37,7 +37,7 @@ export CARGO_TERM_COLOR ?= never
 BUILD_FLAGS := --release --workspace --all-targets
 BIN := $${CARGO_TARGET_DIR:-target}/release/dexlfd
 
-.PHONY: setup venv zstd vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-chapter3 check-deps clean
+.PHONY: setup venv zstd vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-teleop-thesis reproduce-chapter3 check-deps clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -212,6 +212,11 @@ reproduce-fetchpush: build
 # demos, four methods on both; resumable.
 reproduce-teleop: build
 	bash scripts/reproduce-teleop.sh
+
+# The teleop study on the thesis's own task with goal-directed operator demos (REPRODUCTION.md,
+# "teleop on shadow-block-thesis"); resumable, about 10 hours of two-core compute.
+reproduce-teleop-thesis: build
+	bash scripts/reproduce-teleop-thesis.sh
 
 # The chapter 3 study (REPRODUCTION.md): GDP, MEP, PSES, PL-CGS against HER; resumable.
 reproduce-chapter3: build

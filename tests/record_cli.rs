@@ -1,6 +1,7 @@
 //! `dexlfd record` end to end: the project's synthetic hand video through MediaPipe and the
 //! retargeter into the PyBullet Shadow hand, checked against the video's ground truth; a Leap
-//! Motion frame log, served on 127.0.0.1 and recorded live with `dexlfd teleop`; bad input.
+//! Motion frame log, served on 127.0.0.1 and recorded live with `dexlfd teleop`; bad input;
+//! what a recording says of a left hand, two hands, a rotated phone video and a directory.
 
 mod common;
 
@@ -268,6 +269,11 @@ fn bad_inputs_fail_clearly() {
         rec(&["--video", "missing.mp4"]),
         "missing.mp4 does not exist",
     );
+    std::fs::create_dir(d.join("videos")).unwrap();
+    fails_with(
+        rec(&["--video", "videos"]),
+        "videos is a directory: --video takes one video file",
+    );
     std::fs::write(d.join("not_a_video.mp4"), "hello").unwrap();
     fails_with(
         rec(&["--video", "not_a_video.mp4"]),
@@ -399,5 +405,111 @@ fn a_tracking_loss_ends_one_episode_and_the_recording_goes_on() {
     assert!(
         episodes >= 2,
         "the 220 good frames after the loss start new episodes: {out}"
+    );
+}
+
+/// The notes of a recording's summary (its `note: ` lines).
+fn notes(o: &Output) -> Vec<String> {
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| l.strip_prefix("note: ").map(str::to_string))
+        .collect()
+}
+
+/// What `record` tells the user of videos a new user brings: a left hand (the synthetic hand
+/// video mirrored) is named as mirrored onto the right Shadow hand; a phone video's
+/// orientation flag is applied, so the hand is tracked upright; two hands in view (the shared
+/// real video beside its mirror image) are named, with which one the tracker followed. The
+/// plain synthetic video gets none of these notes.
+#[test]
+fn a_recording_names_a_left_hand_two_hands_and_a_rotated_video() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let video = |name: &str, extra: &[&str]| {
+        let mut a = vec!["hand-video", "--out", name, "--seconds", "3"];
+        a.extend(extra);
+        ok(dexlfd_in(d, &a));
+    };
+    let record = |name: &str| {
+        ok(dexlfd_in(
+            d,
+            &[
+                "record",
+                "--video",
+                name,
+                "--hindsight-goals",
+                "--out",
+                &format!("ds-{name}"),
+            ],
+        ))
+    };
+    video("plain.mp4", &[]);
+    video("left.mp4", &["--mirror"]);
+    video("rotated.mp4", &["--rotation-flag", "90"]);
+    let plain = record("plain.mp4");
+    assert!(notes(&plain).is_empty(), "{:?}", notes(&plain));
+
+    let left = notes(&record("left.mp4"));
+    assert!(
+        left.iter().any(
+            |n| n.contains("left hand in") && n.contains("mirrored onto the right Shadow hand")
+        ),
+        "{left:?}"
+    );
+
+    let rotated = record("rotated.mp4");
+    let n = notes(&rotated);
+    assert!(
+        n.iter()
+            .any(|n| n.contains("orientation flag of 90 degrees")
+                && n.contains("turned upright (480x640)")),
+        "{n:?}"
+    );
+    // Upright, the hand is found as often as in the plain video (stored sideways without
+    // the flag applied, MediaPipe would see a hand lying on its side).
+    let rate = |o: &Output| -> f64 {
+        let out = String::from_utf8_lossy(&o.stdout).to_string();
+        let at = out.find("hand in ").unwrap() + "hand in ".len();
+        out[at..].split('%').next().unwrap().parse().unwrap()
+    };
+    assert!(
+        rate(&rotated) >= rate(&plain) - 5.0,
+        "hand found in {}% of the rotated video's frames, {}% of the plain one's",
+        rate(&rotated),
+        rate(&plain)
+    );
+
+    // Two hands: the shared real video (a right hand) beside its mirror image, squeezed to
+    // the original size, 4 s.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let real = root.join("../shared/data/human_hand_video.mp4");
+    if !real.is_file() {
+        eprintln!("two hands skipped: {} not found", real.display());
+        return;
+    }
+    let status = std::process::Command::new(root.join(".venv/bin/python"))
+        .arg("-c")
+        .arg(
+            "import cv2, numpy as np, sys\n\
+             cap = cv2.VideoCapture(sys.argv[1])\n\
+             w, h = int(cap.get(3)), int(cap.get(4))\n\
+             out = cv2.VideoWriter(sys.argv[2], cv2.VideoWriter_fourcc(*'mp4v'), 30.0, (w, h))\n\
+             for _ in range(120):\n\
+             \x20   ok, f = cap.read()\n\
+             \x20   out.write(cv2.resize(np.concatenate([f, f[:, ::-1]], axis=1), (w, h)))\n\
+             out.release()",
+        )
+        .arg(&real)
+        .arg(d.join("two.mp4"))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let two = notes(&record("two.mp4"));
+    assert!(
+        two.iter().any(
+            |n| n.contains("two hands were in view in 4 of 4 frames checked")
+                && n.contains("the tracker followed one hand at a time")
+        ),
+        "{two:?}"
     );
 }

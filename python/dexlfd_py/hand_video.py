@@ -51,7 +51,14 @@ def _tracked(hands, rgb, t, decode_ms):
 
 class VideoTracker:
     """Reads frames from a video file (or camera index) and runs MediaPipe Hands (legacy
-    ``solutions.hands``, video mode) on each."""
+    ``solutions.hands``, video mode) on each.
+
+    A file's orientation flag (phone videos) is applied, so frames are tracked upright. Every
+    ``SURVEY_EVERY``-th frame also goes through a second, two-hand detector (still images,
+    the lite model), so that a recording can say when two hands were in view and which one
+    the tracker followed; it costs one detection per ``SURVEY_EVERY`` frames."""
+
+    SURVEY_EVERY = 30
 
     def __init__(self, source, is_camera, model_complexity, min_detection_confidence,
                  min_tracking_confidence, max_num_hands):
@@ -63,23 +70,35 @@ class VideoTracker:
         self.opened = bool(self.cap.isOpened())
         if not self.opened:
             return
+        self.rotation = 0
+        if not is_camera:
+            self.cap.set(cv2.CAP_PROP_ORIENTATION_AUTO, 1)
+            self.rotation = int(round(self.cap.get(cv2.CAP_PROP_ORIENTATION_META) or 0)) % 360
         fps = self.cap.get(cv2.CAP_PROP_FPS)
         self.fps = float(fps) if fps and fps > 0 and fps < 1000 else 30.0
         self.frames = int(self.cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
         self.width = int(self.cap.get(cv2.CAP_PROP_FRAME_WIDTH) or 0)
         self.height = int(self.cap.get(cv2.CAP_PROP_FRAME_HEIGHT) or 0)
+        if self.rotation in (90, 270):
+            self.width, self.height = self.height, self.width
         self.hands = _hands(model_complexity, min_detection_confidence,
                             min_tracking_confidence, max_num_hands)
+        self.min_detection_confidence = float(min_detection_confidence)
+        self.surveyor = None
+        self.surveyed = 0
+        self.two_hands = 0
+        self.followed = {}
         self.index = 0
         self.t0 = time.monotonic()
 
     def info(self):
         """Stream facts; ``opened`` is False when OpenCV could not open the source (then
-        nothing else is set)."""
+        nothing else is set). ``rotation``: the file's orientation flag in degrees (0 when it
+        has none), applied to every frame; width and height are those of the upright frame."""
         if not self.opened:
             return {"opened": False}
         return {"opened": True, "fps": self.fps, "frames": self.frames, "width": self.width,
-                "height": self.height}
+                "height": self.height, "rotation": self.rotation}
 
     def next(self):
         """The next frame as (t, detected, world[63], image[63], label, score, decode_ms,
@@ -92,14 +111,41 @@ class VideoTracker:
             t = time.monotonic() - self.t0
         else:
             t = self.index / self.fps
+        surveyed = self.index % self.SURVEY_EVERY == 0
         self.index += 1
         rgb = self.cv2.cvtColor(bgr, self.cv2.COLOR_BGR2RGB)
-        return _tracked(self.hands, rgb, t, (time.perf_counter() - t_start) * 1e3)
+        out = _tracked(self.hands, rgb, t, (time.perf_counter() - t_start) * 1e3)
+        if surveyed:
+            t0 = time.perf_counter()
+            self._survey(rgb, out[4] if out[1] else "")
+            out = out[:7] + (out[7] + (time.perf_counter() - t0) * 1e3,)
+        return out
+
+    def _survey(self, rgb, followed):
+        if self.surveyor is None:
+            import mediapipe as mp
+
+            self.surveyor = mp.solutions.hands.Hands(
+                static_image_mode=True, max_num_hands=2, model_complexity=0,
+                min_detection_confidence=self.min_detection_confidence)
+        res = self.surveyor.process(rgb)
+        self.surveyed += 1
+        if res.multi_hand_landmarks and len(res.multi_hand_landmarks) >= 2:
+            self.two_hands += 1
+            self.followed[followed] = self.followed.get(followed, 0) + 1
+
+    def survey(self):
+        """The two-hand survey so far: frames surveyed, those with two hands in view, and
+        for those the tracker's label of the hand it followed (``""``: none)."""
+        return {"surveyed": self.surveyed, "two_hands": self.two_hands,
+                "followed": dict(self.followed)}
 
     def close(self):
         try:
             if self.opened:
                 self.hands.close()
+                if self.surveyor is not None:
+                    self.surveyor.close()
         finally:
             self.cap.release()
 
@@ -192,23 +238,85 @@ class RenderedHandTracker:
 
 
 def render_hand_video(urdf_path, joint_names, frames, out_path, fps, width, height,
-                      distance_m, fov_deg, skin_rgba, yaw_deg, pitch_deg):
+                      distance_m, fov_deg, skin_rgba, yaw_deg, pitch_deg, mirrored=False,
+                      rotation_flag=0):
     """Renders the hand at each joint configuration (a list of lists in ``joint_names``
     order) with a :class:`HandRenderer`, and writes the frames to ``out_path`` (mp4v).
+    Variants for the tests of what a recording reports: ``mirrored`` (the image flipped left
+    to right, so it shows a left hand), ``rotation_flag`` (90, 180 or 270: the frames stored turned back by
+    that angle, with the MP4 orientation flag that turns them upright, as phones write).
     Returns the number of frames written."""
+    import numpy as np
+
     cv2 = _import_cv2()
+    rotation_flag = int(rotation_flag) % 360
+    if rotation_flag not in (0, 90, 180, 270):
+        raise ValueError("rotation_flag must be 0, 90, 180 or 270, not %d" % rotation_flag)
     renderer = HandRenderer(urdf_path, joint_names, width, height, distance_m, fov_deg,
                             skin_rgba, yaw_deg, pitch_deg)
+    store = {90: cv2.ROTATE_90_COUNTERCLOCKWISE, 180: cv2.ROTATE_180,
+             270: cv2.ROTATE_90_CLOCKWISE}.get(rotation_flag)
+
+    def frame(q):
+        rgb = renderer.rgb(q)
+        if mirrored:
+            rgb = rgb[:, ::-1]
+        bgr = np.ascontiguousarray(rgb[:, :, ::-1])
+        return bgr if store is None else cv2.rotate(bgr, store)
+
     try:
-        writer = cv2.VideoWriter(out_path, cv2.VideoWriter_fourcc(*"mp4v"), float(fps),
-                                 (int(width), int(height)))
-        if not writer.isOpened():
-            raise IOError("OpenCV cannot write the video file %s" % out_path)
+        writer = None
         n = 0
         for q in frames:
-            writer.write(renderer.rgb(q)[:, :, ::-1].copy())
+            img = frame(q)
+            if writer is None:
+                h, w = img.shape[:2]
+                writer = cv2.VideoWriter(out_path, cv2.VideoWriter_fourcc(*"mp4v"), float(fps),
+                                         (w, h))
+                if not writer.isOpened():
+                    raise IOError("OpenCV cannot write the video file %s" % out_path)
+            writer.write(img)
             n += 1
-        writer.release()
+        if writer is not None:
+            writer.release()
+        if rotation_flag:
+            _set_mp4_rotation(out_path, rotation_flag)
         return n
     finally:
         renderer.close()
+
+
+def _set_mp4_rotation(path, degrees):
+    """Writes the display rotation of an MP4's first track (its ``tkhd`` matrix, ISO/IEC
+    14496-12 section 8.3.2) in place: the flag a phone sets for a video held upright."""
+    import struct
+
+    with open(path, "rb") as f:
+        data = bytearray(f.read())
+
+    def find(start, end, names):
+        i = start
+        while i + 8 <= end:
+            size, kind = struct.unpack(">I4s", data[i:i + 8])
+            header = 8
+            if size == 1:
+                size = struct.unpack(">Q", data[i + 8:i + 16])[0]
+                header = 16
+            if size < header:
+                break
+            if kind.decode("latin-1") == names[0]:
+                return (i, header) if len(names) == 1 else find(i + header, i + size, names[1:])
+            i += size
+        raise ValueError("%s has no %s box" % (path, "/".join(names)))
+
+    i, header = find(0, len(data), ["moov", "trak", "tkhd"])
+    version = data[i + header]
+    # version/flags, then times, track id, reserved and duration (32- or 64-bit), reserved,
+    # layer, alternate group, volume, reserved; then the 3x3 matrix.
+    matrix_at = i + header + 4 + (32 if version == 1 else 20) + 8 + 8
+    one = 1 << 16
+    cos, sin = {90: (0, 1), 180: (-1, 0), 270: (0, -1)}[degrees]
+    matrix = [cos * one, sin * one, 0, -sin * one, cos * one, 0, 0, 0, 1 << 30]
+    data[matrix_at:matrix_at + 36] = struct.pack(">9i", *matrix)
+    with open(path, "wb") as f:
+        f.write(data)

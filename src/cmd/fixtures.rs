@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
 use dexlfd_teleop::lmc::{read_lmc_log_lines, ReplayConfig, ReplayServer};
-use dexlfd_teleop::synthetic::{write_hand_video, write_lmc_log};
-use dexlfd_teleop::tracking::RenderConfig;
+use dexlfd_teleop::synthetic::{write_hand_video_variant, write_lmc_log};
+use dexlfd_teleop::tracking::{RenderConfig, VideoVariant};
 
 use super::progress;
 
@@ -20,6 +20,22 @@ pub struct HandVideoArgs {
     pub seconds: f64,
     #[arg(long, default_value_t = 30.0)]
     pub fps: f64,
+    /// Flip the video left to right: a left hand (to check what `record` says of one).
+    #[arg(long)]
+    pub mirror: bool,
+    /// Store the frames turned back by 90, 180 or 270 degrees with the MP4 orientation flag
+    /// that turns them upright, as a phone does.
+    #[arg(long, default_value_t = 0, value_parser = rotation_flag)]
+    pub rotation_flag: u32,
+}
+
+fn rotation_flag(s: &str) -> Result<u32, String> {
+    match s.parse::<u32>() {
+        Ok(d @ (0 | 90 | 180 | 270)) => Ok(d),
+        _ => Err(format!(
+            "{s}: the orientation flag is 0, 90, 180 or 270 degrees"
+        )),
+    }
 }
 
 #[derive(Debug, Args)]
@@ -61,7 +77,11 @@ pub fn hand_video(a: HandVideoArgs) -> anyhow::Result<()> {
         fps: a.fps,
         ..RenderConfig::default()
     };
-    let written = write_hand_video(&a.out, a.seconds, &cfg)?;
+    let variant = VideoVariant {
+        mirrored: a.mirror,
+        rotation_flag_deg: a.rotation_flag,
+    };
+    let written = write_hand_video_variant(&a.out, a.seconds, &cfg, variant)?;
     bar.finish_and_clear();
     println!(
         "{} frames ({:.1} s at {} fps, {}x{}) -> {}; ground truth -> {}",

@@ -180,6 +180,8 @@ pub struct SessionStats {
     /// Control steps run on held targets, while the hand was lost.
     pub held_steps: usize,
     pub notices: Vec<String>,
+    /// Frames whose hand was a left hand (mirrored onto the right Shadow hand).
+    pub frames_left_hand: usize,
     pub timing: Timing,
     /// Scale from calibration, if calibrated.
     pub calibrated_scale: Option<f64>,
@@ -221,6 +223,9 @@ impl SessionStats {
         );
         if let Some(scale) = self.calibrated_scale {
             s += &format!("\ncalibrated scale {scale:.3}");
+        }
+        for n in &self.notices {
+            s += &format!("\nnote: {n}");
         }
         s
     }
@@ -468,7 +473,20 @@ impl<'a> Session<'a> {
         if let Phase::Running(r) | Phase::Holding(r) = &phase {
             drop_incomplete(r, "source-ended", &mut lp.stats, on_event);
         }
+        // What the user should know about the whole stream goes into the summary's notes.
         let mut stats = lp.stats;
+        stats.notices.extend(source.closing_notices());
+        // A label that flickers for a frame or two is the tracker's noise; a tenth of the
+        // frames is a left hand.
+        if stats.frames_left_hand > 0 && stats.frames_left_hand * 10 >= stats.frames_with_hand {
+            let n = format!(
+                "the hand was a left hand in {} of {} frames with a hand: mirrored onto the \
+                 right Shadow hand (if the tracker's label is wrong, say which hand it is with \
+                 --handedness right or left)",
+                stats.frames_left_hand, stats.frames_with_hand
+            );
+            stats.notices.push(n);
+        }
         stats.timing.tracker = source.tracker_ms() * 1e-3;
         stats.timing.total = t_start.elapsed().as_secs_f64();
         result.map(|_| stats)
@@ -538,8 +556,11 @@ impl<'a> Session<'a> {
         }
         // This frame through the filter and the retargeter.
         let valid_hand = frame.hand.as_ref().filter(|h| h.validate().is_ok());
-        if valid_hand.is_some() {
+        if let Some(h) = valid_hand {
             lp.stats.frames_with_hand += 1;
+            if h.handedness == dexlfd_retarget::Handedness::Left {
+                lp.stats.frames_left_hand += 1;
+            }
         }
         if let Phase::Calibrating { frames, armed } = phase {
             if let Some(h) = valid_hand {

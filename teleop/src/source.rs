@@ -16,6 +16,7 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 
 use crate::tracking::{TrackerConfig, TrackingError, VideoTracker};
+use dexlfd_retarget::Handedness;
 
 use crate::keypoints::{
     read_log_items, read_npz, HandFrame, HandednessRule, KeypointFileError, LogWriter,
@@ -95,6 +96,11 @@ pub trait HandSource {
     fn observe(&mut self, _seen: Option<&Seen<'_>>) {}
     /// Settings of the source to record in each episode's metadata (`extra`), e.g. an
     /// operator's reaction delay.
+    /// What the user should know once the stream has ended (e.g. "two hands were in view"),
+    /// one line each, for the session summary.
+    fn closing_notices(&mut self) -> Vec<String> {
+        Vec::new()
+    }
     fn metadata(&self) -> Vec<(String, String)> {
         Vec::new()
     }
@@ -281,6 +287,40 @@ impl HandSource for VideoSource {
     }
     fn tracker_ms(&self) -> f64 {
         self.tracker_ms
+    }
+    fn closing_notices(&mut self) -> Vec<String> {
+        let mut notes = Vec::new();
+        let info = self.tracker.info();
+        if info.rotation_deg != 0 {
+            notes.push(format!(
+                "the video carries an orientation flag of {} degrees: its frames were turned \
+                 upright ({}x{}) before tracking",
+                info.rotation_deg, info.width, info.height
+            ));
+        }
+        match self.tracker.survey() {
+            Ok(s) if s.two_hands > 0 => {
+                let side = |want: Handedness| {
+                    s.followed
+                        .iter()
+                        .filter(|(label, _)| !label.is_empty() && self.rule.apply(label) == want)
+                        .map(|(_, n)| n)
+                        .sum::<usize>()
+                };
+                let (right, left) = (side(Handedness::Right), side(Handedness::Left));
+                notes.push(format!(
+                    "two hands were in view in {} of {} frames checked (every {}th): the tracker \
+                     followed one hand at a time, the right one in {right} and the left one in \
+                     {left} of them; keep one hand in view",
+                    s.two_hands,
+                    s.surveyed,
+                    VideoTracker::SURVEY_EVERY
+                ));
+            }
+            Ok(_) => {}
+            Err(e) => notes.push(format!("the two-hand check failed: {e}")),
+        }
+        notes
     }
 }
 

@@ -214,6 +214,16 @@ pub fn write_hand_video(
     seconds: f64,
     cfg: &crate::tracking::RenderConfig,
 ) -> Result<Fixture, FixtureError> {
+    write_hand_video_variant(out, seconds, cfg, Default::default())
+}
+
+/// [`write_hand_video`] as `variant` says (mirrored, two hands, an orientation flag).
+pub fn write_hand_video_variant(
+    out: &Path,
+    seconds: f64,
+    cfg: &crate::tracking::RenderConfig,
+    variant: crate::tracking::VideoVariant,
+) -> Result<Fixture, FixtureError> {
     let (hand, motion) = fixture_motion(seconds, cfg.fps)?;
     if let Some(dir) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|source| FixtureError::Io {
@@ -227,6 +237,7 @@ pub fn write_hand_video(
         &motion.joints,
         out,
         cfg,
+        variant,
     )?;
     let truth = write_truth(&motion, out)?;
     Ok(Fixture { frames, truth })

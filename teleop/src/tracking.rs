@@ -50,6 +50,8 @@ pub enum TrackingError {
     Python(#[from] PythonError),
     #[error("video file {path} does not exist")]
     Missing { path: PathBuf },
+    #[error("{path} is a directory: --video takes one video file (record each of its videos in turn, e.g. `for f in {path}/*.mp4; do dexlfd record --video \"$f\" ...; done`)")]
+    Directory { path: PathBuf },
     #[error("{source_name}: OpenCV cannot open it (not a video, an unsupported codec, or no such camera)")]
     Unreadable { source_name: String },
     #[error("tracker settings: {0}")]
@@ -63,8 +65,23 @@ pub struct VideoInfo {
     pub fps: f64,
     /// Frame count (0 for cameras and containers that do not say).
     pub frames: usize,
+    /// Width and height of the upright frame (after the file's orientation flag).
     pub width: usize,
     pub height: usize,
+    /// The file's orientation flag in degrees (0, 90, 180, 270), applied to every frame.
+    pub rotation_deg: u32,
+}
+
+/// The two-hand survey of a video (every [`VideoTracker::SURVEY_EVERY`]-th frame through a
+/// second detector that finds up to two hands).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HandSurvey {
+    pub surveyed: usize,
+    /// Surveyed frames with two hands in view.
+    pub two_hands: usize,
+    /// Of those, the tracker's label of the hand it followed ("" when it found none), with
+    /// the frame count.
+    pub followed: Vec<(String, usize)>,
 }
 
 /// One decoded and tracked frame.
@@ -102,6 +119,11 @@ pub struct VideoTracker {
 impl VideoTracker {
     /// Opens a video file (anything OpenCV decodes: mp4, avi, gif, ...).
     pub fn open_file(path: &Path, cfg: &TrackerConfig) -> Result<Self, TrackingError> {
+        if path.is_dir() {
+            return Err(TrackingError::Directory {
+                path: path.to_path_buf(),
+            });
+        }
         if !path.is_file() {
             return Err(TrackingError::Missing {
                 path: path.to_path_buf(),
@@ -147,6 +169,7 @@ impl VideoTracker {
                     frames: get("frames")? as usize,
                     width: get("width")? as usize,
                     height: get("height")? as usize,
+                    rotation_deg: get("rotation")? as u32,
                 })
             } else {
                 obj.call_method0("close")?;
@@ -167,6 +190,37 @@ impl VideoTracker {
     /// The file name or "camera N".
     pub fn name(&self) -> &str {
         &self.name
+    }
+
+    /// Frames between two-hand surveys (`hand_video.VideoTracker.SURVEY_EVERY`).
+    pub const SURVEY_EVERY: usize = 30;
+
+    /// The two-hand survey of the frames read so far.
+    pub fn survey(&self) -> Result<HandSurvey, TrackingError> {
+        let (surveyed, two_hands, followed): (usize, usize, Vec<(String, usize)>) =
+            with_python("reading the two-hand survey", |py| {
+                let d = self
+                    .obj
+                    .bind(py)
+                    .call_method0("survey")?
+                    .cast_into::<PyDict>()?;
+                let get =
+                    |k: &str| -> PyResult<usize> { d.get_item(k)?.map_or(Ok(0), |v| v.extract()) };
+                let followed: Vec<(String, usize)> = match d.get_item("followed")? {
+                    Some(f) => f
+                        .cast_into::<PyDict>()?
+                        .iter()
+                        .map(|(k, v)| Ok((k.extract()?, v.extract()?)))
+                        .collect::<PyResult<_>>()?,
+                    None => Vec::new(),
+                };
+                Ok((get("surveyed")?, get("two_hands")?, followed))
+            })?;
+        Ok(HandSurvey {
+            surveyed,
+            two_hands,
+            followed,
+        })
     }
 
     /// The next frame, or `None` at the end of the video.
@@ -349,15 +403,26 @@ impl Default for RenderConfig {
     }
 }
 
+/// How a rendered test video differs from the plain one: what `dexlfd record` must notice.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct VideoVariant {
+    /// Flipped left to right: a left hand.
+    pub mirrored: bool,
+    /// 90, 180 or 270: the frames stored turned back by this angle, with the MP4 orientation
+    /// flag that turns them upright (as a phone writes a video held upright); 0: none.
+    pub rotation_flag_deg: u32,
+}
+
 /// Renders the hand of `urdf` at each configuration of `frames` (joint values in
-/// `joint_names` order), palm towards the camera, and writes an mp4 to `out`. Returns the
-/// number of frames written.
+/// `joint_names` order), palm towards the camera, and writes an mp4 to `out`, as `variant`
+/// says. Returns the number of frames written.
 pub fn render_hand_video(
     urdf: &Path,
     joint_names: &[String],
     frames: &[Vec<f64>],
     out: &Path,
     cfg: &RenderConfig,
+    variant: VideoVariant,
 ) -> Result<usize, TrackingError> {
     let urdf = urdf.to_string_lossy().into_owned();
     let out_s = out.to_string_lossy().into_owned();
@@ -366,21 +431,27 @@ pub fn render_hand_video(
     let cfg = cfg.clone();
     let n: usize = with_python("rendering the synthetic hand video", move |py| {
         let m = import_module(py, &HAND_VIDEO)?;
+        let kwargs = PyDict::new(py);
+        kwargs.set_item("mirrored", variant.mirrored)?;
+        kwargs.set_item("rotation_flag", variant.rotation_flag_deg)?;
         m.getattr("render_hand_video")?
-            .call1((
-                urdf,
-                names,
-                frames,
-                out_s,
-                cfg.fps,
-                cfg.width,
-                cfg.height,
-                cfg.distance_m,
-                cfg.fov_deg,
-                cfg.skin_rgba.to_vec(),
-                cfg.yaw_deg,
-                cfg.pitch_deg,
-            ))?
+            .call(
+                (
+                    urdf,
+                    names,
+                    frames,
+                    out_s,
+                    cfg.fps,
+                    cfg.width,
+                    cfg.height,
+                    cfg.distance_m,
+                    cfg.fov_deg,
+                    cfg.skin_rgba.to_vec(),
+                    cfg.yaw_deg,
+                    cfg.pitch_deg,
+                ),
+                Some(&kwargs),
+            )?
             .extract()
     })?;
     Ok(n)

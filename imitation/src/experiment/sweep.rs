@@ -56,6 +56,11 @@ pub struct SweepFile {
     /// What one run needs on a cluster (`--engine ray` and `--engine slurm`).
     #[serde(default)]
     pub resources: Resources,
+    /// Appended to every run's label (e.g. `-gail-weight-0` for an ablation with its own
+    /// `train_config`), so that sweeps of one method with different settings or demo sets can
+    /// share an `out` and one comparison.
+    #[serde(default)]
+    pub label_suffix: String,
 }
 
 /// The order of a sweep's runs.
@@ -184,7 +189,7 @@ pub fn plan(f: &SweepFile, base: &Path) -> Result<Vec<PlannedRun>, TrainError> {
                 let label = match name {
                     Some(n) if f.demos.len() > 1 => format!("{}-{n}", spec.label()),
                     _ => spec.label(),
-                };
+                } + &f.label_suffix;
                 for &seed in &f.seeds {
                     let dir = rel(&f.out)
                         .join(task.replace([':', '/'], "_"))
@@ -445,4 +450,46 @@ pub fn compare_tasks(
         reports.push((task.clone(), out, report));
     }
     Ok((reports, empty))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn planned(text: &str) -> Vec<(String, PathBuf)> {
+        let f: SweepFile = toml::from_str(text).unwrap();
+        plan(&f, Path::new("base"))
+            .unwrap()
+            .into_iter()
+            .map(|r| (r.label, r.dir))
+            .collect()
+    }
+
+    /// Labels: the method, `-<demo set>` when a sweep has several, then the file's suffix, in
+    /// the run's directory name too.
+    #[test]
+    fn run_labels_take_the_demo_set_and_the_suffix() {
+        let head = "out = \"o\"\ntasks = [\"point-push\"]\nseeds = [3]\nepochs = 1\n";
+        let one = planned(&format!(
+            "{head}methods = [\"her\", \"goal-gail\"]\nlabel_suffix = \"-w0\"\n[demos]\na = \"d\"\n"
+        ));
+        assert_eq!(
+            one,
+            [
+                (
+                    "her-w0".to_string(),
+                    PathBuf::from("base/o/point-push/her-w0-s3")
+                ),
+                (
+                    "goal-gail-w0".to_string(),
+                    PathBuf::from("base/o/point-push/goal-gail-w0-s3")
+                ),
+            ]
+        );
+        let two = planned(&format!(
+            "{head}methods = [\"goal-gail\"]\n[demos]\na = \"d\"\nb = \"e\"\n"
+        ));
+        let labels: Vec<&str> = two.iter().map(|(l, _)| l.as_str()).collect();
+        assert_eq!(labels, ["goal-gail-a", "goal-gail-b"]);
+    }
 }
