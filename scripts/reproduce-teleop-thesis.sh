@@ -7,18 +7,19 @@
 #    - operator: goal-directed episodes of that policy as the operator (`--source operator:`),
 #      with its default imperfections (200 ms reaction, motor noise 0.05), the wrist passed
 #      through (--wrist from-orientation), seen by the perfect camera (the pose's own
-#      keypoints: MediaPipe loses the policy's poses, see step 3), success-filtered, out of
+#      keypoints: MediaPipe loses the policy's poses, see step 6), success-filtered, out of
 #      OPERATOR_EPISODES episodes;
-#    - operator-mediapipe: the same operator filmed and tracked by MediaPipe, OPERATOR_MP_EPISODES
-#      episodes with failures kept, for its success rate (not trained on);
 #    - rl: the policy rolled out without noise (RL_DEMO_EPISODES successful episodes);
-#    - hindsight: the real hand video with --hindsight-goals (when ../shared/data is there).
+#    - hindsight: the real hand video with --hindsight-goals at hand scales 1.0 and 1.2 (when
+#      ../shared/data is there).
 # 3. The sets side by side (thesis Fig. 4.6), and what each recording gave.
 # 4. The sweeps into one directory: HER, Goal-GAIL, Goal-SGAIL (5 seeds), DDPGfD+HER, the two
 #    Goal-GAIL ablations and the rl set (3 seeds); then the stage tables against HER and
 #    against Goal-GAIL.
 # 5. The discriminator at both rates (40 batches a cycle, and one per episode) with the operator
 #    and the hindsight demos: Goal-GAIL, seed 0, D_RATE_EPOCHS epochs each.
+# 6. operator-mediapipe: the same operator filmed and tracked by MediaPipe,
+#    OPERATOR_MP_EPISODES episodes with failures kept, for its success rate (not trained on).
 # Everything resumes: finished recordings, runs and epochs are skipped.
 #
 # STOP_AFTER=demos stops after step 3. RES, SWEEPS (a directory of sweep files like
@@ -58,13 +59,6 @@ if [ ! -f "$RES/demos/operator/dataset.json" ]; then
     --out "$RES/demos/operator.partial" | tee "$RES/recording-operator.txt"
   mv "$RES/demos/operator.partial" "$RES/demos/operator"
 fi
-if [ ! -f "$RES/demos/operator-mediapipe/dataset.json" ]; then
-  "$BIN" record --source "operator:$POLICY_RUN/policy.json" --operator-camera mediapipe \
-    --wrist from-orientation --task "$TASK" --episodes "$OPERATOR_MP_EPISODES" --seed 100000 \
-    --calibrate 10 --keep-failures --operator "$OPERATOR; MediaPipe" \
-    --out "$RES/demos/operator-mediapipe.partial" | tee "$RES/recording-operator-mediapipe.txt"
-  mv "$RES/demos/operator-mediapipe.partial" "$RES/demos/operator-mediapipe"
-fi
 if [ ! -f "$RES/demos/rl/dataset.json" ] || [ "$(episodes_of "$RES/demos/rl")" -lt "$RL_DEMO_EPISODES" ]; then
   "$BIN" rollout --policy "$POLICY_RUN" --episodes "$RL_DEMO_EPISODES" \
     --max-attempts $((20 * RL_DEMO_EPISODES)) --out "$RES/demos/rl" | tee "$RES/recording-rl.txt"
@@ -72,8 +66,11 @@ fi
 sets=("$RES/demos/operator" "$RES/demos/rl")
 if [ -f "$REAL_VIDEO" ]; then
   if [ ! -f "$RES/demos/hindsight/dataset.json" ]; then
-    "$BIN" record --video "$REAL_VIDEO" --task "$TASK" --hindsight-goals \
-      --out "$RES/demos/hindsight.partial" | tee "$RES/recording-hindsight.txt"
+    rm -rf "$RES/demos/hindsight.partial"; : > "$RES/recording-hindsight.txt"
+    for scale in 1.0 1.2; do
+      "$BIN" record --video "$REAL_VIDEO" --scale "$scale" --task "$TASK" --hindsight-goals \
+        --out "$RES/demos/hindsight.partial" | tee -a "$RES/recording-hindsight.txt"
+    done
     mv "$RES/demos/hindsight.partial" "$RES/demos/hindsight"
   fi
   sets+=("$RES/demos/hindsight")
@@ -116,4 +113,13 @@ for set in "${d_sets[@]}"; do
     fi
   done
 done
+# 6. The operator filmed and tracked by MediaPipe: its success rate (failures kept, not
+#    trained on).
+if [ ! -f "$RES/demos/operator-mediapipe/dataset.json" ]; then
+  "$BIN" record --source "operator:$POLICY_RUN/policy.json" --operator-camera mediapipe \
+    --wrist from-orientation --task "$TASK" --episodes "$OPERATOR_MP_EPISODES" --seed 100000 \
+    --calibrate 10 --keep-failures --operator "$OPERATOR; MediaPipe" \
+    --out "$RES/demos/operator-mediapipe.partial" | tee "$RES/recording-operator-mediapipe.txt"
+  mv "$RES/demos/operator-mediapipe.partial" "$RES/demos/operator-mediapipe"
+fi
 echo "thesis-task teleop study: done in $(( ($(date +%s) - start) / 60 )) min; tables under $RES"

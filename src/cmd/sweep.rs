@@ -38,7 +38,7 @@ pub enum Engine {
 
 #[derive(Debug, Args)]
 pub struct SweepArgs {
-    /// The sweep file (TOML; see `dexlfd sweep --help` and the README).
+    /// The sweep file (TOML; its keys are in docs/TRAINING.md, "Sweeps").
     #[arg(long)]
     config: PathBuf,
     /// Where the runs train.
