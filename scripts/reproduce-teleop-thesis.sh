@@ -43,8 +43,14 @@ mkdir -p "$RES/demos"
 episodes_of() { "$BIN" dataset info "$1" --json | sed -n 's/.*"episodes": *\([0-9]*\).*/\1/p'; }
 
 # 1. The operator's policy.
+# Only needed to record a set: the committed demo sets are the study's input, and the policy
+# (not committed) is trained again only when a set that it records is missing.
 POLICY_RUN="$RES/operator-policy"
-if [ ! -f "$POLICY_RUN/policy.json" ]; then
+needs_policy=0
+for set in operator rl operator-mediapipe; do
+  [ -f "$RES/demos/$set/dataset.json" ] || needs_policy=1
+done
+if [ "$needs_policy" = 1 ] && [ ! -f "$POLICY_RUN/policy.json" ]; then
   "$BIN" train --task "$TASK" --method her --config "$OPERATOR_TRAIN" --seed 0 \
     --epochs "$OPERATOR_EPOCHS" --out "$POLICY_RUN" \
     $( [ -f "$POLICY_RUN/metrics.csv" ] && echo --resume ) > "$POLICY_RUN.log" 2>&1

@@ -6,8 +6,16 @@ mod cmd;
 use clap::Parser;
 
 fn main() -> std::process::ExitCode {
-    huge_pages::enable();
     let cli = cmd::Cli::parse();
+    // Only the commands that train (and `bench`, which measures training, and `doctor`,
+    // which reports what a training command gets) pay for the re-run; `--help` and the
+    // rest start once.
+    if matches!(
+        cli.command,
+        cmd::Command::Train(_) | cmd::Command::Bench(_) | cmd::Command::Doctor(_)
+    ) {
+        huge_pages::enable();
+    }
     match cmd::run(cli) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
@@ -17,14 +25,15 @@ fn main() -> std::process::ExitCode {
     }
 }
 
-/// Transparent huge pages for the heap (glibc's `glibc.malloc.hugetlb=1` tunable).
+/// Transparent huge pages for the heap (glibc's `glibc.malloc.hugetlb=1` tunable), for the
+/// commands that train.
 ///
 /// glibc reads its tunables once, at process start, from `GLIBC_TUNABLES`, so the process runs
 /// itself again (the same pid, arguments and environment) with the tunable added when it is not
 /// set. With it, malloc asks the kernel for 2 MiB pages (`madvise`), which this machine's kernel
 /// gives only on request: a DDPG update touches several MB of weights, Adam moments and replay
 /// episodes, and with 4 KiB pages ran 5% slower (170 against 179 updates/s, 6 of 6
-/// alternating pairs, BENCHMARKS.md, 2026-12-17 evening). Nothing changes but speed.
+/// alternating pairs; BENCHMARKS.md). Nothing changes but speed.
 /// `DEXLFD_HUGE_PAGES=0` turns it off (the re-run has it at 1); it is also off where the kernel
 /// has transparent huge pages off, and a failed re-run goes on without it.
 mod huge_pages {

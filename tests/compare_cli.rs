@@ -137,6 +137,13 @@ fn compare_gives_the_known_stage_statistics() {
         );
         assert_eq!(st["significant"], true);
         assert_eq!(st["p_value_seeds"], st["p_value"]);
+        // The smallest effect 4 seeds detect at 5% with power 80% (scipy.stats.t.ppf(0.975,
+        // 3) = 3.1824463, t.ppf(0.8, 3) = 0.9784723).
+        let detectable = (3.1824463 + 0.9784723) * std / 2.0;
+        assert!(
+            (st["detectable"].as_f64().unwrap() - detectable).abs() < 1e-6,
+            "{st}"
+        );
         // Pooled: every epoch x seed improvement of the stage (here each seed's lift, 10
         // times), scipy's one-sample t-test on those 40 values.
         let pooled: Vec<f64> = x.iter().flat_map(|&v| [v; 10]).collect();

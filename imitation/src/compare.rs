@@ -41,6 +41,10 @@ pub struct Stage {
     /// values or no spread.
     pub p_value_pooled: Option<f64>,
     pub significant: bool,
+    /// The smallest mean improvement these seeds could detect ([`detectable_effect`]: the
+    /// seeds test at 5%, power 80%, with this stage's seed std); `None` below 2 seeds or
+    /// with no spread.
+    pub detectable: Option<f64>,
 }
 
 /// A method against the baseline.
@@ -76,6 +80,34 @@ pub fn one_sample_t_test(x: &[f64]) -> Option<f64> {
     }
     let t = mean / (std / (x.len() as f64).sqrt());
     Some(student_t_two_sided(t, (x.len() - 1) as f64))
+}
+
+/// The `q` quantile (`q` in (0.5, 1)) of Student's t with `df` degrees of freedom, by
+/// bisection on [`student_t_two_sided`] (`P(T > t) = (1 - q)` is `P(|T| >= t) = 2 (1 - q)`).
+pub fn t_quantile(q: f64, df: f64) -> f64 {
+    let target = 2.0 * (1.0 - q);
+    let (mut lo, mut hi) = (0.0_f64, 1e4_f64);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if student_t_two_sided(mid, df) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The smallest true mean a one-sample t-test on `n` values of standard deviation `std`
+/// detects at two-sided level `alpha` with probability `power`:
+/// `(t_{1 - alpha/2, n-1} + t_{power, n-1}) std / sqrt(n)` (the usual t approximation of the
+/// noncentral power). `None` for `n < 2` or a spread that is not positive.
+pub fn detectable_effect(std: f64, n: usize, alpha: f64, power: f64) -> Option<f64> {
+    if n < 2 || !(std > 0.0 && std.is_finite()) {
+        return None;
+    }
+    let df = (n - 1) as f64;
+    Some((t_quantile(1.0 - alpha / 2.0, df) + t_quantile(power, df)) * std / (n as f64).sqrt())
 }
 
 /// `P(|T| >= |t|)` for Student's t with `df` degrees of freedom:
@@ -235,6 +267,7 @@ pub fn compare(method: &[SeedCurve], baseline: &[SeedCurve], stage_epochs: usize
                 p_value_seeds: p_value,
                 p_value_pooled: one_sample_t_test(&pooled),
                 significant: mean > 0.0 && p_value.is_some_and(|p| p < 0.05),
+                detectable: detectable_effect(std, per_seed.len(), 0.05, 0.8),
             }
         })
         .collect();
@@ -287,6 +320,20 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn t_quantiles_and_detectable_effects_match_known_values() {
+        // scipy.stats.t.ppf: 0.975 at df 4 -> 2.7764451, df 2 -> 4.3026527; 0.8 at df 4 ->
+        // 0.9409646.
+        assert!((t_quantile(0.975, 4.0) - 2.7764451).abs() < 1e-6);
+        assert!((t_quantile(0.975, 2.0) - 4.3026527).abs() < 1e-6);
+        assert!((t_quantile(0.8, 4.0) - 0.9409646).abs() < 1e-6);
+        // 5 seeds of std 0.1: (2.776 + 0.941) * 0.1 / sqrt(5) = 0.1662.
+        let d = detectable_effect(0.1, 5, 0.05, 0.8).unwrap();
+        assert!((d - 0.16623).abs() < 1e-4, "{d}");
+        assert_eq!(detectable_effect(0.0, 5, 0.05, 0.8), None);
+        assert_eq!(detectable_effect(0.1, 1, 0.05, 0.8), None);
+    }
 
     #[test]
     fn t_distribution_matches_known_values() {

@@ -25,11 +25,11 @@ use clap::{Parser, Subcommand};
 #[command(name = "dexlfd", version, about, long_about = None)]
 pub struct Cli {
     #[command(subcommand)]
-    command: Command,
+    pub command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-enum Command {
+pub enum Command {
     /// The Shadow hand robot model: joints, links, generated URDF, kinematics checks.
     Robot(robot::RobotArgs),
     /// Checks the Python environment dexlfd embeds (venv, packages, versions).

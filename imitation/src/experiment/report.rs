@@ -492,13 +492,13 @@ pub fn markdown(r: &Report) -> String {
     );
     let _ = writeln!(
         s,
-        "Improvement = test success minus the baseline's, per epoch and seed, averaged over the\nstage; mean ± std across seeds; p (seeds): one-sample t-test of the per-seed stage means\n(H0: mean = 0); p (pooled): the same test on every epoch x seed improvement of the stage;\n**bold** where the mean is positive and p (seeds) < 0.05.\n"
+        "Improvement = test success minus the baseline's, per epoch and seed, averaged over the\nstage; mean ± std across seeds; p (seeds): one-sample t-test of the per-seed stage means\n(H0: mean = 0); p (pooled): the same test on every epoch x seed improvement of the stage;\n**bold** where the mean is positive and p (seeds) < 0.05; detectable: the smallest mean\nimprovement the seeds test would find (5%, power 80%) at the stage's seed std.\n"
     );
     let _ = writeln!(
         s,
-        "| method | seeds | final success | stage | epochs | mean | std | p (seeds) | p (pooled) |"
+        "| method | seeds | final success | stage | epochs | mean | std | p (seeds) | p (pooled) | detectable |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     for (m, mr) in &r.methods {
         let seeds = mr
             .seeds
@@ -509,7 +509,7 @@ pub fn markdown(r: &Report) -> String {
         if mr.stages.is_empty() {
             let _ = writeln!(
                 s,
-                "| {m} | {seeds} | {:.3} | - | - | - | - | - | - |",
+                "| {m} | {seeds} | {:.3} | - | - | - | - | - | - | - |",
                 mr.final_mean
             );
         }
@@ -521,7 +521,7 @@ pub fn markdown(r: &Report) -> String {
             };
             let _ = writeln!(
                 s,
-                "| {m} | {seeds} | {:.3} | {} | {}-{} | {b0}{:+.3}{b1} | {:.3} | {b0}{}{b1} | {} |",
+                "| {m} | {seeds} | {:.3} | {} | {}-{} | {b0}{:+.3}{b1} | {:.3} | {b0}{}{b1} | {} | {} |",
                 mr.final_mean,
                 st.stage,
                 st.first_epoch,
@@ -529,7 +529,10 @@ pub fn markdown(r: &Report) -> String {
                 st.mean,
                 st.std,
                 p_text(st.p_value_seeds),
-                p_text(st.p_value_pooled)
+                p_text(st.p_value_pooled),
+                st.detectable
+                    .map(|d| format!("{d:.3}"))
+                    .unwrap_or_else(|| "-".into())
             );
         }
     }
@@ -595,13 +598,13 @@ pub fn phases_csv(r: &Report) -> String {
 /// The stage table as CSV, one row per method and stage.
 pub fn csv(r: &Report) -> String {
     let mut s = String::from(
-        "method,baseline,stage,first_epoch,last_epoch,seeds,mean,std,p_value_seeds,p_value_pooled,significant\n",
+        "method,baseline,stage,first_epoch,last_epoch,seeds,mean,std,p_value_seeds,p_value_pooled,significant,detectable\n",
     );
     for (m, mr) in &r.methods {
         for st in &mr.stages {
             let _ = writeln!(
                 s,
-                "{m},{},{},{},{},{},{},{},{},{},{}",
+                "{m},{},{},{},{},{},{},{},{},{},{},{}",
                 r.baseline,
                 st.stage,
                 st.first_epoch,
@@ -611,7 +614,8 @@ pub fn csv(r: &Report) -> String {
                 st.std,
                 st.p_value_seeds.map(|p| p.to_string()).unwrap_or_default(),
                 st.p_value_pooled.map(|p| p.to_string()).unwrap_or_default(),
-                st.significant
+                st.significant,
+                st.detectable.map(|d| d.to_string()).unwrap_or_default()
             );
         }
     }
