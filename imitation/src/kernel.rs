@@ -11,8 +11,7 @@
 //!   lane of 16 in use for the value layer.
 //!
 //! Everything else stays on `gemm`: with both operands row-major (the forward passes of hidden
-//! layers) `gemm` was as fast or faster (BENCHMARKS.md, 2026-12-18, second and third
-//! sessions).
+//! layers) `gemm` is as fast or faster (`dexlfd bench matmul`).
 //!
 //! The tiles are [`ROWS`] rows by 32 columns held in 28 registers:
 //! per step of the inner dimension, two aligned loads of the right operand, one broadcast per
@@ -55,15 +54,14 @@ pub const NARROW: usize = 4;
 /// Whether the engine sends an `m x n x k` product whose operands have these `(row stride,
 /// column stride)` to [`matmul`] on this CPU (AVX-512), and so to:
 /// - its tiles, when one of the operands is a transposed view or `k` is below 16 (with both
-///   row-major, the forward passes, `gemm` was as fast or faster: BENCHMARKS.md, 2026-12-18,
-///   second session; the value layer's `da = dz w^T` has `k` = 1 and both views row-major),
+///   row-major, the forward passes, `gemm` is as fast or faster; the value layer's `da = dz w^T` has `k` = 1 and both views row-major),
 ///   the output's size [`fits`] and `k` is at most [`MAX_DEPTH`];
 /// - its narrow product, when the output has 1 to [`NARROW`] columns (a layer of 1-4 outputs:
 ///   the critic's value, the actor's action, the critic's action columns of the input
 ///   gradient) and the left operand's rows are contiguous (`a W`, `dz W_c^T`) or, with at
 ///   least [`MIN_ROWS`] rows, its columns (`a^T dz`, the weight gradient of such a layer).
 ///   `gemm` vectorises those along the output's columns, so that a value layer uses one lane
-///   of 16 (BENCHMARKS.md, 2026-12-18, third session).
+///   of 16.
 pub fn handles(m: usize, n: usize, k: usize, lhs: (usize, usize), rhs: (usize, usize)) -> bool {
     k > 0 && (tiles_take(m, n, k, lhs, rhs) || narrow_takes(m, n, lhs))
 }

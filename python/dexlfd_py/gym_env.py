@@ -13,8 +13,7 @@ joint; the values are the same (tests in sim/tests/envs.rs compare both readers 
 #
 # gymnasium-robotics' `mujoco_utils.robot_get_obs` looks every joint whose name starts with
 # "robot" up by name and copies its slice of `qpos` / `qvel`, once per step: 15 joints of
-# Fetch, 24 of the Shadow hand, about 40% of a Fetch step's time here (BENCHMARKS.md,
-# 2026-12-18, sixth session). The indexed reader below gives the same arrays from one fancy
+# Fetch, 24 of the Shadow hand, about 40% of a Fetch step's time (BENCHMARKS.md). The indexed reader below gives the same arrays from one fancy
 # index each. It is installed on the env's own instance (its `_utils` attribute, through which
 # the robotics envs call these helpers), so nothing else in the process changes; joints of more
 # than one coordinate (free, ball), which the stock helper would stack differently, keep the

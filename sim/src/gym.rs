@@ -31,7 +31,7 @@ pub struct GymConfig {
     /// Read the robot's joints in each observation through gymnasium-robotics' own
     /// `robot_get_obs` (a name lookup per joint per step) instead of dexlfd's index arrays.
     /// Both give the same observations (`tests/envs.rs`); the stock reader takes about 40% of
-    /// a FetchPush step here (BENCHMARKS.md, 2026-12-18, sixth session). For measuring the
+    /// a FetchPush step (BENCHMARKS.md). For measuring the
     /// env as other tools step it.
     pub stock_joint_reads: bool,
 }

@@ -52,7 +52,7 @@ const SPIN: Duration = Duration::from_micros(400);
 /// Stdin (a pipe) read without blocking for up to [`SPIN`] after each reply, then blocking:
 /// the caller's next request usually comes within a few hundred microseconds, and a FetchPush
 /// step that followed a short sleep ran up to about 40% slower here than one that followed
-/// another step (BENCHMARKS.md, 2026-12-18, sixth session). While it polls it yields its core
+/// another step (BENCHMARKS.md). While it polls it yields its core
 /// to any other runnable thread.
 #[cfg(unix)]
 struct SpinStdin;
