@@ -23,7 +23,9 @@
 # Everything resumes: finished recordings, runs and epochs are skipped.
 #
 # STOP_AFTER=demos stops after step 3. RES, SWEEPS (a directory of sweep files like
-# experiments/teleop-thesis/) and the variables above point it elsewhere.
+# experiments/teleop-thesis/), TASK_CONFIG (a --task-config for the recordings and the runs
+# outside the sweeps; the sweep files carry their own) and the variables above point it
+# elsewhere: `tests/teleop_study.rs` runs every stage at a size CI finishes in a minute or two.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BIN=${DEXLFD_BIN:-target/release/dexlfd}
@@ -38,6 +40,9 @@ OPERATOR_MP_EPISODES=${OPERATOR_MP_EPISODES:-100}
 RL_DEMO_EPISODES=${RL_DEMO_EPISODES:-30}
 D_RATE_EPOCHS=${D_RATE_EPOCHS:-3}
 REAL_VIDEO=${REAL_VIDEO:-../shared/data/human_hand_video.mp4}
+TASK_CONFIG=${TASK_CONFIG:-}
+tc=()
+[ -n "$TASK_CONFIG" ] && tc=(--task-config "$TASK_CONFIG")
 start=$(date +%s)
 mkdir -p "$RES/demos"
 episodes_of() { "$BIN" dataset info "$1" --json | sed -n 's/.*"episodes": *\([0-9]*\).*/\1/p'; }
@@ -51,7 +56,7 @@ for set in operator rl operator-mediapipe; do
   [ -f "$RES/demos/$set/dataset.json" ] || needs_policy=1
 done
 if [ "$needs_policy" = 1 ] && [ ! -f "$POLICY_RUN/policy.json" ]; then
-  "$BIN" train --task "$TASK" --method her --config "$OPERATOR_TRAIN" --seed 0 \
+  "$BIN" train --task "$TASK" "${tc[@]}" --method her --config "$OPERATOR_TRAIN" --seed 0 \
     --epochs "$OPERATOR_EPOCHS" --out "$POLICY_RUN" \
     $( [ -f "$POLICY_RUN/metrics.csv" ] && echo --resume ) > "$POLICY_RUN.log" 2>&1
 fi
@@ -60,8 +65,8 @@ OPERATOR="goal-directed operator (HER seed 0, epoch $OPERATOR_EPOCHS)"
 # 2. The demo sets.
 if [ ! -f "$RES/demos/operator/dataset.json" ]; then
   "$BIN" record --source "operator:$POLICY_RUN/policy.json" --operator-camera perfect \
-    --wrist from-orientation --task "$TASK" --episodes "$OPERATOR_EPISODES" --seed 100000 \
-    --calibrate 10 --operator "$OPERATOR; perfect camera" \
+    --wrist from-orientation --task "$TASK" "${tc[@]}" --episodes "$OPERATOR_EPISODES" \
+    --seed 100000 --calibrate 10 --operator "$OPERATOR; perfect camera" \
     --out "$RES/demos/operator.partial" | tee "$RES/recording-operator.txt"
   mv "$RES/demos/operator.partial" "$RES/demos/operator"
 fi
@@ -74,7 +79,7 @@ if [ -f "$REAL_VIDEO" ]; then
   if [ ! -f "$RES/demos/hindsight/dataset.json" ]; then
     rm -rf "$RES/demos/hindsight.partial"; : > "$RES/recording-hindsight.txt"
     for scale in 1.0 1.2; do
-      "$BIN" record --video "$REAL_VIDEO" --scale "$scale" --task "$TASK" --hindsight-goals \
+      "$BIN" record --video "$REAL_VIDEO" --scale "$scale" --task "$TASK" "${tc[@]}" --hindsight-goals \
         --out "$RES/demos/hindsight.partial" | tee -a "$RES/recording-hindsight.txt"
     done
     mv "$RES/demos/hindsight.partial" "$RES/demos/hindsight"
@@ -113,7 +118,7 @@ for set in "${d_sets[@]}"; do
       sed 's/^disc_batches_per_episode = .*/disc_batches = 40/' "$SWEEPS/train.toml" > "$cfg"
     fi
     if [ "$(tail -n +2 "$out/metrics.csv" 2>/dev/null | wc -l)" -lt "$D_RATE_EPOCHS" ]; then
-      "$BIN" train --task "$TASK" --method goal-gail --demos "$RES/demos/$set" --config "$cfg" \
+      "$BIN" train --task "$TASK" "${tc[@]}" --method goal-gail --demos "$RES/demos/$set" --config "$cfg" \
         --seed 0 --epochs "$D_RATE_EPOCHS" --out "$out" \
         $( [ -f "$out/metrics.csv" ] && echo --resume ) > "$out.log" 2>&1
     fi
@@ -123,8 +128,8 @@ done
 #    trained on).
 if [ ! -f "$RES/demos/operator-mediapipe/dataset.json" ]; then
   "$BIN" record --source "operator:$POLICY_RUN/policy.json" --operator-camera mediapipe \
-    --wrist from-orientation --task "$TASK" --episodes "$OPERATOR_MP_EPISODES" --seed 100000 \
-    --calibrate 10 --keep-failures --operator "$OPERATOR; MediaPipe" \
+    --wrist from-orientation --task "$TASK" "${tc[@]}" --episodes "$OPERATOR_MP_EPISODES" \
+    --seed 100000 --calibrate 10 --keep-failures --operator "$OPERATOR; MediaPipe" \
     --out "$RES/demos/operator-mediapipe.partial" | tee "$RES/recording-operator-mediapipe.txt"
   mv "$RES/demos/operator-mediapipe.partial" "$RES/demos/operator-mediapipe"
 fi

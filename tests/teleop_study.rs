@@ -208,3 +208,135 @@ fn goal_sgails_far_rule_fires_on_the_study_task() {
     let c = v["c_comb"].as_f64().unwrap();
     assert!((c - 2.0 * 0.785 / 6.0).abs() < 1e-9, "C_comb {c}");
 }
+
+/// The study on the thesis's own task (`make reproduce-teleop-thesis`) in a reduced version:
+/// the same script and its own sweep and train files, shrunk (one seed, 2 epochs of 2 cycles,
+/// nets of 16), on `shadow-block-thesis` with a 20-step horizon and a 2.8 rad threshold so
+/// that a policy trained for one short epoch succeeds now and then. Every stage runs: the
+/// operator's policy, the goal-directed operator set (perfect camera), the RL set, the sets side
+/// by side, all five sweeps and both stage tables, the discriminator at both rates, and the
+/// operator seen through MediaPipe.
+#[test]
+fn the_thesis_task_study_runs_every_stage() {
+    const TASK: &str = r#"{"horizon": 20, "rotation_threshold_rad": 2.8}"#;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let sweeps = dir.join("sweeps");
+    std::fs::create_dir(&sweeps).unwrap();
+    let checkout = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shrink = [
+        ("\"../../results/teleop/thesis/", "\"../res/"),
+        ("seeds = [0, 1, 2, 3, 4]", "seeds = [0]"),
+        ("seeds = [0, 1, 2]", "seeds = [0]"),
+        ("epochs = 15", "epochs = 2"),
+        ("stage_epochs = 5", "stage_epochs = 1"),
+        ("cycles = 50", "cycles = 2"),
+        ("episodes_per_cycle = 2", "episodes_per_cycle = 1"),
+        ("batches_per_cycle = 40", "batches_per_cycle = 2"),
+        ("test_episodes = 30", "test_episodes = 2"),
+        ("hidden = [256, 256, 256]", "hidden = [16]"),
+        ("batch_size = 256", "batch_size = 32"),
+        ("disc_batch_size = 512", "disc_batch_size = 32"),
+    ];
+    let mut files = 0;
+    for entry in std::fs::read_dir(checkout.join("experiments/teleop-thesis")).unwrap() {
+        let path = entry.unwrap().path();
+        let mut text = std::fs::read_to_string(&path).unwrap();
+        for (from, to) in shrink {
+            text = text.replace(from, to);
+        }
+        let name = path.file_name().unwrap().to_str().unwrap();
+        if name.starts_with("sweep") {
+            assert!(text.contains("\"../res/runs\""), "{name}: {text}");
+            text += &format!("\n[task_config]\nshadow-block-thesis = '{TASK}'\n");
+        }
+        std::fs::write(sweeps.join(name), text).unwrap();
+        files += 1;
+    }
+    assert_eq!(files, 9, "the study's sweep and train files");
+    let res = dir.join("res");
+    let no_video = dir.join("no-real-video.mp4");
+    let train = sweeps.join("train.toml");
+    let out = run_study_script(
+        "reproduce-teleop-thesis.sh",
+        &[
+            ("SWEEPS", sweeps.as_os_str()),
+            ("RES", res.as_os_str()),
+            ("TASK_CONFIG", TASK.as_ref()),
+            ("OPERATOR_TRAIN", train.as_os_str()),
+            ("OPERATOR_EPOCHS", "1".as_ref()),
+            ("OPERATOR_EPISODES", "6".as_ref()),
+            ("OPERATOR_MP_EPISODES", "1".as_ref()),
+            ("RL_DEMO_EPISODES", "2".as_ref()),
+            ("D_RATE_EPOCHS", "1".as_ref()),
+            ("REAL_VIDEO", no_video.as_os_str()),
+        ],
+    );
+    assert!(out.contains("thesis-task teleop study: done"), "{out}");
+
+    // The operator set: goal-directed (the env's own targets, no hindsight), named for it.
+    let json = |p: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(res.join(p)).unwrap()).unwrap()
+    };
+    let operator = json("demos/operator/dataset.json");
+    let episodes = operator["episodes"].as_array().unwrap();
+    assert!(!episodes.is_empty(), "no operator demos: {operator}");
+    assert!(
+        episodes.iter().all(|e| e["hindsight_goals"] != true),
+        "{operator}"
+    );
+    let recording = std::fs::read_to_string(res.join("recording-operator.txt")).unwrap();
+    assert!(recording.contains("episodes"), "{recording}");
+    assert_eq!(
+        json("demos/rl/dataset.json")["episodes"]
+            .as_array()
+            .unwrap()
+            .len(),
+        2
+    );
+    let demos = std::fs::read_to_string(res.join("demos_compare.txt")).unwrap();
+    assert!(
+        demos.contains("demos/operator") && demos.contains("demos/rl"),
+        "{demos}"
+    );
+
+    // Every sweep's runs, two epochs each, and both stage tables.
+    let labels = [
+        "her",
+        "goal-gail",
+        "goal-sgail",
+        "ddpgfd",
+        "goal-gail-gail-weight-0",
+        "goal-gail-expert-ratio-0",
+        "goal-gail-rl",
+        "goal-sgail-rl",
+    ];
+    for label in labels {
+        let metrics = res.join(format!("runs/shadow-block-thesis/{label}-s0/metrics.csv"));
+        let text = std::fs::read_to_string(&metrics)
+            .unwrap_or_else(|e| panic!("{}: {e}", metrics.display()));
+        assert_eq!(text.lines().count(), 3, "{label}: a header and 2 epochs");
+    }
+    let vs_her = std::fs::read_to_string(res.join("stages-vs-her.md")).unwrap();
+    for label in &labels[1..] {
+        assert!(vs_her.contains(label), "{label} missing: {vs_her}");
+    }
+    assert!(vs_her.contains("detectable"), "{vs_her}");
+    assert!(res.join("stages-vs-goal-gail.md").is_file());
+
+    // The discriminator at both rates: one batch per collected episode (2 an epoch here), and
+    // 40 a cycle (80).
+    for (rate, batches) in [("per-episode", 2.0), ("40-per-cycle", 80.0)] {
+        let text = std::fs::read_to_string(res.join(format!("d-rate/operator-{rate}/metrics.csv")))
+            .unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let col = header.iter().position(|h| *h == "disc_batches").unwrap();
+        let rows: Vec<&str> = text.lines().skip(1).collect();
+        assert_eq!(rows.len(), 1, "{rate}: {text}");
+        let b: f64 = rows[0].split(',').nth(col).unwrap().parse().unwrap();
+        assert_eq!(b, batches, "{rate}: {text}");
+    }
+    // The operator through MediaPipe: recorded with its failures kept.
+    assert!(res.join("demos/operator-mediapipe/dataset.json").is_file());
+    assert!(res.join("recording-operator-mediapipe.txt").is_file());
+}
