@@ -249,6 +249,14 @@ fn draw_mesh<'a, DB: DrawingBackend + 'a>(
         .map_err(e2s)
 }
 
+/// The font size for a caption of `title` on a figure `width` pixels wide: `largest`, or
+/// smaller for a title that would not fit within the margins (a sans-serif character is about
+/// 0.55 of the font size wide), but not below 11.
+fn caption_size(title: &str, width: u32, largest: f64) -> f64 {
+    let fits = (width as f64 - 28.0) / (0.55 * title.chars().count().max(1) as f64);
+    largest.min(fits).max(11.0)
+}
+
 /// The chart frame shared by the line and band figures.
 fn chart<'a, DB: DrawingBackend + 'a>(
     root: &'a DrawingArea<DB, Shift>,
@@ -256,8 +264,9 @@ fn chart<'a, DB: DrawingBackend + 'a>(
     (x, y): ((f64, f64), (f64, f64)),
 ) -> Result<Chart<'a, DB>, String> {
     root.fill(&WHITE).map_err(e2s)?;
+    let size = caption_size(&axes.title, root.dim_in_pixel().0, 20.0);
     let mut c = ChartBuilder::on(root)
-        .caption(&axes.title, (FAMILY, 20))
+        .caption(&axes.title, (FAMILY, size))
         .margin(14)
         .x_label_area_size(48)
         .y_label_area_size(62)
@@ -361,8 +370,9 @@ impl Figure for Histograms<'_> {
                 hi = lo + 1.0;
             }
             let top = p.counts.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.08;
+            let size = caption_size(&p.title, area.dim_in_pixel().0, 18.0);
             let mut c = ChartBuilder::on(area)
-                .caption(&p.title, (FAMILY, 18))
+                .caption(&p.title, (FAMILY, size))
                 .margin(14)
                 .x_label_area_size(46)
                 .y_label_area_size(56)
@@ -570,7 +580,18 @@ pub fn run_curve(
 
 #[cfg(test)]
 mod tests {
-    use super::tick;
+    use super::{caption_size, tick};
+
+    #[test]
+    fn long_captions_get_a_smaller_font_that_fits() {
+        let short = "test success on point-push";
+        assert_eq!(caption_size(short, 800, 20.0), 20.0);
+        let long = "discriminator accuracy on agent and expert rows, shadow-block-thesis (mean ± std over seeds)";
+        let size = caption_size(long, 800, 20.0);
+        assert!(size < 20.0, "{size}");
+        assert!(0.55 * size * long.chars().count() as f64 <= 800.0 - 28.0 + 1e-9);
+        assert_eq!(caption_size(&"x".repeat(500), 800, 20.0), 11.0);
+    }
 
     #[test]
     fn ticks_are_short_numbers() {
