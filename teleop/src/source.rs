@@ -94,13 +94,13 @@ pub trait HandSource {
     /// of its control steps, `None` once when no episode is running any more. Open-loop
     /// sources (video, logs, a person in front of a camera) ignore it.
     fn observe(&mut self, _seen: Option<&Seen<'_>>) {}
-    /// Settings of the source to record in each episode's metadata (`extra`), e.g. an
-    /// operator's reaction delay.
     /// What the user should know once the stream has ended (e.g. "two hands were in view"),
     /// one line each, for the session summary.
     fn closing_notices(&mut self) -> Vec<String> {
         Vec::new()
     }
+    /// Settings of the source to record in each episode's metadata (`extra`), e.g. an
+    /// operator's reaction delay.
     fn metadata(&self) -> Vec<(String, String)> {
         Vec::new()
     }

@@ -1,10 +1,9 @@
 //! A dataset's overview: success rate and the histograms of returns and goal distances.
-#[allow(unused_imports)]
 use super::*;
 use dexlfd_datasets::{read_episode, DatasetIndex};
 use std::path::Path;
 
-pub(crate) fn histogram(values: &[f64], bins: usize) -> (Vec<f64>, f64, f64) {
+fn histogram(values: &[f64], bins: usize) -> (Vec<f64>, f64, f64) {
     let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = if lo.is_finite() && hi > lo {
@@ -21,7 +20,7 @@ pub(crate) fn histogram(values: &[f64], bins: usize) -> (Vec<f64>, f64, f64) {
 }
 
 /// The dataset overview: success rate, return histogram, goal-distance histogram.
-pub(crate) fn log_dataset_overview(
+pub(super) fn log_dataset_overview(
     rec: &RecordingStream,
     dir: &Path,
     index: &DatasetIndex,

@@ -1,5 +1,4 @@
 //! An episode file as a recording: its steps and its metadata as text.
-#[allow(unused_imports)]
 use super::*;
 use dexlfd_datasets::{read_episode_with_viz, Episode, GOAL_THRESHOLD_KEY};
 use std::path::Path;

@@ -1,9 +1,8 @@
 //! The default blueprints of an episode, a dataset and a run.
-#[allow(unused_imports)]
 use super::*;
 
 /// Sends `b` as the active and default blueprint.
-pub(crate) fn send_blueprint(rec: &RecordingStream, b: Blueprint) -> Result<(), ViewerError> {
+pub(super) fn send_blueprint(rec: &RecordingStream, b: Blueprint) -> Result<(), ViewerError> {
     b.send(rec, true, true)
 }
 
@@ -32,7 +31,7 @@ pub fn episode_blueprint(overview: bool, layout: Layout) -> Blueprint {
 
 /// The episode tab: the 3D scene beside the time series (joints and goal series where the
 /// episode has them), the episode's info below them.
-pub(crate) fn episode_container(layout: Layout) -> Part {
+fn episode_container(layout: Layout) -> Part {
     let mut series = Vec::new();
     if layout.joints {
         series.push(Part::view(
@@ -79,7 +78,7 @@ pub fn run_with_eval_blueprint(layout: Layout) -> Blueprint {
     Blueprint::new(Part::tabs(vec![run_container(), episode_container(layout)]))
 }
 
-pub(crate) fn run_container() -> Part {
+fn run_container() -> Part {
     Part::vertical(vec![
         Part::horizontal(vec![
             Part::view("TimeSeriesView", "Success", "/curves/success"),

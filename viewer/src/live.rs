@@ -1,5 +1,4 @@
 //! The live view of a teleoperation or a rollout: one step at a time, within the frame budget.
-#[allow(unused_imports)]
 use super::*;
 use dexlfd_datasets::{StepRecord, VizFrame};
 use std::path::Path;

@@ -1,6 +1,5 @@
 //! The robot or scene from its URDF, posed by the recorded link transforms, and the human
 //! hand's skeleton.
-#[allow(unused_imports)]
 use super::*;
 use dexlfd_datasets::{DatasetIndex, Episode, VizFrame};
 use dexlfd_robot::model::Shape;
@@ -9,14 +8,14 @@ use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
-pub(crate) fn iso(translation: [f64; 3], xyzw: [f64; 4]) -> Isometry3<f64> {
+pub(super) fn iso(translation: [f64; 3], xyzw: [f64; 4]) -> Isometry3<f64> {
     Isometry3::from_parts(
         Translation3::new(translation[0], translation[1], translation[2]),
         UnitQuaternion::from_quaternion(Quaternion::new(xyzw[3], xyzw[0], xyzw[1], xyzw[2])),
     )
 }
 
-pub(crate) fn transform(t: &Isometry3<f64>) -> Arch {
+pub(super) fn transform(t: &Isometry3<f64>) -> Arch {
     let v = t.translation.vector;
     let q = t.rotation;
     Arch::transform(
@@ -27,7 +26,7 @@ pub(crate) fn transform(t: &Isometry3<f64>) -> Arch {
 
 /// Accumulated `/viz/tf`: child -> (parent, parent_from_child).
 #[derive(Default)]
-pub(crate) struct Tf(HashMap<String, (String, Isometry3<f64>)>);
+pub(super) struct Tf(HashMap<String, (String, Isometry3<f64>)>);
 
 impl Tf {
     pub(super) fn update(&mut self, frame: &VizFrame) {
@@ -57,7 +56,7 @@ impl Tf {
 
 /// Where an episode's URDF comes from: the dataset's robot/ copy when the episode sits in a
 /// dataset, else the episode's `/robot_description`.
-pub(crate) fn urdf_for(
+pub(super) fn urdf_for(
     episode: &Episode,
     path: &Path,
     dataset: Option<&Path>,
@@ -81,7 +80,7 @@ pub(crate) fn urdf_for(
     Ok(episode.urdf.clone().map(|u| (u, path.to_path_buf())))
 }
 
-pub(crate) const BONES: [(usize, usize); 21] = [
+pub(super) const BONES: [(usize, usize); 21] = [
     (0, 1),
     (1, 2),
     (2, 3),
@@ -107,7 +106,7 @@ pub(crate) const BONES: [(usize, usize); 21] = [
 
 /// Logs the robot's visuals once (static): meshes as Asset3D, primitives as shapes, under
 /// `world/robot/<link>/visual_<i>`. Returns the model it read.
-pub(crate) fn log_robot(
+pub(super) fn log_robot(
     rec: &RecordingStream,
     urdf: &str,
     urdf_path: &Path,

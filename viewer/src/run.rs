@@ -1,11 +1,10 @@
 //! A run's learning curves from its `metrics.csv`, and its evaluation episodes.
-#[allow(unused_imports)]
 use super::*;
 use std::path::Path;
 
 /// Learning curves from a run's metrics.csv, one point per row, on the timelines `epoch`,
 /// `cycle` (cycles counted over the whole run) and `wall_time`.
-pub(crate) fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
+pub(super) fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
     let file = dir.join("metrics.csv");
     let text = std::fs::read_to_string(&file).map_err(|e| ViewerError::Input {
         path: file.clone(),

@@ -1,5 +1,4 @@
 //! [`StepLogger`]: one recorded step's scene, goals and time series.
-#[allow(unused_imports)]
 use super::*;
 use dexlfd_datasets::{StepRecord, VizFrame};
 use nalgebra::{Isometry3, Point3};
@@ -57,18 +56,18 @@ pub fn hand_eye(block: [f64; 3]) -> Eye {
     }
 }
 
-pub(crate) const ACHIEVED_RGB: [u8; 3] = [230, 140, 50];
-pub(crate) const DESIRED_RGB: [u8; 3] = [60, 200, 255];
+const ACHIEVED_RGB: [u8; 3] = [230, 140, 50];
+const DESIRED_RGB: [u8; 3] = [60, 200, 255];
 
-pub(crate) fn rgb(c: [u8; 3]) -> Color {
+fn rgb(c: [u8; 3]) -> Color {
     Color::rgb(c[0], c[1], c[2])
 }
 
-pub(crate) fn f32s(v: [f64; 3]) -> [f32; 3] {
+fn f32s(v: [f64; 3]) -> [f32; 3] {
     [v[0] as f32, v[1] as f32, v[2] as f32]
 }
 
-pub(crate) fn quat(q: [f64; 4]) -> [f32; 4] {
+fn quat(q: [f64; 4]) -> [f32; 4] {
     [q[0] as f32, q[1] as f32, q[2] as f32, q[3] as f32]
 }
 

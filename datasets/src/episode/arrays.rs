@@ -3,13 +3,12 @@
 
 use std::path::Path;
 
-#[allow(unused_imports)]
 use super::*;
 use crate::error::DatasetError;
 
 /// The learning fields of one step, borrowed from the message bytes.
 #[derive(Default)]
-pub(super) struct LearningSlices<'b> {
+struct LearningSlices<'b> {
     step: u64,
     reward: f64,
     action: &'b [u8],
@@ -171,7 +170,7 @@ pub fn parse_episode_arrays(data: &[u8], path: &Path) -> Result<EpisodeArrays, D
     Ok(a)
 }
 
-pub(super) fn push_arrays(
+fn push_arrays(
     a: &mut EpisodeArrays,
     k: usize,
     s: &StepRecord,

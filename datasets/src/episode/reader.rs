@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 
 use prost::Message as _;
 
-#[allow(unused_imports)]
 use super::*;
 use crate::error::DatasetError;
 use crate::schema::{self, foxglove};
@@ -42,11 +41,11 @@ pub(super) fn corrupt(path: &Path, message: impl Into<String>) -> DatasetError {
 
 /// Largest chunk a reader inflates, and the largest ratio to its compressed size: a corrupt
 /// chunk header must not make the decompressor allocate what it claims.
-pub(super) const MAX_CHUNK_BYTES: u64 = 1 << 30;
-pub(super) const MAX_CHUNK_RATIO: u64 = 4096;
+const MAX_CHUNK_BYTES: u64 = 1 << 30;
+const MAX_CHUNK_RATIO: u64 = 4096;
 
 /// Receives each message: channel id and payload.
-pub(super) type MessageFn<'f> = dyn FnMut(u16, &[u8]) -> Result<(), DatasetError> + 'f;
+type MessageFn<'f> = dyn FnMut(u16, &[u8]) -> Result<(), DatasetError> + 'f;
 
 thread_local! {
     /// One zstd decompression context per thread, reused across chunks and files.

@@ -5,8 +5,6 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-#[allow(unused_imports)]
-use super::*;
 use crate::schema::dexlfd::v1 as pb;
 
 /// Where an episode's actions came from, and bookkeeping about it.

@@ -3,7 +3,6 @@
 
 use prost::Message as _;
 
-#[allow(unused_imports)]
 use super::*;
 use crate::schema::dexlfd::v1 as pb;
 
@@ -16,7 +15,7 @@ pub(super) trait StepSink {
     fn floats(&mut self, _field: u64, _le_bytes: &[u8]) {}
 }
 
-pub(super) fn varint(buf: &[u8], pos: &mut usize) -> Option<u64> {
+fn varint(buf: &[u8], pos: &mut usize) -> Option<u64> {
     let mut v = 0u64;
     for shift in (0..64).step_by(7) {
         let b = *buf.get(*pos)?;
@@ -72,7 +71,7 @@ pub(super) fn le_doubles(bytes: &[u8]) -> impl Iterator<Item = f64> + '_ {
         .map(|c| f64::from_le_bytes([c[0], c[1], c[2], c[3], c[4], c[5], c[6], c[7]]))
 }
 
-pub(super) struct RecordSink {
+struct RecordSink {
     s: StepRecord,
     keypoints: Vec<f32>,
     detected: bool,

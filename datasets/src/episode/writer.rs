@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 
 use sha2::{Digest, Sha256};
 
-#[allow(unused_imports)]
 use super::*;
 use crate::error::DatasetError;
 use crate::schema::{self, foxglove};
@@ -20,7 +19,7 @@ pub fn partial_path(final_path: &Path) -> PathBuf {
     PathBuf::from(s)
 }
 
-pub(super) struct Channels {
+struct Channels {
     step: u16,
     tf: u16,
     keypoints: u16,
@@ -51,7 +50,7 @@ pub struct EpisodeWriter {
 }
 
 /// The episode file being written: buffered, hashed on the fly, forward-only.
-pub(super) struct HashingFile {
+struct HashingFile {
     out: BufWriter<File>,
     hash: Sha256,
     pos: u64,
@@ -94,14 +93,14 @@ impl std::io::Seek for HashingFile {
     }
 }
 
-pub(super) fn timestamp(ns: u64) -> prost_types::Timestamp {
+fn timestamp(ns: u64) -> prost_types::Timestamp {
     prost_types::Timestamp {
         seconds: (ns / 1_000_000_000) as i64,
         nanos: (ns % 1_000_000_000) as i32,
     }
 }
 
-pub(super) fn vec3(v: [f64; 3]) -> foxglove::Vector3 {
+fn vec3(v: [f64; 3]) -> foxglove::Vector3 {
     foxglove::Vector3 {
         x: v[0],
         y: v[1],
@@ -109,7 +108,7 @@ pub(super) fn vec3(v: [f64; 3]) -> foxglove::Vector3 {
     }
 }
 
-pub(super) fn quat(q: [f64; 4]) -> foxglove::Quaternion {
+fn quat(q: [f64; 4]) -> foxglove::Quaternion {
     foxglove::Quaternion {
         x: q[0],
         y: q[1],
@@ -118,7 +117,7 @@ pub(super) fn quat(q: [f64; 4]) -> foxglove::Quaternion {
     }
 }
 
-pub(super) fn pose(p: &Pose) -> foxglove::Pose {
+fn pose(p: &Pose) -> foxglove::Pose {
     foxglove::Pose {
         position: Some(vec3(p.position)),
         orientation: Some(quat(p.orientation_xyzw)),
@@ -126,7 +125,7 @@ pub(super) fn pose(p: &Pose) -> foxglove::Pose {
 }
 
 /// Adds `topic` with the protobuf `schema` (its self-contained descriptor set).
-pub(super) fn protobuf_channel<W: std::io::Write + std::io::Seek>(
+fn protobuf_channel<W: std::io::Write + std::io::Seek>(
     w: &mut mcap::Writer<W>,
     topic: &str,
     schema: &str,

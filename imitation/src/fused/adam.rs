@@ -1,5 +1,4 @@
 //! Adam over a network's one buffer, and a trained network with its optimiser state.
-#[allow(unused_imports)]
 use super::*;
 
 /// Adam, betas 0.9 and 0.999, with baselines' and PyTorch's epsilon 1e-8 (module docs).

@@ -1,7 +1,5 @@
 //! The update's element-wise loops (bias and ReLU, bias gradients, Adam's step, Polyak
 //! averaging), each compiled for SSE2 and for AVX-512 and chosen at run time.
-#[allow(unused_imports)]
-use super::*;
 
 /// Defines a function whose body is compiled twice on x86-64: for the build's target (SSE2
 /// unless `-C target-cpu` says more) and for AVX-512 (x86-64-v4), the one to run chosen by
@@ -131,7 +129,7 @@ wide_fn! {
 /// epsilon term of at least 1e-8 sqrt(1 - 0.999) = 3.2e-10, and an `m` below 1.2e-38 moves a
 /// parameter by under 4e-29 lr.
 #[inline(always)]
-pub(super) fn flush_subnormal(x: f32) -> f32 {
+fn flush_subnormal(x: f32) -> f32 {
     let keep = ((x.abs() >= f32::MIN_POSITIVE) as u32).wrapping_neg();
     f32::from_bits(x.to_bits() & keep)
 }

@@ -1,6 +1,5 @@
 //! The engine's matrix products: to [`crate::kernel`] or `gemm`, on one thread or shared
 //! between the workers, with the passes that follow them.
-#[allow(unused_imports)]
 use super::*;
 use crate::kernel::{Also, Product, View};
 use std::sync::atomic::Ordering;
@@ -128,7 +127,7 @@ pub(super) fn mm_serial(p: Product, also: Also, own: bool) {
 }
 
 /// `also` after `p`'s product, in passes of its own.
-pub(super) fn apply_also(p: Product, also: Also) {
+fn apply_also(p: Product, also: Also) {
     let (m, n, rs) = (p.m, p.n, p.rs);
     if let Some(r) = also.relu_of.filter(|_| m > 0 && n > 0) {
         assert!(r.len() >= (m - 1) * rs + n, "ReLU mask too small");

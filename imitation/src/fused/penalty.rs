@@ -1,5 +1,4 @@
 //! The discriminator's numerics: softplus, the sigmoid and the gradient penalty.
-#[allow(unused_imports)]
 use super::*;
 use crate::kernel::{Also, Product};
 

@@ -1,13 +1,11 @@
 //! The fused engine's threads: how many, the worker pool they share, and whether the own
 //! kernel takes the products it handles.
-#[allow(unused_imports)]
-use super::*;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// Threads for the fused engine's passes (1, the default: one trainer per core is what the
 /// studies run; see [`set_threads`]).
-pub(super) static THREADS: AtomicUsize = AtomicUsize::new(1);
+static THREADS: AtomicUsize = AtomicUsize::new(1);
 
 /// Passes (and the gradient penalty's products) below this many multiply-adds stay on one
 /// thread even with [`set_threads`] above 1: splitting them costs more than it gains
@@ -30,7 +28,7 @@ pub fn set_threads(n: usize) {
 /// The engine's worker threads: [`set_threads`] less one (the calling thread does its share
 /// of every split pass itself), started at the first split pass and kept, so a pass wakes
 /// threads that are already there instead of starting and joining its own.
-pub(super) static WORKERS: Mutex<Option<Arc<rayon::ThreadPool>>> = Mutex::new(None);
+static WORKERS: Mutex<Option<Arc<rayon::ThreadPool>>> = Mutex::new(None);
 
 /// Runs `op` on the calling thread with a scope whose spawned jobs run on the engine's
 /// worker threads ([`WORKERS`], resized to [`set_threads`] less one if that changed);

@@ -1,7 +1,5 @@
 //! How a retargeter is set up: the method, the wrist, invalid frames, DexPilot's terms and
 //! the hand scale.
-#[allow(unused_imports)]
-use super::*;
 use crate::solver::SolverConfig;
 use serde::{Deserialize, Serialize};
 

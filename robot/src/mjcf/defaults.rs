@@ -1,12 +1,10 @@
 //! MJCF `<default>` classes: the attributes each class gives the elements that name it.
-#[allow(unused_imports)]
-use super::*;
 use crate::error::ModelError;
 use crate::xml::Element;
 use std::collections::HashMap;
 
 /// Attributes per element kind (`geom`, `joint`, ...) of one default class.
-pub(super) type ClassAttrs = HashMap<String, Vec<(String, String)>>;
+type ClassAttrs = HashMap<String, Vec<(String, String)>>;
 
 /// Default classes: class name -> (parent class, element kind -> attributes).
 pub(super) struct Defaults {

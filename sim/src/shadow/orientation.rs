@@ -1,12 +1,11 @@
 //! The block's random orientations: uniform rotations, the thesis's axis-angle draw and the
 //! cube's face rotations.
-#[allow(unused_imports)]
 use super::*;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use rand::Rng;
 
 /// Uniform random rotation (Shoemake's method).
-pub(super) fn random_rotation(rng: &mut impl Rng) -> UnitQuaternion<f64> {
+fn random_rotation(rng: &mut impl Rng) -> UnitQuaternion<f64> {
     let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
     let tau = std::f64::consts::TAU;
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
@@ -20,7 +19,7 @@ pub(super) fn random_rotation(rng: &mut impl Rng) -> UnitQuaternion<f64> {
 
 /// A random axis-angle rotation as `shadowhand-gym` samples its block's start: axis uniform
 /// in `[-1, 1]^3` (normalised), angle uniform in `[-pi, pi]`.
-pub(super) fn random_axis_angle(rng: &mut impl Rng) -> UnitQuaternion<f64> {
+fn random_axis_angle(rng: &mut impl Rng) -> UnitQuaternion<f64> {
     let pi = std::f64::consts::PI;
     let angle = rng.random_range(-pi..pi);
     let axis = Vector3::new(
@@ -35,7 +34,7 @@ pub(super) fn random_axis_angle(rng: &mut impl Rng) -> UnitQuaternion<f64> {
 }
 
 /// One of the 24 rotations that map the cube's faces onto faces.
-pub(super) fn face_rotation(k: usize) -> UnitQuaternion<f64> {
+fn face_rotation(k: usize) -> UnitQuaternion<f64> {
     let half = std::f64::consts::FRAC_PI_2;
     let up = match k / 4 {
         0 => UnitQuaternion::identity(),

@@ -1,6 +1,4 @@
 //! The dataset a session records into: its robot files and index, opened or resumed.
-#[allow(unused_imports)]
-use super::*;
 use dexlfd_datasets::{DatasetError, DatasetIndex, DatasetWriter, Dims, RobotFiles};
 use dexlfd_sim::robot::ShadowModel;
 use dexlfd_sim::shadow::ShadowEnv;

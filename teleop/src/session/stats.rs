@@ -1,6 +1,4 @@
 //! What a session reports: per-phase timing and the session's counts.
-#[allow(unused_imports)]
-use super::*;
 use std::path::Path;
 
 /// Wall time by part of the loop, seconds.
