@@ -11,6 +11,7 @@
 #   make test-slurm   a sweep's Slurm array submitted to a single-node Slurm cluster
 #   make check-deps   the crate dependency rules of ARCHITECTURE.md
 #   make check-fmt    the code as rustfmt writes it (make test runs it first)
+#   make check-clippy clippy with the workspace's lints, warnings as errors (make test runs it first)
 #   make python  `import dexlfd` in .venv (also done by make build and make demo)
 #   make wheel   the `dexlfd` Python package as a wheel (maturin) in target/wheels
 #   make test-wheel   that wheel installed into a new venv and used from outside the checkout
@@ -38,7 +39,7 @@ export CARGO_TERM_COLOR ?= never
 BUILD_FLAGS := --release --workspace --all-targets
 BIN := $${CARGO_TARGET_DIR:-target}/release/dexlfd
 
-.PHONY: setup venv zstd vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-teleop-thesis reproduce-chapter3 check-deps check-fmt clean
+.PHONY: setup venv zstd vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-teleop-thesis reproduce-chapter3 check-deps check-fmt check-clippy clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -174,7 +175,7 @@ TEST_RUN = $(shell $(CARGO) nextest --version >/dev/null 2>&1 && echo "nextest r
 
 # .venv-lerobot (torch, LeRobot, Stable-Baselines3: several GB from the package registry) is
 # created in the background while the workspace builds: two of the tests run in it.
-test: venv zstd check-deps check-fmt
+test: venv zstd check-deps check-fmt check-clippy
 	@mkdir -p out
 	@echo "make lerobot in the background while the workspace builds (log: out/venv-lerobot.log)"
 	@$(MAKE) --no-print-directory lerobot > out/venv-lerobot.log 2>&1 & echo $$! > out/venv-lerobot.pid
@@ -278,6 +279,11 @@ bench-sb3: build $(BENCH_VENV)/.dexlfd-bench
 
 check-deps:
 	bash scripts/check-deps.sh
+
+# clippy with the workspace's lints (Cargo.toml's [workspace.lints]) on every target, warnings
+# as errors; make test runs it before the build.
+check-clippy: venv zstd
+	$(CARGO) clippy --release --workspace --all-targets --quiet -- -D warnings
 
 # The code as rustfmt writes it (seconds; `cargo fmt --all` fixes it).
 check-fmt:

@@ -2,6 +2,7 @@
 # Checks the crate dependency rules written in ARCHITECTURE.md (the table between the
 # "dependency-rules" markers) against what `cargo tree` reports: every workspace crate may
 # depend (normally, for builds or for tests) only on the workspace crates its row allows.
+# Then the rooms inside dexlfd-imitation, by the same rule (scripts/check-rooms.py).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -25,4 +26,5 @@ while IFS='|' read -r _ crate allowed _; do
   done
 done <<<"$rules"
 [ $status -eq 0 ] && echo "check-deps: crate dependencies follow ARCHITECTURE.md"
+python3 scripts/check-rooms.py || status=1
 exit $status

@@ -6,7 +6,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use dexlfd_imitation::run::{self, RunConfig};
+use dexlfd_imitation::trainer::run_dir::{self, RunConfig};
 use dexlfd_imitation::{Builtin, EpochMetrics, TrainConfig};
 
 /// Writes a run directory whose test-success curve is `curve`.
@@ -24,7 +24,7 @@ fn fake_run(dir: &Path, method: Builtin, seed: u64, curve: &[f64]) {
             ..Default::default()
         },
     };
-    run::create(dir, &cfg).unwrap();
+    run_dir::create(dir, &cfg).unwrap();
     for (i, &s) in curve.iter().enumerate() {
         let m = EpochMetrics {
             epoch: i + 1,
@@ -34,7 +34,7 @@ fn fake_run(dir: &Path, method: Builtin, seed: u64, curve: &[f64]) {
             test_success: s,
             ..Default::default()
         };
-        run::append_metrics(dir, &m).unwrap();
+        run_dir::append_metrics(dir, &m).unwrap();
     }
 }
 
@@ -250,7 +250,7 @@ fn compare_draws_goal_sgails_expert_buffer_over_the_epochs() {
                 re_mean_return: -10.0,
                 ..Default::default()
             };
-            run::append_metrics(&dir, &m).unwrap();
+            run_dir::append_metrics(&dir, &m).unwrap();
         }
     }
     let o = dexlfd(
@@ -317,7 +317,7 @@ fn compare_draws_the_gail_populations_apart() {
                 disc_score_secs: 1.0,
                 ..Default::default()
             };
-            run::append_metrics(&dir, &m).unwrap();
+            run_dir::append_metrics(&dir, &m).unwrap();
         }
     }
     let o = dexlfd(

@@ -1,5 +1,7 @@
 //! End-to-end: `dexlfd dataset ...`, including a recording killed with SIGKILL.
 
+#![allow(unsafe_code)] // a signal to a child process (libc); each block has its SAFETY note
+
 mod common;
 
 use std::path::Path;
@@ -64,6 +66,7 @@ fn a_killed_recording_keeps_every_finished_episode() {
     }
     // Kill it in the middle of the next episode.
     std::thread::sleep(Duration::from_millis(30));
+    // SAFETY: kill(2) takes plain integers and touches no memory of this process.
     unsafe { libc::kill(child.id() as i32, libc::SIGKILL) };
     child.wait().unwrap();
 

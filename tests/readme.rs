@@ -55,7 +55,7 @@ fn the_readmes_first_session_runs_as_written() {
         String::from_utf8_lossy(&out.stderr)
     );
     let info = dexlfd_datasets::DatasetReader::open(&d.join("demos/hand")).unwrap();
-    assert!(info.len() > 0, "the recording kept no episode");
+    assert!(!info.is_empty(), "the recording kept no episode");
     for m in ["her", "goal-sgail"] {
         let metrics = std::fs::read_to_string(d.join("runs").join(m).join("metrics.csv")).unwrap();
         assert_eq!(metrics.lines().count(), 3, "{m}: two epochs\n{metrics}");

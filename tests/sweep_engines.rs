@@ -2,6 +2,8 @@
 //! local instance the sweep starts itself) and the Slurm job-array script. Each gives the
 //! same runs as the local pool: the same metrics per seed, the same skipping and resuming.
 
+#![allow(unsafe_code)] // libc calls on child processes; each block has its SAFETY note
+
 mod common;
 
 use std::net::TcpListener;

@@ -2,6 +2,8 @@
 //! .venv), a headless screenshot of the native viewer that must not be blank, runs, and bad
 //! input.
 
+#![allow(unsafe_code)] // a signal to a child process (libc); each block has its SAFETY note
+
 mod common;
 
 use std::path::Path;
@@ -336,6 +338,7 @@ fn the_web_viewer_listens_on_this_machine_only() {
         let cmd = std::fs::read(p.path().join("cmdline")).unwrap_or_default();
         if String::from_utf8_lossy(&cmd).contains(&needle) {
             if let Ok(pid) = p.file_name().to_string_lossy().parse::<i32>() {
+                // SAFETY: kill(2) takes plain integers and touches no memory of this process.
                 unsafe { libc::kill(pid, libc::SIGKILL) };
             }
         }

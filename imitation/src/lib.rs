@@ -2,41 +2,32 @@
 //!
 //! Learning from demonstration on any [`dexlfd_sim::GoalEnv`]: the DDPG + HER baseline and
 //! DDPGfD + HER, Goal-GAIL and Goal-SGAIL (thesis chapter 4), one file per method behind the
-//! [`Method`] trait, on shared plumbing: networks on the fused engine ([`fused`], [`engine`];
-//! binary classifiers: [`classifier`]), normalisers, episodic replay ([`replay`]), goal
-//! samplers ([`sampler`], HER `future`), goal curricula ([`curriculum`]), the actor-critic
-//! ([`agent`]), the loop ([`trainer`]), run directories ([`run`], [`metrics`]). On top: the experiment layer ([`experiment`]: train or resume,
-//! rollout, evaluation, comparison, sweeps) and the figures ([`figures`]).
+//! [`Method`] trait, and the goal samplers and curricula of chapter 3.
+//!
+//! The crate is a building of rooms, each using only the rooms below it (`make check-deps`
+//! checks this, `scripts/check-deps.sh`):
+//!
+//! | room | what it holds |
+//! |---|---|
+//! | [`experiment`] | runs created, trained, resumed and rolled out; PSES; sweeps; comparison, statistics and figures |
+//! | [`trainer`] | the training loop, its settings ([`TrainConfig`]) and the run directory |
+//! | [`methods`] | the [`Method`] trait and one file per method |
+//! | [`curricula`] | goal curricula (PL-CGS) |
+//! | [`samplers`] | goal samplers: HER `future`, GDP, MEP and their Gaussian mixture |
+//! | [`agent`] | the DDPG actor-critic, its engine and the update steps every method shares |
+//! | [`nn`] | the fused MLP engine, network parameters, binary classifiers |
+//! | [`core`] | the error, replay, normalisers, `metrics.csv`, seeds, demonstrations |
 
 pub mod agent;
-pub mod classifier;
-pub mod compare;
-pub mod curriculum;
-pub mod ddpg_her;
-pub mod ddpgfd;
-pub mod demos;
-pub mod engine;
+pub mod core;
+pub mod curricula;
 pub mod experiment;
-pub mod expert;
-pub mod figures;
-pub mod fused;
-pub mod gmm;
-pub mod goal_gail;
-pub mod goal_sgail;
-pub mod kernel;
-pub mod method;
-pub mod metrics;
-pub mod nets;
-pub mod normalizer;
-pub mod pl_cgs;
-pub mod prioritised;
-pub mod pses;
-pub mod replay;
-pub mod run;
-pub mod sampler;
-pub mod seeds;
+pub mod methods;
+pub mod nn;
+pub mod samplers;
 pub mod trainer;
 
-pub use method::{Builtin, Ctx, Method};
-pub use metrics::EpochMetrics;
-pub use trainer::{Envs, Parts, TrainConfig, TrainError, TrainState};
+pub use crate::core::error::TrainError;
+pub use crate::core::metrics::EpochMetrics;
+pub use methods::{Builtin, Ctx, Method};
+pub use trainer::{Envs, Parts, TrainConfig, TrainState};

@@ -5,14 +5,16 @@
 
 mod common;
 
-use dexlfd_imitation::curriculum::GoalCurriculum;
+use dexlfd_imitation::core::replay::{EpisodeData, HerSampler, ReplayBuffer};
+use dexlfd_imitation::curricula::pl_cgs::{policy_levels, PlCgs, PlCgsConfig, PlCgsModel};
+use dexlfd_imitation::curricula::GoalCurriculum;
 use dexlfd_imitation::experiment::train::{start, Continue};
 use dexlfd_imitation::experiment::Quiet;
-use dexlfd_imitation::pl_cgs::{policy_levels, PlCgs, PlCgsConfig, PlCgsModel};
-use dexlfd_imitation::prioritised::{DensitySampler, GdpConfig, MepConfig};
-use dexlfd_imitation::replay::{EpisodeData, HerSampler, ReplayBuffer};
-use dexlfd_imitation::run::{load_checkpoint, read_metrics, save_checkpoint, RunConfig};
-use dexlfd_imitation::sampler::GoalSampler;
+use dexlfd_imitation::samplers::prioritised::{DensitySampler, GdpConfig, MepConfig};
+use dexlfd_imitation::samplers::GoalSampler;
+use dexlfd_imitation::trainer::run_dir::{
+    load_checkpoint, read_metrics, save_checkpoint, RunConfig,
+};
 use dexlfd_imitation::*;
 use dexlfd_sim::{make, EnvSpec};
 use rand::{Rng, SeedableRng};

@@ -1,8 +1,9 @@
 //! Checkpoints: save -> load -> resume equals an uninterrupted run; a checkpoint of the removed
 //! burn engine gets an error that says so.
 
-use dexlfd_imitation::engine::Role;
-use dexlfd_imitation::run::{load_checkpoint, save_checkpoint};
+use dexlfd_imitation::agent::engine::Role;
+use dexlfd_imitation::experiment::expert;
+use dexlfd_imitation::trainer::run_dir::{load_checkpoint, save_checkpoint};
 use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
@@ -32,7 +33,7 @@ fn envs() -> Envs {
     )
 }
 
-fn demos() -> Vec<dexlfd_imitation::replay::EpisodeData> {
+fn demos() -> Vec<dexlfd_imitation::core::replay::EpisodeData> {
     expert::point_push_demos(4, expert::Quality::Optimal, &Default::default(), 0).unwrap()
 }
 
@@ -156,7 +157,7 @@ fn each_epoch_records_where_its_time_went() {
         let mut e = envs();
         let mut s = TrainState::new(config(method), e.spec().unwrap(), d).unwrap();
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
-        let phases: f64 = dexlfd_imitation::metrics::PHASES
+        let phases: f64 = dexlfd_imitation::core::metrics::PHASES
             .iter()
             .map(|(c, _)| m.phase_secs(c).unwrap())
             .sum();

@@ -4,7 +4,7 @@
 
 mod common;
 
-use dexlfd_imitation::expert::{self, easy_distance, Quality};
+use dexlfd_imitation::experiment::expert::{self, easy_distance, Quality};
 use dexlfd_sim::point::{PointConfig, PointEnv, PointTask};
 
 /// The study's task (`experiments/point-push/rl-demos.toml`).
@@ -12,11 +12,11 @@ fn task() -> PointConfig {
     common::study_task()
 }
 
-fn mean_return(d: &[dexlfd_imitation::replay::EpisodeData]) -> f64 {
+fn mean_return(d: &[dexlfd_imitation::core::replay::EpisodeData]) -> f64 {
     d.iter().map(|e| e.return_).sum::<f64>() / d.len() as f64
 }
 
-fn initial_goal_distance(e: &dexlfd_imitation::replay::EpisodeData) -> f64 {
+fn initial_goal_distance(e: &dexlfd_imitation::core::replay::EpisodeData) -> f64 {
     let (gi, go) = e.goal_pair();
     ((gi[0] - go[0]).powi(2) + (gi[1] - go[1]).powi(2)).sqrt()
 }
@@ -31,7 +31,7 @@ fn coverage_and_teleop_demos_keep_to_the_easy_goals_and_teleop_is_4_to_5x_worse(
     assert_eq!((opt.len(), cov.len(), tel.len()), (50, 50, 50));
     let mut env = PointEnv::new(PointTask::Push, task()).unwrap();
     let easy = easy_distance(&mut env, seed).unwrap();
-    let far = |d: &[dexlfd_imitation::replay::EpisodeData]| {
+    let far = |d: &[dexlfd_imitation::core::replay::EpisodeData]| {
         d.iter().map(initial_goal_distance).fold(0.0, f64::max)
     };
     let (ro, rc, rt) = (mean_return(&opt), mean_return(&cov), mean_return(&tel));

@@ -2,8 +2,10 @@
 //! over several chunks, Adam's long-buffer path, the AVX-512 kernel on every layout, and the
 //! narrow products. (Its losses are checked against NumPy in `tests/reference.rs`.)
 
-use dexlfd_imitation::kernel::{self, Also, Product};
-use dexlfd_imitation::nets::LayerParams;
+#![allow(unsafe_code)] // the kernels' raw-pointer entry, called as the engine calls it; each block has its SAFETY note
+
+use dexlfd_imitation::nn::kernel::{self, Also, Product};
+use dexlfd_imitation::nn::nets::LayerParams;
 use rand::SeedableRng;
 
 /// Layers of these sizes with weights uniform in `(-w, w)` and biases in `(-0.1, 0.1)`.
@@ -26,7 +28,7 @@ fn random_layers(sizes: &[usize], w: f32, rng: &mut impl rand::Rng) -> Vec<Layer
 /// gradients added) and at 333 rows (fewer chunks than threads: one unequal piece each).
 #[test]
 fn fused_products_on_two_threads_match_one_thread() {
-    use dexlfd_imitation::fused::{self, Cache, Net};
+    use dexlfd_imitation::nn::fused::{self, Cache, Net};
     use rand::Rng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let sizes = [35usize, 256, 256, 256, 1];
@@ -79,7 +81,7 @@ fn fused_products_on_two_threads_match_one_thread() {
 /// once (f64).
 #[test]
 fn fused_passes_over_several_chunks_match_a_plain_loop() {
-    use dexlfd_imitation::fused::{self, Cache, Net};
+    use dexlfd_imitation::nn::fused::{self, Cache, Net};
     use rand::Rng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let sizes = [35usize, 64, 64, 4];
@@ -181,7 +183,7 @@ fn fused_passes_over_several_chunks_match_a_plain_loop() {
 /// same steps, bit for bit, as Adam's rule without the flush.
 #[test]
 fn fused_adam_flushes_decayed_moments_and_keeps_the_steps() {
-    use dexlfd_imitation::fused::Adam;
+    use dexlfd_imitation::nn::fused::Adam;
     let n = 3;
     let mut adam = Adam::new(n);
     let mut p = vec![0.5f32, -0.25, 1.0];
@@ -226,7 +228,7 @@ fn fused_adam_flushes_decayed_moments_and_keeps_the_steps() {
 /// of every sign and size, zeros included.
 #[test]
 fn fused_adam_on_a_long_buffer_takes_the_scalar_rule_steps() {
-    use dexlfd_imitation::fused::Adam;
+    use dexlfd_imitation::nn::fused::Adam;
     use rand::Rng;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
     let n = 4099;
@@ -257,7 +259,7 @@ fn fused_adam_on_a_long_buffer_takes_the_scalar_rule_steps() {
     assert_eq!(p, q, "parameters differ");
 }
 
-/// Checks [`dexlfd_imitation::kernel::matmul`] on `m x n x k` with the left operand row-major or a transposed view
+/// Checks [`dexlfd_imitation::nn::kernel::matmul`] on `m x n x k` with the left operand row-major or a transposed view
 /// (`lhs_layouts`: row-major first) and the right operand both ways: with and without
 /// accumulation into an output whose row stride is wider than the output, each element within
 /// float rounding of a plain f64 loop, and the columns past the output untouched.
@@ -290,6 +292,7 @@ fn check_product((m, n, k): (usize, usize, usize), lhs_layouts: &[bool], rng: &m
                     rs: stride,
                     accumulate,
                 };
+                // SAFETY: `p` describes `a`, `b` and `c` with their own row strides and sizes, as `kernel::handles` requires.
                 unsafe { kernel::matmul(p, Also::default()) };
                 for i in 0..m {
                     for j in 0..n {
@@ -318,7 +321,7 @@ fn check_product((m, n, k): (usize, usize, usize), lhs_layouts: &[bool], rng: &m
     }
 }
 
-/// The engine's own AVX-512 product ([`dexlfd_imitation::kernel::matmul`]) computes
+/// The engine's own AVX-512 product ([`dexlfd_imitation::nn::kernel::matmul`]) computes
 /// `[C +] A B` on every layout the engine gives it (row-major operands, `A` or `B` a
 /// transposed view, both), at the edges of its tiles (rows not a multiple of 14, an inner
 /// dimension not a multiple of 16, one step): see [`check_product`].
@@ -341,7 +344,7 @@ fn own_kernel_matches_a_plain_loop_on_every_layout() {
     }
 }
 
-/// What [`dexlfd_imitation::kernel::matmul`] does besides the product, as the backward passes
+/// What [`dexlfd_imitation::nn::kernel::matmul`] does besides the product, as the backward passes
 /// ask: the ReLU mask of `da = dz W^T` (exactly zero where the activation is not positive,
 /// untouched elsewhere) and the column sums of `dz` in `dW = a^T dz` (the bias gradient: the
 /// same bits as summing the rows in order, written or added); on its tiles and its narrow
@@ -418,7 +421,7 @@ fn own_kernel_masks_and_sums_as_the_separate_passes_do() {
     }
 }
 
-/// The narrow products ([`dexlfd_imitation::kernel::matmul`] with 1-4 output columns: the
+/// The narrow products ([`dexlfd_imitation::nn::kernel::matmul`] with 1-4 output columns: the
 /// value and action layers) on both layouts of the left operand it takes and both of the
 /// right one, at the edges of its blocks (rows not a multiple of 4 or 64, an inner dimension
 /// not a multiple of 16, one row, one step): see [`check_product`].

@@ -1,4 +1,4 @@
-//! The Rust variational Bayesian mixture (`gmm.rs`) gives scikit-learn's log-likelihoods on the
+//! The Rust variational Bayesian mixture (`src/samplers/gmm.rs`) gives scikit-learn's log-likelihoods on the
 //! same data: scikit-learn 1.7.2's `BayesianGaussianMixture(weight_concentration_prior_type=
 //! "dirichlet_distribution")` with its defaults, run in `.venv`, on fixed synthetic data (the
 //! shapes GDP and PL-CGS fit: goal pairs of 4 and 6 dimensions, three clusters).
@@ -13,7 +13,7 @@
 use std::path::PathBuf;
 use std::process::Command;
 
-use dexlfd_imitation::gmm::{BayesGmm, GmmConfig};
+use dexlfd_imitation::samplers::gmm::{BayesGmm, GmmConfig};
 use rand::{Rng, SeedableRng};
 
 fn python() -> PathBuf {

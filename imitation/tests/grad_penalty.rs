@@ -3,7 +3,7 @@
 //! and grows without it. (The penalty's value and weight gradient are checked against NumPy's
 //! finite differences in `tests/reference.rs`.)
 
-use dexlfd_imitation::goal_gail::{self, Discriminator};
+use dexlfd_imitation::methods::goal_gail::{self, Discriminator};
 use rand::{Rng, SeedableRng};
 
 fn mean_slope(d: &Discriminator, xe: &[f32], xa: &[f32], rows: usize, d_in: usize) -> f64 {
@@ -52,7 +52,7 @@ fn the_penalty_holds_the_discriminator_slope_near_one() {
     let rows = 64;
     let batch = |sign: f64, seed: u64| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let mut b = dexlfd_imitation::replay::Batch {
+        let mut b = dexlfd_imitation::core::replay::Batch {
             n: rows,
             obs_dim: a.obs_dim,
             goal_dim: a.goal_dim,

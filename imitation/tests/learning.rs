@@ -50,9 +50,9 @@ fn ddpg_her_learns_point_reach() {
 #[test]
 fn the_scripted_expert_solves_point_push() {
     let cfg = dexlfd_sim::point::PointConfig::default();
-    let demos = dexlfd_imitation::expert::point_push_demos(
+    let demos = dexlfd_imitation::experiment::expert::point_push_demos(
         20,
-        dexlfd_imitation::expert::Quality::Optimal,
+        dexlfd_imitation::experiment::expert::Quality::Optimal,
         &cfg,
         0,
     )
@@ -63,9 +63,9 @@ fn the_scripted_expert_solves_point_push() {
         "mean return of optimal demos: {:.1}",
         demos.iter().map(|d| d.return_).sum::<f64>() / tried as f64
     );
-    let sub = dexlfd_imitation::expert::point_push_demos(
+    let sub = dexlfd_imitation::experiment::expert::point_push_demos(
         20,
-        dexlfd_imitation::expert::Quality::Suboptimal,
+        dexlfd_imitation::experiment::expert::Quality::Suboptimal,
         &cfg,
         0,
     )

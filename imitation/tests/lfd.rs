@@ -17,7 +17,8 @@ mod common;
 
 use std::sync::Mutex;
 
-use dexlfd_imitation::replay::EpisodeData;
+use dexlfd_imitation::core::replay::EpisodeData;
+use dexlfd_imitation::experiment::expert;
 use dexlfd_imitation::*;
 use dexlfd_sim::make;
 use dexlfd_sim::point::PointConfig;

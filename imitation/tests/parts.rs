@@ -6,12 +6,12 @@ mod common;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
-use dexlfd_imitation::curriculum::GoalCurriculum;
-use dexlfd_imitation::ddpg_her::{bellman_target, critic_step, UpdateStats};
-use dexlfd_imitation::engine::ActorLoss;
-use dexlfd_imitation::replay::{Batch, ReplayBuffer};
-use dexlfd_imitation::run::{load_checkpoint_with, save_checkpoint};
-use dexlfd_imitation::sampler::GoalSampler;
+use dexlfd_imitation::agent::engine::ActorLoss;
+use dexlfd_imitation::agent::steps::{bellman_target, critic_step, UpdateStats};
+use dexlfd_imitation::core::replay::{Batch, ReplayBuffer};
+use dexlfd_imitation::curricula::GoalCurriculum;
+use dexlfd_imitation::samplers::GoalSampler;
+use dexlfd_imitation::trainer::run_dir::{load_checkpoint_with, save_checkpoint};
 use dexlfd_imitation::*;
 use rand::{Rng, RngCore};
 
@@ -153,7 +153,7 @@ impl GoalCurriculum for NearGoals {
 
 fn custom_parts(cfg: &TrainConfig, calls: &Arc<AtomicUsize>) -> Parts {
     Parts {
-        method: Builtin::Her.build(cfg, &envs().spec().unwrap()),
+        method: dexlfd_imitation::trainer::build_method(Builtin::Her, cfg, &envs().spec().unwrap()),
         sampler: Box::new(FinalGoal {
             p: 0.8,
             calls: calls.clone(),

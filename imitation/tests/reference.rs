@@ -10,12 +10,12 @@
 
 use std::path::PathBuf;
 
+use dexlfd_imitation::agent::engine::Role;
 use dexlfd_imitation::agent::{init_params, Agent, DdpgParams};
-use dexlfd_imitation::classifier::Classifier;
-use dexlfd_imitation::engine::Role;
-use dexlfd_imitation::nets::LayerParams;
-use dexlfd_imitation::replay::Batch;
-use dexlfd_imitation::{ddpg_her, ddpgfd};
+use dexlfd_imitation::core::replay::Batch;
+use dexlfd_imitation::nn::classifier::Classifier;
+use dexlfd_imitation::nn::nets::LayerParams;
+use dexlfd_imitation::{methods::ddpg_her, methods::ddpgfd};
 use dexlfd_sim::make;
 use rand::{Rng, SeedableRng};
 use serde_json::json;
@@ -180,7 +180,7 @@ fn three_updates_against_numpy(bc: Option<ddpgfd::Config>) {
         });
     }
     let initial = agent.layers(Role::Actor);
-    let stats: Vec<ddpg_her::UpdateStats> = batches
+    let stats: Vec<dexlfd_imitation::agent::steps::UpdateStats> = batches
         .iter()
         .map(|b| match &bc {
             None => ddpg_her::update(&mut agent, b),

@@ -1,8 +1,8 @@
 //! Run files: the `--config` TOML (one `[ddpg]` table, unknown keys refused with the valid
 //! ones named) and `metrics.csv` (typed rows by column name; a bad file names its line).
 
-use dexlfd_imitation::metrics::{self, EpochMetrics};
-use dexlfd_imitation::run::parse_train_config;
+use dexlfd_imitation::core::metrics::{self, EpochMetrics};
+use dexlfd_imitation::trainer::run_dir::parse_train_config;
 use dexlfd_imitation::TrainConfig;
 
 fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {

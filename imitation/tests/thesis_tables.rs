@@ -7,7 +7,7 @@
 //! not give; where the seeds test misses, the published p is mostly the smaller one, which is
 //! what pooling 10 epochs per seed does.
 
-use dexlfd_imitation::compare::one_sample_t_test;
+use dexlfd_imitation::experiment::stats::one_sample_t_test;
 
 /// (table and task, per-seed rows of 4 stages, published p per stage).
 #[rustfmt::skip]

@@ -3,12 +3,15 @@
 
 use std::collections::VecDeque;
 
+use dexlfd_imitation::agent::steps::bellman_target;
+use dexlfd_imitation::agent::steps::q_filter_mask;
 use dexlfd_imitation::agent::{Agent, DdpgParams};
-use dexlfd_imitation::ddpg_her::bellman_target;
-use dexlfd_imitation::ddpgfd::{demo_batch_size, q_filter_mask};
-use dexlfd_imitation::goal_gail::{self, clip_range, mixed_rewards, Discriminator, RewardMix};
-use dexlfd_imitation::goal_sgail::{Decision, ExpertBuffer};
-use dexlfd_imitation::replay::{EpisodeData, HerSampler};
+use dexlfd_imitation::core::replay::{EpisodeData, HerSampler};
+use dexlfd_imitation::methods::ddpgfd::demo_batch_size;
+use dexlfd_imitation::methods::goal_gail::{
+    self, clip_range, mixed_rewards, Discriminator, RewardMix,
+};
+use dexlfd_imitation::methods::goal_sgail::{Decision, ExpertBuffer};
 use dexlfd_sim::make;
 use proptest::prelude::*;
 use rand::{Rng, SeedableRng};
@@ -120,7 +123,7 @@ fn agent(clip_return: bool) -> (Agent, dexlfd_sim::env::EnvSpec) {
     (Agent::new(&spec, params, 3), spec)
 }
 
-fn point_batch(n: usize) -> dexlfd_imitation::replay::Batch {
+fn point_batch(n: usize) -> dexlfd_imitation::core::replay::Batch {
     let eps: VecDeque<EpisodeData> = (0..3).map(|i| episode(i, 10, 4, 2, 2)).collect();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     HerSampler { replay_k: 4 }.sample(&eps, n, &reward, &mut rng)
@@ -479,9 +482,9 @@ fn the_discriminator_trains_at_the_data_rate_and_the_populations_are_logged_apar
 /// `f` gets the method and a `Ctx` over that replay.
 fn with_gail(
     schedule: goal_gail::DiscSchedule,
-    f: impl FnOnce(&mut goal_gail::GoalGail, &mut dexlfd_imitation::method::Ctx),
+    f: impl FnOnce(&mut goal_gail::GoalGail, &mut dexlfd_imitation::methods::Ctx),
 ) {
-    use dexlfd_imitation::method::{Ctx, Method};
+    use dexlfd_imitation::methods::{Ctx, Method};
     let (mut a, spec) = agent(true);
     let cfg = goal_gail::Config {
         disc_hidden: vec![16],
@@ -491,7 +494,7 @@ fn with_gail(
         ..Default::default()
     };
     let mut g = goal_gail::GoalGail::new(cfg, &spec, 1);
-    let mut replay = dexlfd_imitation::replay::ReplayBuffer::new(usize::MAX);
+    let mut replay = dexlfd_imitation::core::replay::ReplayBuffer::new(usize::MAX);
     for i in 0..3 {
         replay.push(episode(i, 10, 4, 2, 2));
     }
@@ -514,7 +517,7 @@ fn with_gail(
 
 #[test]
 fn the_discriminator_trains_after_the_policy_updates_unless_told_before() {
-    use dexlfd_imitation::method::Method;
+    use dexlfd_imitation::methods::Method;
     for schedule in [
         goal_gail::DiscSchedule::AfterUpdates,
         goal_gail::DiscSchedule::BeforeUpdates,

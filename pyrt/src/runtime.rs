@@ -13,6 +13,8 @@
 //! small Python modules dexlfd needs (in `python/dexlfd_py/`) are compiled into the binary by
 //! the crate that uses them and imported with [`import_module`].
 
+#![allow(unsafe_code)] // the CPython C API (pyo3::ffi) where pyo3 has no safe call; each block has its SAFETY note
+
 use std::ffi::{CStr, CString};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;

@@ -1,7 +1,7 @@
 """`dexlfd sweep --engine ray`: each planned run of a sweep is one Ray task.
 
-The Rust side (src/cmd/sweep_ray.rs) prepares every run directory first, exactly as the local
-pool does, then drives this module from the embedded interpreter of `.venv-ray`:
+The Rust side (imitation/src/experiment/sweep/ray.rs) prepares every run directory first,
+exactly as the local pool does, then drives this module from the embedded interpreter of `.venv-ray`:
 `Sweep(...)` connects (or starts a local instance on 127.0.0.1), `submit` queues one run,
 `poll` reports the runs that ended and how many have started, `cancel` stops the rest and
 `close` disconnects. Ray does the scheduling; the task only runs

@@ -14,6 +14,8 @@
 //! end of its stderr, and restarted (its environment re-made) so the pool can go on after the
 //! caller has decided what to do with the failed step; nothing ever waits forever.
 
+#![allow(unsafe_code)] // the env worker's pipe and signal calls (libc); each block has its SAFETY note
+
 use std::io::{BufRead, BufReader, Write};
 use std::path::PathBuf;
 use std::process::{Child, ChildStdin, Command, Stdio};

@@ -1,5 +1,7 @@
 //! Env worker processes: same episodes as in-process envs, crash and hang handling.
 
+#![allow(unsafe_code)] // signals to worker processes (libc); each block has its SAFETY note
+
 use std::time::Duration;
 
 use dexlfd_sim::worker::{WorkerCommand, WorkerPool};
@@ -61,6 +63,7 @@ fn a_killed_worker_is_reported_and_restarted() {
     let mut pool = WorkerPool::spawn(cmd(), "point-reach", &serde_json::Value::Null, 2).unwrap();
     pool.reset(&[1, 2]).unwrap();
     let before = pool.pids();
+    // SAFETY: kill(2) takes plain integers and touches no memory of this process.
     unsafe { libc::kill(before[0] as i32, libc::SIGKILL) };
     std::thread::sleep(Duration::from_millis(50));
     let e = pool.step(&actions(0, 2, 2)).unwrap_err();
@@ -81,6 +84,7 @@ fn a_hung_worker_times_out_instead_of_hanging() {
     pool.reset(&[1, 2]).unwrap();
     pool.timeout = Duration::from_millis(500);
     let pid = pool.pids()[1];
+    // SAFETY: kill(2) takes plain integers and touches no memory of this process.
     unsafe { libc::kill(pid as i32, libc::SIGSTOP) };
     let t0 = std::time::Instant::now();
     let e = pool.step(&actions(0, 2, 2)).unwrap_err().to_string();
@@ -182,6 +186,7 @@ fn a_worker_reads_requests_from_a_file_and_leaves_its_flags() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", out.status);
+    // SAFETY: fcntl(F_GETFL) only reads the flags of a descriptor `shared` keeps open.
     let flags = unsafe { libc::fcntl(std::os::fd::AsRawFd::as_raw_fd(&shared), libc::F_GETFL) };
     assert_eq!(
         flags & libc::O_NONBLOCK,

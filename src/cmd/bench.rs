@@ -2,7 +2,10 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Subcommand};
+use clap::Args;
+
+use super::bench_args::{BenchCommand, SHARED_VIDEO};
+use super::bench_ops;
 use dexlfd_imitation::experiment::speed::SpeedRun;
 
 #[derive(Debug, Args)]
@@ -23,115 +26,6 @@ pub fn build_profile() -> &'static str {
         "release"
     }
 }
-
-#[derive(Debug, Subcommand)]
-enum BenchCommand {
-    /// Env steps/s: through dexlfd vs a plain Python loop over the same scene, and 2 worker
-    /// processes vs 1.
-    Env {
-        #[arg(long, default_value = "shadow-block-rotate-xyz")]
-        task: String,
-        /// Steps per measurement.
-        #[arg(long, default_value_t = 400)]
-        steps: usize,
-        /// JSON: {task, steps, dexlfd_steps_per_sec, python_loop_steps_per_sec, overhead_pct,
-        /// stock_python_loop_steps_per_sec, workers_1_steps_per_sec, workers_2_steps_per_sec,
-        /// speedup_2_workers}.
-        #[arg(long)]
-        json: bool,
-    },
-    /// DDPG + HER training speed: gradient updates/s and end-to-end env steps/s (the
-    /// Stable-Baselines3 comparison of BENCHMARKS.md; its side is `make bench-sb3`).
-    Train(TrainBenchArgs),
-    /// Teleop replay, video -> MediaPipe -> retarget -> PyBullet -> dataset: video seconds per
-    /// wall second and the loop's own share of the time beyond MediaPipe and physics, on the
-    /// synthetic hand video and (when present) ../shared/data/human_hand_video.mp4.
-    Record {
-        /// Seconds of synthetic video.
-        #[arg(long, default_value_t = 10.0)]
-        seconds: f64,
-        /// Another video to measure too.
-        #[arg(long)]
-        video: Option<PathBuf>,
-        /// JSON: a list of {video, frames, video_secs, wall_secs, real_time_factor,
-        /// frames_per_sec, detection_rate, episodes, written, tracker_ms_per_frame,
-        /// physics_secs, overhead_pct}.
-        #[arg(long)]
-        json: bool,
-    },
-    /// Retargeting time per frame and tip-vector error on recorded keypoints.
-    Retarget {
-        /// Keypoints (.npz or .jsonl); default ../shared/data/human_hand_video.mediapipe.npz.
-        #[arg(long)]
-        keypoints: Option<PathBuf>,
-        /// Passes over the frames (timings pool all passes; each pass starts cold).
-        #[arg(long, default_value_t = 3)]
-        repeat: usize,
-        /// Print JSON: a list of {method, frames, median_us, p95_us, tip_vector_error_mm,
-        /// mean_iterations, converged_fraction, stalled_fraction, capped_fraction}.
-        #[arg(long)]
-        json: bool,
-    },
-    /// rerun logging: an episode to .rrd, and the live view's cost per step (of a 30 Hz
-    /// control step), on a dataset's episode (default: a synthetic Shadow-hand episode).
-    View {
-        /// A dataset; default: one synthetic episode of --steps steps, written to a temporary
-        /// directory.
-        #[arg(long)]
-        dataset: Option<PathBuf>,
-        #[arg(long, default_value_t = 0)]
-        episode: usize,
-        /// Steps of the synthetic episode.
-        #[arg(long, default_value_t = 300)]
-        steps: u32,
-        #[arg(long, default_value_t = 3)]
-        rounds: usize,
-        /// JSON: {steps, episode_to_rrd_secs, episode_to_rrd_rounds, live_step_ms_median,
-        /// live_step_ms_p95, live_share_of_30hz, live_step_ms_mean, live_scene_share,
-        /// live_scene_ms_median}.
-        #[arg(long)]
-        json: bool,
-    },
-}
-
-/// `dexlfd bench train`.
-#[derive(Debug, Args)]
-struct TrainBenchArgs {
-    #[arg(long, default_value = "gym:FetchPush-v4")]
-    task: String,
-    /// Cycles of the end-to-end measurement (each: 2 episodes, then 40 updates).
-    #[arg(long, default_value_t = 10)]
-    cycles: usize,
-    /// Updates of the updates/s measurement (after the end-to-end part filled the buffer).
-    #[arg(long, default_value_t = 400)]
-    updates: usize,
-    /// Hidden layers of actor and critic, comma-separated.
-    #[arg(long, default_value = "256,256,256", value_delimiter = ',')]
-    hidden: Vec<usize>,
-    /// Transitions per update (the thesis's: 5120, 20 workers x 256).
-    #[arg(long, default_value_t = 256)]
-    batch: usize,
-    /// Threads of the fused engine's forward and backward passes, each split by rows (1:
-    /// one trainer per core, as the studies run; 2 with `--batch 5120` is the
-    /// thesis-scale update on both cores).
-    #[arg(long, default_value_t = 1)]
-    threads: usize,
-    /// The task's configuration as JSON, as `dexlfd train --task-config` takes it; e.g.
-    /// '{"stock_joint_reads": true}' steps a gym task as gymnasium-robotics ships it.
-    #[arg(long)]
-    task_config: Option<String>,
-    /// JSON: {task, task_config, engine, hidden, batch_size, replay_k, updates, threads,
-    /// updates_per_sec, env_steps, end_to_end_steps_per_sec, update_share,
-    /// matmul_256_gflops, gflop_per_update, update_gflops, ceiling_updates_per_sec}.
-    #[arg(long)]
-    json: bool,
-}
-
-/// The shared real-hand video, relative to the project root.
-pub const SHARED_VIDEO: &str = "../shared/data/human_hand_video.mp4";
-
-/// The shared real-hand recording, relative to the project root.
-pub const SHARED_KEYPOINTS: &str = "../shared/data/human_hand_video.mediapipe.npz";
 
 pub fn run(args: BenchArgs) -> anyhow::Result<()> {
     if cfg!(debug_assertions) && !args.debug_build {
@@ -253,92 +147,11 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             steps,
             rounds,
             json,
-        } => {
-            let tmp = tempfile::tempdir()?;
-            let dir = match dataset {
-                Some(d) => d,
-                None => {
-                    let d = tmp.path().join("synthetic");
-                    dexlfd_teleop::synth_dataset::write(&d, 1, steps, 0, 0, &mut || {})?;
-                    d
-                }
-            };
-            let b = dexlfd_viewer::bench::bench_view(&dir, episode, rounds, tmp.path())?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&b)?);
-            } else {
-                println!(
-                    "{} ({} steps): episode -> .rrd {:.2} s (median of {}); live view {:.2} ms a step on average (median {:.2}, p95 {:.2}), {:.1}% of a 30 Hz step; the 3D scene in {:.0}% of the steps, {:.2} ms each (median)",
-                    dir.display(),
-                    b.steps,
-                    b.episode_to_rrd_secs,
-                    b.episode_to_rrd_rounds.len(),
-                    b.live_step_ms_mean,
-                    b.live_step_ms_median,
-                    b.live_step_ms_p95,
-                    100.0 * b.live_share_of_30hz,
-                    100.0 * b.live_scene_share,
-                    b.live_scene_ms_median
-                );
-            }
-            Ok(())
-        }
+        } => bench_ops::view(dataset, episode, steps, rounds, json),
         BenchCommand::Retarget {
             keypoints,
             repeat,
             json,
-        } => {
-            let path = match keypoints {
-                Some(p) => p,
-                None => {
-                    let p = PathBuf::from(SHARED_KEYPOINTS);
-                    if !p.is_file() {
-                        eprintln!("skipping the retargeting benchmark: {SHARED_KEYPOINTS} not found (run from the project root with ../shared beside it, or pass --keypoints)");
-                        if json {
-                            println!("[]");
-                        }
-                        return Ok(());
-                    }
-                    p
-                }
-            };
-            let (hands, results) = dexlfd_teleop::bench::retarget_speed_on(&path, repeat)?;
-            if json {
-                println!("{}", serde_json::to_string_pretty(&results)?);
-            } else {
-                println!(
-                    "{} ({} frames with a hand, {} passes)",
-                    path.display(),
-                    hands,
-                    repeat
-                );
-                println!(
-                    "{:<9} {:>10} {:>10} {:>14} {:>8} {:>10} {:>8} {:>8}",
-                    "method",
-                    "median us",
-                    "p95 us",
-                    "tip err (mm)",
-                    "iters",
-                    "converged",
-                    "stalled",
-                    "capped"
-                );
-                for b in &results {
-                    println!(
-                        "{:<9} {:>10.1} {:>10.1} {:>14.2} {:>8.1} {:>9.1}% {:>7.1}% {:>7.1}%",
-                        b.method,
-                        b.median_us,
-                        b.p95_us,
-                        b.tip_vector_error_mm,
-                        b.mean_iterations,
-                        100.0 * b.converged_fraction,
-                        100.0 * b.stalled_fraction,
-                        100.0 * b.capped_fraction
-                    );
-                }
-                println!("reference (dex-retargeting 0.5.0, same data, ../shared/data/README.md): vector 4.7 ms / 16.6 mm, DexPilot 9.4 ms / 15.3 mm");
-            }
-            Ok(())
-        }
+        } => bench_ops::retarget(keypoints, repeat, json),
     }
 }

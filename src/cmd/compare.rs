@@ -1,13 +1,13 @@
 //! `dexlfd compare`: learning curves of several methods and the thesis's stage-improvement
-//! t-tests against a baseline (protocol in `dexlfd_imitation::compare`, the report in
-//! `dexlfd_imitation::experiment::report`).
+//! t-tests against a baseline (protocol in `dexlfd_imitation::experiment::stats`, the report in
+//! `dexlfd_imitation::experiment::compare`).
 
 use std::path::PathBuf;
 
 use anyhow::bail;
 use clap::Args;
-use dexlfd_imitation::compare::Band;
-use dexlfd_imitation::experiment::report::{compare_runs, markdown};
+use dexlfd_imitation::experiment::compare::{compare_runs, markdown};
+use dexlfd_imitation::experiment::stats::Band;
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {

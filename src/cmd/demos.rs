@@ -108,7 +108,12 @@ pub fn run(a: DemosArgs) -> anyhow::Result<()> {
         .iter()
         .map(|r| (r.dataset.clone(), r.mean_return, r.std_return))
         .collect();
-    dexlfd_imitation::figures::demo_sets(&png, &rows[0].histogram.edges, &shares, &returns)?;
+    dexlfd_imitation::experiment::figures::demo_sets(
+        &png,
+        &rows[0].histogram.edges,
+        &shares,
+        &returns,
+    )?;
     if json {
         println!("{}", serde_json::to_string_pretty(&rows)?);
     } else {

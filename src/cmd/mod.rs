@@ -1,19 +1,26 @@
 //! One module per subcommand.
 
 mod bench;
+mod bench_args;
+mod bench_ops;
 mod compare;
 mod dataset;
+mod dataset_args;
+mod dataset_ops;
 mod demos;
 mod doctor;
 mod env;
+mod env_output;
+mod expert;
 mod fixtures;
-mod lerobot;
-mod minari;
+mod operator;
 mod record;
 mod retarget;
 mod robot;
+mod rollout;
+mod session;
+mod session_options;
 mod sweep;
-mod sweep_ray;
 mod teleop;
 mod train;
 mod view;
@@ -46,13 +53,13 @@ pub enum Command {
     /// config.toml, metrics.csv, curve.png/.svg, checkpoints, policy.json).
     Train(train::TrainArgs),
     /// Records a trained policy's successful episodes (optionally noisy) as a demo dataset.
-    Rollout(train::RolloutArgs),
+    Rollout(rollout::RolloutArgs),
     /// Records a run's policy acting on its test episodes (successful or not, marked) as a
     /// dataset, for `dexlfd view` next to the run's curves.
-    Eval(train::EvalArgs),
+    Eval(rollout::EvalArgs),
     /// Records scripted demonstrations (point-push, FetchPush; optimal or sub-optimal) as a demo
     /// dataset.
-    Expert(train::ExpertArgs),
+    Expert(expert::ExpertArgs),
     /// Compares runs by method: learning curves over seeds and stage-improvement t-tests
     /// against a baseline (thesis protocol).
     Compare(compare::CompareArgs),
@@ -86,9 +93,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Dataset(a) => dataset::run(a),
         Command::Env(a) => env::run(a),
         Command::Train(a) => train::train(a),
-        Command::Rollout(a) => train::rollout(a),
-        Command::Eval(a) => train::eval(a),
-        Command::Expert(a) => train::expert(a),
+        Command::Rollout(a) => rollout::rollout(a),
+        Command::Eval(a) => rollout::eval(a),
+        Command::Expert(a) => expert::expert(a),
         Command::Compare(a) => compare::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Demos(a) => demos::run(a),

@@ -1,10 +1,10 @@
 //! `dexlfd sweep`: tasks x methods x seeds x demo sets as `dexlfd train` runs, resumable, then
-//! compared per task (the planner, the local pool and the comparison are
-//! `dexlfd_imitation::experiment::sweep`). Three engines run the same plan:
+//! compared per task (the planner, the local pool, the Ray and Slurm engines and the comparison
+//! are `dexlfd_imitation::experiment::sweep`). Three engines run the same plan:
 //!
 //! - `--engine local` (the default): a pool of `dexlfd train` processes on this machine, at
 //!   most one per core;
-//! - `--engine ray [--address ADDR]`: one Ray task per run (`sweep_ray.rs`), on a running
+//! - `--engine ray [--address ADDR]`: one Ray task per run (`experiment::sweep::ray`), on a running
 //!   cluster or a local instance started on 127.0.0.1 for the duration;
 //! - `--engine slurm --emit FILE`: a job-array script, one array index per run, for `sbatch`.
 //!
@@ -17,12 +17,10 @@ use std::process::Command;
 
 use anyhow::{bail, Context as _};
 use clap::{Args, ValueEnum};
-use dexlfd_imitation::experiment::report::markdown;
-use dexlfd_imitation::experiment::sweep::{
-    compare_tasks, plan, run_pool, train_command, PlannedRun, SweepFile,
-};
+use dexlfd_imitation::experiment::compare::markdown;
+use dexlfd_imitation::experiment::sweep::ray::{self, RayOptions};
+use dexlfd_imitation::experiment::sweep::{compare_tasks, plan, run_pool, slurm, SweepFile};
 
-use super::sweep_ray::{self, RayOptions};
 use super::Bar;
 
 /// Where the runs train.
@@ -64,16 +62,6 @@ pub struct SweepArgs {
     compare_only: bool,
 }
 
-fn shell_quote(s: &str) -> String {
-    if s.chars()
-        .all(|c| c.is_ascii_alphanumeric() || "-_./:=@".contains(c))
-    {
-        s.to_string()
-    } else {
-        format!("'{}'", s.replace('\'', r"'\''"))
-    }
-}
-
 pub fn run(a: SweepArgs) -> anyhow::Result<()> {
     let f = SweepFile::read(&a.config)?;
     let base = a.config.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -86,7 +74,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         bail!("--engine slurm writes a job-array script: give it --emit FILE (and --emit only with --engine slurm)");
     }
     if a.list {
-        for line in list_lines(&runs, &exe) {
+        for line in slurm::list_lines(&runs, &exe) {
             println!("{line}");
         }
         return Ok(());
@@ -96,7 +84,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
             .emit
             .as_ref()
             .context("--engine slurm needs --emit FILE")?;
-        let (script, logs) = slurm_script(&a.config, &f, &runs, &exe, a.parallel)?;
+        let (script, logs) = slurm::slurm_script(&a.config, &f, &runs, &exe, a.parallel)?;
         // Slurm opens each task's output file before the script runs: the folder must exist.
         std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
         std::fs::write(path, script).with_context(|| format!("writing {}", path.display()))?;
@@ -129,7 +117,7 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
             runs.len() - unfinished,
         );
         let s = match a.engine {
-            Engine::Ray => sweep_ray::run_pool(
+            Engine::Ray => ray::run_pool(
                 &runs,
                 f.epochs,
                 &exe,
@@ -183,105 +171,4 @@ pub fn run(a: SweepArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
-}
-
-/// `--list`: one self-contained `dexlfd train` command line per run.
-fn list_lines(runs: &[PlannedRun], exe: &Path) -> Vec<String> {
-    runs.iter()
-        .map(|r| {
-            let words: Vec<String> = train_command(r).iter().map(|s| shell_quote(s)).collect();
-            format!(
-                "{} {}",
-                shell_quote(&exe.display().to_string()),
-                words.join(" ")
-            )
-        })
-        .collect()
-}
-
-/// The Slurm job-array script: array index `i` runs line `i` of `--list` verbatim, in the
-/// directory the sweep was planned from, with its output appended to the run's `train.log`;
-/// a run whose directory already holds a run (a requeued or repeated index) is resumed
-/// instead (`dexlfd train --resume`), so the array can be submitted again after a failure.
-fn slurm_script(
-    config: &Path,
-    f: &SweepFile,
-    runs: &[PlannedRun],
-    exe: &Path,
-    parallel: Option<usize>,
-) -> anyhow::Result<(String, PathBuf)> {
-    let cwd = std::env::current_dir().context("reading the working directory")?;
-    let r = &f.resources;
-    let throttle = parallel.map(|p| format!("%{p}")).unwrap_or_default();
-    // Beside the runs: `<out>/slurm`, with `out` relative to the sweep file.
-    let base = config.parent().unwrap_or(Path::new(""));
-    let logs = absolute(&base.join(&f.out).join("slurm"), &cwd);
-    let mut s = String::new();
-    s.push_str("#!/bin/bash\n");
-    s.push_str(&format!(
-        "# The runs of {} as a Slurm job array (written by `dexlfd sweep --engine slurm --emit`).\n\
-         # Submit: sbatch THIS_FILE. Afterwards: dexlfd sweep --config {} --compare-only\n\
-         # Every node must see this directory, the binary and its .venv at the same paths.\n",
-        config.display(),
-        config.display()
-    ));
-    s.push_str("#SBATCH --job-name=dexlfd-sweep\n");
-    s.push_str(&format!(
-        "#SBATCH --array=0-{}{throttle}\n",
-        runs.len().saturating_sub(1)
-    ));
-    s.push_str(&format!("#SBATCH --cpus-per-task={}\n", r.cpus));
-    if r.gpus > 0 {
-        s.push_str(&format!("#SBATCH --gres=gpu:{}\n", r.gpus));
-    }
-    if let Some(m) = r.memory_mb {
-        s.push_str(&format!("#SBATCH --mem={m}M\n"));
-    }
-    if let Some(t) = &r.time {
-        s.push_str(&format!("#SBATCH --time={t}\n"));
-    }
-    if let Some(p) = &r.partition {
-        s.push_str(&format!("#SBATCH --partition={p}\n"));
-    }
-    s.push_str(&format!(
-        "#SBATCH --chdir={}\n#SBATCH --output={}/%A_%a.out\n",
-        cwd.display(),
-        logs.display()
-    ));
-    s.push_str("set -euo pipefail\n\n");
-    s.push_str(&format!(
-        "# run DIR COMMAND...: COMMAND, or a resume of DIR when it already holds a run.\n\
-         run() {{\n\
-         \x20 local dir=$1; shift\n\
-         \x20 mkdir -p \"$dir\"\n\
-         \x20 if [ -f \"$dir/config.toml\" ]; then\n\
-         \x20   set -- {} train --resume --epochs {} --out \"$dir\"\n\
-         \x20 fi\n\
-         \x20 echo \"array task $SLURM_ARRAY_TASK_ID on $(hostname): $*\"\n\
-         \x20 exec \"$@\" >> \"$dir/train.log\" 2>&1\n\
-         }}\n\n",
-        shell_quote(&exe.display().to_string()),
-        f.epochs
-    ));
-    s.push_str("case \"${SLURM_ARRAY_TASK_ID:?submit this script with sbatch}\" in\n");
-    for (i, (run, line)) in runs.iter().zip(list_lines(runs, exe)).enumerate() {
-        s.push_str(&format!(
-            "{i}) run {} {line} ;;\n",
-            shell_quote(&run.dir.display().to_string())
-        ));
-    }
-    s.push_str(&format!(
-        "*) echo \"no run for array index $SLURM_ARRAY_TASK_ID (0-{})\" >&2; exit 2 ;;\nesac\n",
-        runs.len().saturating_sub(1)
-    ));
-    Ok((s, logs))
-}
-
-/// `p` from `cwd` when it is relative.
-pub(super) fn absolute(p: &Path, cwd: &Path) -> PathBuf {
-    if p.is_absolute() {
-        p.to_path_buf()
-    } else {
-        cwd.join(p)
-    }
 }

@@ -1,6 +1,6 @@
 //! `dexlfd teleop`: a live hand (the Leap Motion service, or a webcam through MediaPipe) ->
 //! demo dataset, optionally shown live in rerun. It shares its options and output with
-//! `dexlfd record` (`super::record`).
+//! `dexlfd record` (`super::session`).
 
 use std::path::PathBuf;
 
@@ -9,7 +9,8 @@ use clap::Args;
 use dexlfd_teleop::lmc::{HandChoice, Reconnect};
 use dexlfd_teleop::source::{HandSource, LmcSource, VideoSource};
 
-use super::record::{tracker_config, with_tee, SessionOptions};
+use super::session::with_tee;
+use super::session_options::{tracker_config, SessionOptions};
 
 #[derive(Debug, Args)]
 pub struct TeleopArgs {

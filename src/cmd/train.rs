@@ -1,15 +1,13 @@
-//! `dexlfd train`, `dexlfd rollout`, `dexlfd eval` and `dexlfd expert`: learning runs,
-//! recording a policy's episodes as demonstrations or as an evaluation, and scripted
-//! demonstrations (the work itself is in `dexlfd_imitation::experiment`).
+//! `dexlfd train`: a learning run, created or resumed (the work itself is in
+//! `dexlfd_imitation::experiment::train`).
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context as _};
 use clap::Args;
-use dexlfd_imitation::experiment::rollout::{self, RolloutOptions};
-use dexlfd_imitation::experiment::train::{self as exp, task_config_value, Continue};
-use dexlfd_imitation::run::{self, RunConfig};
-use dexlfd_imitation::{expert, TrainConfig};
+use dexlfd_imitation::experiment::train::{self as exp, Continue};
+use dexlfd_imitation::trainer::run_dir::{self, RunConfig};
+use dexlfd_imitation::TrainConfig;
 
 use super::Bar;
 
@@ -81,7 +79,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
             .out
             .clone()
             .context("--resume needs --out RUN (the run to continue)")?;
-        let cfg = run::read_config(&dir)?;
+        let cfg = run_dir::read_config(&dir)?;
         if let Some(t) = &a.task {
             if *t != cfg.task {
                 bail!("{} is a run on '{}', not '{t}'", dir.display(), cfg.task);
@@ -92,7 +90,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     } else {
         let task = a.task.clone().context("--task is required")?;
         let mut train = match &a.config {
-            Some(p) => run::parse_train_config(p)?,
+            Some(p) => run_dir::parse_train_config(p)?,
             None => TrainConfig::default(),
         };
         train.apply_spec(&a.method).map_err(anyhow::Error::msg)?;
@@ -158,161 +156,6 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
             m.wall_secs
         ),
         (None, _) => {}
-    }
-    Ok(())
-}
-
-#[derive(Debug, Args)]
-pub struct RolloutArgs {
-    /// A run directory (its policy.json and config.toml).
-    #[arg(long)]
-    policy: PathBuf,
-    /// Successful episodes to record.
-    #[arg(long, default_value_t = 100)]
-    episodes: usize,
-    /// Gaussian action noise, as a fraction of the action range (sub-optimal demos).
-    #[arg(long, default_value_t = 0.0)]
-    noise: f64,
-    /// Probability of a uniformly random action at each step (sub-optimal demos).
-    #[arg(long, default_value_t = 0.0)]
-    random_eps: f64,
-    /// Give up after this many episodes in all (default 20 x --episodes).
-    #[arg(long)]
-    max_attempts: Option<usize>,
-    /// First environment seed (episodes use seed, seed + 1, ...).
-    #[arg(long, default_value_t = 1_000_000)]
-    seed: u64,
-    /// Environment worker processes (0: in process).
-    #[arg(long, default_value_t = 0)]
-    workers: usize,
-    /// Dataset directory (created, or appended to when it holds the same task).
-    #[arg(long)]
-    out: PathBuf,
-    /// Also record the environment's own camera frames (320 x 240 JPEG, shown in rerun beside
-    /// the 3D view; gym: tasks, rendered headless with EGL).
-    #[arg(long)]
-    render: bool,
-}
-
-pub fn rollout(a: RolloutArgs) -> anyhow::Result<()> {
-    let o = RolloutOptions {
-        episodes: a.episodes,
-        noise: a.noise,
-        random_eps: a.random_eps,
-        max_attempts: a.max_attempts.unwrap_or(20 * a.episodes.max(1)),
-        seed: a.seed,
-        workers: a.workers,
-        render: a.render,
-    };
-    let s = rollout::rollout(&a.policy, &a.out, &o, &mut Bar::new())?;
-    println!(
-        "{}: {} successful episodes of {} tried ({:.0}% success; noise {}, random_eps {}); the dataset has {} episodes",
-        a.out.display(),
-        s.kept,
-        s.tried,
-        100.0 * s.kept as f64 / s.tried.max(1) as f64,
-        a.noise,
-        a.random_eps,
-        s.dataset_episodes
-    );
-    if s.kept < a.episodes {
-        bail!("only {} of {} successful episodes in {} tries (the recorded ones are kept); train longer or lower the noise", s.kept, a.episodes, s.tried);
-    }
-    Ok(())
-}
-
-#[derive(Debug, Args)]
-pub struct EvalArgs {
-    /// A run directory of `dexlfd train`.
-    run: PathBuf,
-    /// Test episodes to record (the run's own test seeds first).
-    #[arg(long, default_value_t = 20)]
-    episodes: usize,
-    /// The dataset to write (default RUN/eval).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Environment worker processes (0: in process).
-    #[arg(long, default_value_t = 0)]
-    workers: usize,
-    /// Also record the environment's own camera frames (320 x 240 JPEG, shown in rerun beside
-    /// the 3D view; gym: tasks, rendered headless with EGL).
-    #[arg(long)]
-    render: bool,
-}
-
-pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let out = a.out.clone().unwrap_or_else(|| a.run.join("eval"));
-    let s = rollout::evaluate(
-        &a.run,
-        &out,
-        a.episodes,
-        a.workers,
-        a.render,
-        &mut Bar::new(),
-    )?;
-    println!(
-        "{}: {} test episodes of {}, {} successful ({:.0}%); view them with `dexlfd view {}`",
-        out.display(),
-        s.episodes,
-        a.run.display(),
-        s.successes,
-        100.0 * s.successes as f64 / s.episodes.max(1) as f64,
-        out.display()
-    );
-    Ok(())
-}
-
-#[derive(Debug, Args)]
-pub struct ExpertArgs {
-    /// The task: point-push, or gym:FetchPush-v4 (optimal and coverage demos).
-    #[arg(long, default_value = "point-push")]
-    task: String,
-    /// optimal; suboptimal (a random action half of the time); coverage (optimal on the easiest
-    /// 30% of initial-goal distances); teleop (coverage's goals, slow, noisy and wandering).
-    /// FetchPush: optimal or coverage.
-    #[arg(long, default_value = "optimal")]
-    quality: String,
-    /// Successful episodes to record.
-    #[arg(long, default_value_t = 50)]
-    episodes: usize,
-    /// Task configuration as JSON.
-    #[arg(long)]
-    task_config: Option<String>,
-    /// First environment seed.
-    #[arg(long, default_value_t = 1_000_000)]
-    seed: u64,
-    #[arg(long)]
-    out: PathBuf,
-}
-
-pub fn expert(a: ExpertArgs) -> anyhow::Result<()> {
-    let quality: expert::Quality = a.quality.parse().map_err(anyhow::Error::msg)?;
-    let config = task_config_value(a.task_config.as_deref().unwrap_or(""))?;
-    let bar = super::progress(a.episodes as u64, "episodes");
-    let r = expert::record_expert(
-        &a.out,
-        &a.task,
-        a.episodes,
-        quality,
-        &config,
-        a.seed,
-        &mut || bar.inc(1),
-    )?;
-    bar.finish_and_clear();
-    println!(
-        "{}: {} scripted {} episodes (mean return {:.1}); the dataset has {} episodes",
-        a.out.display(),
-        r.episodes,
-        a.quality,
-        r.mean_return,
-        r.dataset_episodes
-    );
-    if r.episodes < a.episodes {
-        bail!(
-            "the expert succeeded in only {} of {} episodes",
-            r.episodes,
-            a.episodes
-        );
     }
     Ok(())
 }

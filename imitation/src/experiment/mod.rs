@@ -5,14 +5,21 @@
 //!   `curve.png`/`.svg`, `policy.json`).
 //! - [`rollout`]: a trained policy's episodes, until N successes, as a demo dataset; or every
 //!   test episode, successful or not, as an evaluation dataset (`dexlfd eval`).
-//! - [`report`]: the comparison of runs by the thesis's protocol, with its figures and tables.
+//! - [`compare`]: the comparison of runs by the thesis's protocol, with its figures and tables
+//!   ([`figures`]) on its statistics ([`stats`]).
+//! - [`pses`]: PSES, which trains several variants and switches between them.
+//! - [`expert`]: scripted experts, demos without a trained agent.
 //! - [`speed`]: training speed (`dexlfd bench train`).
 //! - [`sweep`]: tasks x methods x seeds x demo sets planned as run directories and run as a
 //!   local process pool.
 
-pub mod report;
+pub mod compare;
+pub mod expert;
+pub mod figures;
+pub mod pses;
 pub mod rollout;
 pub mod speed;
+pub mod stats;
 pub mod sweep;
 pub mod train;
 

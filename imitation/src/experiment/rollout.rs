@@ -8,9 +8,9 @@ use rand::SeedableRng;
 
 use super::train::{make_envs, task_config_value};
 use super::Progress;
-use crate::demos::DemoWriter;
-use crate::run::{self, RunConfig};
+use crate::core::demos::DemoWriter;
 use crate::trainer::collect;
+use crate::trainer::run_dir::{self, RunConfig};
 use crate::{agent::Agent, TrainError};
 
 /// The run directory of a policy given as a run directory or its `policy.json`.
@@ -25,13 +25,13 @@ pub fn run_dir_of(policy: &Path) -> PathBuf {
 /// The policy of a run, with the run's configuration, checked against the task.
 fn policy_and_config(policy: &Path) -> Result<(Agent, RunConfig), TrainError> {
     let dir = run_dir_of(policy);
-    let cfg = run::read_config(&dir).map_err(|e| {
+    let cfg = run_dir::read_config(&dir).map_err(|e| {
         TrainError::Run(format!(
             "{} is not a run directory of dexlfd train ({e})",
             policy.display()
         ))
     })?;
-    Ok((run::load_policy(policy)?, cfg))
+    Ok((run_dir::load_policy(policy)?, cfg))
 }
 
 /// How to roll a policy out.

@@ -18,7 +18,7 @@ pub struct TrainBench {
     pub batch_size: usize,
     pub replay_k: usize,
     pub updates: usize,
-    /// Threads of the fused engine's passes ([`crate::fused::set_threads`]).
+    /// Threads of the fused engine's passes ([`crate::nn::fused::set_threads`]).
     pub threads: usize,
     pub updates_per_sec: f64,
     pub env_steps: usize,
@@ -82,7 +82,7 @@ pub fn train_speed(run: &SpeedRun) -> Result<TrainBench, TrainError> {
         batch,
         threads,
     } = *run;
-    crate::fused::set_threads(threads);
+    crate::nn::fused::set_threads(threads);
     let mut envs = Envs::Local(vec![dexlfd_sim::make(task, task_config)?]);
     let mut config = TrainConfig {
         epochs: 1,
@@ -106,7 +106,7 @@ pub fn train_speed(run: &SpeedRun) -> Result<TrainBench, TrainError> {
     let x = spec.observation_dim + spec.goal_dim;
     let (ad, sizes) = (spec.action_dim, crate::agent::layer_sizes);
     let gflop = update_flops(&sizes(x, hidden, ad), &sizes(x + ad, hidden, 1), batch) / 1e9;
-    let matmul = crate::nets::matmul_gflops(256);
+    let matmul = crate::nn::nets::matmul_gflops(256);
     let updates_per_sec = updates as f64 / secs;
     let update_share = (m.updates as f64 / updates_per_sec / m.wall_secs).min(1.0);
     Ok(TrainBench {
@@ -116,7 +116,7 @@ pub fn train_speed(run: &SpeedRun) -> Result<TrainBench, TrainError> {
         batch_size: batch,
         replay_k: 4,
         updates,
-        threads: crate::fused::threads(),
+        threads: crate::nn::fused::threads(),
         updates_per_sec,
         env_steps: m.env_steps,
         end_to_end_steps_per_sec: m.env_steps as f64 / m.wall_secs,

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use dexlfd_sim::worker::{WorkerCommand, WorkerPool};
 
 use super::Progress;
-use crate::demos::load_demos;
-use crate::run::{self, RunConfig};
-use crate::{figures, Envs, EpochMetrics, TrainError, TrainState};
+use crate::core::demos::load_demos;
+use crate::trainer::run_dir::{self, RunConfig};
+use crate::{experiment::figures, Envs, EpochMetrics, TrainError, TrainState};
 
 /// The environments of a run: one in this process (`workers = 0`) or worker processes.
 pub fn make_envs(
@@ -47,7 +47,7 @@ pub fn default_dir(task: &str, method: &str, seed: u64) -> PathBuf {
 /// than its header line (readable or not: a file that does not parse is still a user's run,
 /// never one to take over).
 pub fn has_started(dir: &Path) -> bool {
-    crate::pses::has_started(dir)
+    crate::experiment::pses::has_started(dir)
         || dir.join("checkpoint").join("state.json").is_file()
         || std::fs::read_to_string(dir.join("metrics.csv"))
             .is_ok_and(|t| t.lines().filter(|l| !l.trim().is_empty()).count() > 1)
@@ -86,7 +86,7 @@ pub fn create(dir: &Path, mut cfg: RunConfig) -> Result<RunConfig, TrainError> {
         std::fs::remove_file(dir.join("config.toml"))
             .map_err(|e| TrainError::Run(format!("{}: {e}", dir.display())))?;
     }
-    run::create(dir, &cfg)?;
+    run_dir::create(dir, &cfg)?;
     Ok(cfg)
 }
 
@@ -169,24 +169,24 @@ pub fn train(
     opts: &Continue,
     progress: &mut dyn Progress,
 ) -> Result<Outcome, TrainError> {
-    let mut cfg = run::read_config(dir)?;
+    let mut cfg = run_dir::read_config(dir)?;
     if let Some(n) = opts.epochs {
         if n == 0 {
             return Err(TrainError::Run("--epochs must be at least 1".into()));
         }
         if n != cfg.train.epochs {
             cfg.train.epochs = n;
-            run::write_config(dir, &cfg)?;
+            run_dir::write_config(dir, &cfg)?;
         }
     }
     if cfg.train.is_pses() {
-        return crate::pses::train(dir, &cfg, opts, progress);
+        return crate::experiment::pses::train(dir, &cfg, opts, progress);
     }
     let task_config = task_config_value(&cfg.task_config)?;
     let mut envs = make_envs(&cfg.task, &task_config, opts.workers.unwrap_or(cfg.workers))?;
     let resuming = dir.join("checkpoint").join("state.json").is_file();
     let mut state = if resuming {
-        let mut state = run::load_checkpoint(dir).map_err(|e| {
+        let mut state = run_dir::load_checkpoint(dir).map_err(|e| {
             TrainError::Run(format!(
                 "{}: no complete checkpoint to resume from ({e})",
                 dir.display()
@@ -194,7 +194,7 @@ pub fn train(
         })?;
         state.config.epochs = cfg.train.epochs;
         // Rows written after the checkpoint (a run killed between the two) are dropped.
-        run::rewrite_metrics(dir, &state.history)?;
+        run_dir::rewrite_metrics(dir, &state.history)?;
         state
     } else {
         let spec = envs.spec()?;
@@ -217,7 +217,7 @@ pub fn train(
             _ => Vec::new(),
         };
         let state = TrainState::new(cfg.train.clone(), spec, demos)?;
-        run::rewrite_metrics(dir, &[])?;
+        run_dir::rewrite_metrics(dir, &[])?;
         state
     };
     if envs.spec()? != state.spec {
@@ -253,7 +253,7 @@ pub fn train(
     while state.epoch < epochs {
         let m = state.run_epoch(&mut envs, &mut |_, _| progress.inc())?;
         state.checkpoint(dir)?;
-        run::append_metrics(dir, &m)?;
+        run_dir::append_metrics(dir, &m)?;
         figures::run_curve(dir, &title, &state.history)
             .map_err(|e| TrainError::Run(e.to_string()))?;
         progress.status(&format!("test {:.2}", m.test_success));

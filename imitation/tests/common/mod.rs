@@ -6,7 +6,7 @@
 use std::path::PathBuf;
 
 use dexlfd_imitation::experiment::sweep::SweepFile;
-use dexlfd_imitation::{run, Envs, TrainConfig};
+use dexlfd_imitation::{trainer::run_dir, Envs, TrainConfig};
 use dexlfd_sim::point::PointConfig;
 
 fn study_file(name: &str) -> PathBuf {
@@ -23,7 +23,7 @@ pub fn study_task() -> PointConfig {
 
 /// One of the study's training settings files (`train.toml`, `train-teleop.toml`).
 pub fn study_config(file: &str) -> TrainConfig {
-    run::parse_train_config(&study_file(file)).unwrap()
+    run_dir::parse_train_config(&study_file(file)).unwrap()
 }
 
 /// The small point-reach run of the parts and chapter 3 tests: seed 1, 10 cycles of 4
