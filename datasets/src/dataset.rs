@@ -24,42 +24,9 @@ pub const EPISODES_DIR: &str = "episodes";
 /// Robot model subdirectory.
 pub const ROBOT_DIR: &str = "robot";
 
-/// How two goals are compared (for `d(g_init, g_o)` statistics and the like).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum GoalDistance {
-    /// Euclidean distance of the whole goal vector (position goals).
-    #[default]
-    Euclidean,
-    /// Rotation angle between the quaternions in the last four entries (w, x, y, z), e.g. the
-    /// 7-dim block pose of the rotation tasks.
-    RotationAngle,
-}
-
-impl GoalDistance {
-    /// Distance between two goals of the same length.
-    pub fn distance(self, a: &[f64], b: &[f64]) -> f64 {
-        match self {
-            GoalDistance::Euclidean => a
-                .iter()
-                .zip(b)
-                .map(|(x, y)| (x - y) * (x - y))
-                .sum::<f64>()
-                .sqrt(),
-            GoalDistance::RotationAngle => {
-                if a.len() < 4 || b.len() < 4 {
-                    return f64::NAN;
-                }
-                let qa = &a[a.len() - 4..];
-                let qb = &b[b.len() - 4..];
-                let na = qa.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let nb = qb.iter().map(|v| v * v).sum::<f64>().sqrt();
-                let dot: f64 = qa.iter().zip(qb).map(|(x, y)| x * y).sum::<f64>() / (na * nb);
-                2.0 * dot.abs().min(1.0).acos()
-            }
-        }
-    }
-}
+/// How two goals are compared: the task's own distance (`d(g_init, g_o)` statistics and the
+/// like), one type with the environments' (`dexlfd_types`).
+pub use dexlfd_types::GoalDistance;
 
 /// Vector sizes of the task's steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]

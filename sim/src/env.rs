@@ -9,41 +9,10 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+pub use dexlfd_types::GoalDistance;
+
 use crate::robot::RobotError;
 use dexlfd_python::PythonError;
-
-/// How the achieved and desired goals are compared.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum GoalDistance {
-    /// Euclidean norm of the difference of the whole goal vectors.
-    Euclidean,
-    /// Rotation angle (radians) between the quaternions in the last four entries, w first
-    /// (`2 acos |<qa, qb>|`).
-    RotationAngle,
-    /// Position (first three entries, metres) and rotation (last four, w first): both must be
-    /// within their thresholds; the distance reported is the larger ratio to its threshold.
-    Pose {
-        position_threshold: f64,
-        rotation_threshold: f64,
-    },
-    /// The thesis's PyBullet block task ([`crate::shadow`], `shadow-block-thesis`; thesis
-    /// section 4.3.1, the environment it cites, `szahlner/shadowhand-gym`): the orientations
-    /// (last four entries, w first) as Euler angles in PyBullet's order (roll about x, pitch
-    /// about y, yaw about z; `R = Rz Ry Rx`), the achieved pitch replaced by the desired one,
-    /// and the angle `2 acos(clip(w))` of the difference of the two rotations (as that code
-    /// computes it: no absolute value, which makes no difference for its target Euler (0, 0,
-    /// 0), where `w >= 0`).
-    RotationIgnoringPitch,
-    /// Gymnasium-Robotics' hand-manipulation distance, as that code computes it: position part
-    /// (first three entries) and the angle `2 acos(clip(<qa, qb>))` of the quaternion part (so a
-    /// quaternion and its negation count as different); a part is ignored when its threshold
-    /// is `None`. Distance: the larger ratio to its threshold.
-    GymManipulate {
-        position_threshold: Option<f64>,
-        rotation_threshold: Option<f64>,
-    },
-}
 
 /// Static facts about a task.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -71,92 +40,10 @@ pub struct EnvSpec {
     pub goal_width: f64,
 }
 
-fn quat_angle(a: &[f64], b: &[f64]) -> f64 {
-    let (qa, qb) = (&a[a.len() - 4..], &b[b.len() - 4..]);
-    let na = qa.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let nb = qb.iter().map(|v| v * v).sum::<f64>().sqrt();
-    if na < 1e-12 || nb < 1e-12 {
-        return std::f64::consts::PI;
-    }
-    let dot = qa.iter().zip(qb).map(|(x, y)| x * y).sum::<f64>() / (na * nb);
-    2.0 * dot.abs().min(1.0).acos()
-}
-
-/// [`GoalDistance::RotationIgnoringPitch`] of two w-first quaternions.
-fn rotation_ignoring_pitch(a: &[f64], b: &[f64]) -> f64 {
-    use nalgebra::{Quaternion, UnitQuaternion};
-    let unit = |q: &[f64]| UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3]));
-    let (qa, qb) = (&a[a.len() - 4..], &b[b.len() - 4..]);
-    if qa.iter().chain(qb).map(|v| v * v).sum::<f64>() < 1e-12 {
-        return std::f64::consts::PI;
-    }
-    let (roll, _, yaw) = unit(qa).euler_angles();
-    let (br, pitch, by) = unit(qb).euler_angles();
-    let a = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
-    let b = UnitQuaternion::from_euler_angles(br, pitch, by);
-    let w = (a * b.conjugate()).w;
-    2.0 * w.clamp(-1.0, 1.0).acos()
-}
-
 impl EnvSpec {
-    /// Distance between an achieved and a desired goal.
+    /// Distance between an achieved and a desired goal ([`GoalDistance::distance`]).
     pub fn distance(&self, achieved: &[f64], desired: &[f64]) -> f64 {
-        match self.goal_distance {
-            GoalDistance::Euclidean => achieved
-                .iter()
-                .zip(desired)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt(),
-            GoalDistance::RotationAngle => {
-                if achieved.len() < 4 || desired.len() < 4 {
-                    return f64::INFINITY;
-                }
-                quat_angle(achieved, desired)
-            }
-            GoalDistance::RotationIgnoringPitch => {
-                if achieved.len() < 4 || desired.len() < 4 {
-                    return f64::INFINITY;
-                }
-                rotation_ignoring_pitch(achieved, desired)
-            }
-            GoalDistance::Pose {
-                position_threshold,
-                rotation_threshold,
-            } => {
-                if achieved.len() < 7 || desired.len() < 7 {
-                    return f64::INFINITY;
-                }
-                let dp = achieved[..3]
-                    .iter()
-                    .zip(&desired[..3])
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
-                let dr = quat_angle(achieved, desired);
-                (dp / position_threshold).max(dr / rotation_threshold)
-            }
-            GoalDistance::GymManipulate {
-                position_threshold,
-                rotation_threshold,
-            } => {
-                if achieved.len() < 7 || desired.len() < 7 {
-                    return f64::INFINITY;
-                }
-                let dp = achieved[..3]
-                    .iter()
-                    .zip(&desired[..3])
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
-                let (qa, qb) = (&achieved[3..7], &desired[3..7]);
-                let w: f64 = qa.iter().zip(qb).map(|(x, y)| x * y).sum();
-                let dr = 2.0 * w.clamp(-1.0, 1.0).acos();
-                let p = position_threshold.map(|t| dp / t).unwrap_or(0.0);
-                let r = rotation_threshold.map(|t| dr / t).unwrap_or(0.0);
-                p.max(r)
-            }
-        }
+        self.goal_distance.distance(achieved, desired)
     }
 
     /// Whether the achieved goal counts as reaching the desired one.

@@ -140,10 +140,7 @@ impl DemoWriter {
         env_config: &serde_json::Value,
         render: bool,
     ) -> Result<Self, TrainError> {
-        let distance = match spec.goal_distance {
-            GoalDistance::Euclidean => dexlfd_datasets::GoalDistance::Euclidean,
-            _ => dexlfd_datasets::GoalDistance::RotationAngle,
-        };
+        let distance = spec.goal_distance;
         let index = DatasetIndex::new(
             &spec.name,
             dims(spec),

@@ -2,7 +2,7 @@
 use dexlfd_datasets::{DatasetError, DatasetIndex, DatasetWriter, Dims, RobotFiles};
 use dexlfd_sim::robot::ShadowModel;
 use dexlfd_sim::shadow::ShadowEnv;
-use dexlfd_sim::{GoalDistance, GoalEnv};
+use dexlfd_sim::GoalEnv;
 use sha2::Digest;
 use std::path::Path;
 
@@ -22,10 +22,7 @@ pub fn open_dataset(
     env_config: &serde_json::Value,
 ) -> Result<DatasetWriter, DatasetError> {
     let spec = env.spec();
-    let distance = match spec.goal_distance {
-        GoalDistance::Euclidean => dexlfd_datasets::GoalDistance::Euclidean,
-        _ => dexlfd_datasets::GoalDistance::RotationAngle,
-    };
+    let distance = spec.goal_distance;
     let index = DatasetIndex::new(
         &spec.name,
         Dims {
