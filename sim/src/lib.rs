@@ -33,6 +33,7 @@ pub mod registry;
 pub mod robot;
 pub mod robot_check;
 pub mod shadow;
+pub mod teleop_env;
 pub mod worker;
 
 pub use check::{check_env, EnvReport};
@@ -42,3 +43,4 @@ pub use env::{
 };
 pub use explore::explore;
 pub use registry::{make, TASKS};
+pub use teleop_env::TeleopEnv;

@@ -12,6 +12,7 @@ use dexlfd_retarget::{Method, RetargetConfig, Retargeter};
 use dexlfd_sim::registry::shadow_task;
 use dexlfd_sim::robot::{shadow_model, ModelSource};
 use dexlfd_sim::shadow::{ShadowConfig, ShadowEnv};
+use dexlfd_sim::TeleopEnv;
 
 use crate::pipeline::RetargetPipeline;
 use crate::session::{open_dataset, Event, Session, SessionConfig, SessionError, SessionStats};
@@ -87,7 +88,8 @@ pub enum RecordingError {
 
 /// An opened recording: the env, the pipeline and the dataset, ready to run.
 pub struct Recording {
-    env: ShadowEnv,
+    /// The task, behind the trait the session drives (the PyBullet Shadow tasks so far).
+    env: Box<dyn TeleopEnv>,
     env_config: serde_json::Value,
     pipeline: Option<RetargetPipeline>,
     ds: DatasetWriter,
@@ -106,7 +108,8 @@ impl Recording {
                     message: e.to_string(),
                 }
             })?;
-        let env = ShadowEnv::new(task, cfg.clone()).map_err(SessionError::from)?;
+        let env: Box<dyn TeleopEnv> =
+            Box::new(ShadowEnv::new(task, cfg.clone()).map_err(SessionError::from)?);
         let env_config = serde_json::to_value(&cfg).map_err(|e| RecordingError::TaskConfig {
             task: s.task.clone(),
             message: e.to_string(),
@@ -122,11 +125,12 @@ impl Recording {
         };
         let retargeter = Retargeter::new(&hand.model, config).map_err(SessionError::from)?;
         let pipeline = RetargetPipeline::new(retargeter, s.filter);
-        let ds =
-            open_dataset(&s.out, &env, &env_config).map_err(|source| RecordingError::Dataset {
+        let ds = open_dataset(&s.out, env.as_ref(), &env_config).map_err(|source| {
+            RecordingError::Dataset {
                 out: s.out.clone(),
                 source,
-            })?;
+            }
+        })?;
         Ok(Recording {
             env,
             env_config,
@@ -166,7 +170,7 @@ impl Recording {
         let before = self.ds.index().episodes.len();
         let what = source.describe();
         let mut session = Session::new(
-            &mut self.env,
+            self.env.as_mut(),
             pipeline,
             &mut self.ds,
             self.session.clone(),

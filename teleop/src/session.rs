@@ -52,8 +52,8 @@ use dexlfd_datasets::{
     Transform, VizFrame,
 };
 use dexlfd_retarget::{HandKeypoints, RetargetError, RetargetResult};
-use dexlfd_sim::shadow::ShadowEnv;
-use dexlfd_sim::{GoalEnv, Obs, SimError, CAMERA_SIZE};
+use dexlfd_sim::TeleopEnv;
+use dexlfd_sim::{Obs, SimError, CAMERA_SIZE};
 
 use crate::keypoints::HandFrame;
 use crate::pipeline::RetargetPipeline;
@@ -247,7 +247,7 @@ fn drop_incomplete(
 
 /// One teleop session over one source into one dataset.
 pub struct Session<'a> {
-    env: &'a mut ShadowEnv,
+    env: &'a mut dyn TeleopEnv,
     pipeline: RetargetPipeline,
     ds: &'a mut DatasetWriter,
     cfg: SessionConfig,
@@ -257,7 +257,7 @@ pub struct Session<'a> {
 
 impl<'a> Session<'a> {
     pub fn new(
-        env: &'a mut ShadowEnv,
+        env: &'a mut dyn TeleopEnv,
         pipeline: RetargetPipeline,
         ds: &'a mut DatasetWriter,
         cfg: SessionConfig,
@@ -574,14 +574,14 @@ impl<'a> Session<'a> {
             position: p,
             orientation_xyzw: q,
         };
-        let block = self.env.block_pose();
+        let block = self.env.object_pose();
         Ok(VizFrame {
             transforms,
             keypoints: latest
                 .and_then(|l| l.palm_points.clone())
                 .map(|p| ("palm".to_string(), p)),
             achieved_goal: block.map(|(p, q)| pose(p, q)),
-            desired_goal: match (block, self.env.target_orientation()) {
+            desired_goal: match (block, self.env.goal_orientation()) {
                 (Some((p, _)), Some(q)) => Some(pose(p, q)),
                 _ => None,
             },
@@ -670,7 +670,7 @@ impl<'a> Session<'a> {
     ) -> Result<(), SessionError> {
         let t_rec = Instant::now();
         let spec = self.env.spec().clone();
-        let in_hand = self.env.block_in_hand();
+        let in_hand = self.env.object_held();
         let mut reason = reason.to_string();
         let mut goal_source = "sampled";
         if reason == "horizon" && in_hand == Some(false) {
@@ -683,7 +683,7 @@ impl<'a> Session<'a> {
                 .last()
                 .map(|(s, _)| s.achieved_goal.clone())
                 .unwrap_or_default();
-            let orientation = self.env.block_pose().map(|(_, q)| q);
+            let orientation = self.env.object_pose().map(|(_, q)| q);
             for (k, (s, viz)) in r.steps.iter_mut().enumerate() {
                 s.desired_goal = goal.clone();
                 s.success = spec.is_success(&s.achieved_goal, &goal);

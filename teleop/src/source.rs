@@ -63,7 +63,7 @@ pub struct Seen<'a> {
     /// The episode's target (never a hindsight goal: those are set after the episode).
     pub desired_goal: &'a [f64],
     /// The task being teleoperated (its action scaling, joint limits, spec).
-    pub env: &'a dexlfd_sim::shadow::ShadowEnv,
+    pub env: &'a dyn dexlfd_sim::TeleopEnv,
 }
 
 /// A stream of hand frames.

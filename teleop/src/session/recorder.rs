@@ -1,8 +1,7 @@
 //! The dataset a session records into: its robot files and index, opened or resumed.
 use dexlfd_datasets::{DatasetError, DatasetIndex, DatasetWriter, Dims, RobotFiles};
 use dexlfd_sim::robot::ShadowModel;
-use dexlfd_sim::shadow::ShadowEnv;
-use dexlfd_sim::GoalEnv;
+use dexlfd_sim::TeleopEnv;
 use sha2::Digest;
 use std::path::Path;
 
@@ -18,7 +17,7 @@ pub fn robot_files(hand: &ShadowModel) -> RobotFiles {
 /// Opens `dir` for appending, or creates a dataset for the env's task with the robot model.
 pub fn open_dataset(
     dir: &Path,
-    env: &ShadowEnv,
+    env: &dyn TeleopEnv,
     env_config: &serde_json::Value,
 ) -> Result<DatasetWriter, DatasetError> {
     let spec = env.spec();
@@ -34,7 +33,7 @@ pub fn open_dataset(
         spec.dt_secs,
         env_config.clone(),
     );
-    DatasetWriter::create_or_append(dir, index, Some(&robot_files(env.model_files())))
+    DatasetWriter::create_or_append(dir, index, Some(&robot_files(env.hand_model())))
 }
 
 /// sha256 of a file, hex (empty when it cannot be read).
