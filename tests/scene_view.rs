@@ -3,7 +3,7 @@
 //! model (robot, table, object, target) and every link's pose per step; `dexlfd view` shows
 //! them with the goals at true scale and a blueprint without the joint panel; rerun's own MCAP
 //! reader finds the same geometry; a dataset recorded before scene models still opens, with a
-//! note.
+//! note; and a real hand video recorded into the MuJoCo Shadow hand (teleop over `TeleopEnv`).
 
 mod common;
 
@@ -390,5 +390,134 @@ fn a_dataset_without_a_scene_model_opens_with_a_note() {
             "/plots/goal/distance",
             "/info",
         ],
+    );
+}
+
+/// A real hand video recorded into Gymnasium-Robotics' MuJoCo Shadow hand
+/// (`record --task gym:HandManipulateBlockRotateZ-v1`, through `TeleopEnv`): a valid dataset
+/// whose episodes carry the scene model and every link's pose per step, whose hand follows the
+/// retargeted joint targets through the env's own actuators, and whose goals are the hindsight
+/// ones asked for; `dexlfd view` shows the hand and the block.
+#[test]
+fn a_hand_video_records_demos_in_the_gym_shadow_hand() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let video = root.join("../shared/data/human_hand_video.mp4");
+    if !video.is_file() {
+        eprintln!("skipped: {} not found", video.display());
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let task = "gym:HandManipulateBlockRotateZ-v1";
+    let o = ok(dexlfd(
+        dir,
+        &[
+            "record",
+            "--video",
+            video.to_str().unwrap(),
+            "--task",
+            task,
+            "--hindsight-goals",
+            "--out",
+            "hand",
+        ],
+    ));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("hand in 100.0%"), "{out}");
+    ok(dexlfd(dir, &["dataset", "validate", "hand"]));
+    let index = dexlfd_datasets::DatasetIndex::read(&dir.join("hand")).unwrap();
+    assert_eq!(index.task, task);
+    assert!(index.episodes.len() >= 3, "{out}");
+
+    let urdf = dir.join("hand/robot/scene.urdf");
+    assert!(urdf.is_file(), "no scene model in robot/");
+    let (links, _) = urdf_links(&urdf);
+    let (episode, viz) =
+        dexlfd_datasets::read_episode_with_viz(&dir.join("hand/episodes/episode_000000.mcap"))
+            .unwrap();
+    assert_eq!(viz.len(), episode.steps.len());
+    let expect: BTreeSet<String> = links.iter().filter(|l| *l != "world").cloned().collect();
+    // Step 0 poses every link; later steps the links that moved.
+    let first: BTreeSet<String> = viz[0].transforms.iter().map(|t| t.child.clone()).collect();
+    assert_eq!(first, expect, "step 0 poses every link of the scene");
+    for f in &viz {
+        assert!(f
+            .transforms
+            .iter()
+            .all(|t| t.parent == "world" && expect.contains(&t.child)));
+        assert!(f.achieved_goal.is_some() && f.desired_goal.is_some());
+    }
+    for link in ["object", "robot0_ffdistal", "robot0_thdistal"] {
+        let later = viz[1..]
+            .iter()
+            .filter(|f| f.transforms.iter().any(|t| t.child == link))
+            .count();
+        assert!(
+            later > viz.len() / 2,
+            "{link} moved in {later} of {} steps",
+            viz.len()
+        );
+    }
+
+    // The env's hand follows the retargeted targets: 24 joints in the retargeter's layout, the
+    // positions within a few degrees of the targets once the hand has caught up.
+    let steps = &episode.steps;
+    assert!(steps
+        .iter()
+        .all(|s| s.joint_targets.len() == 24 && s.joint_positions.len() == 24));
+    let moved = steps
+        .windows(2)
+        .filter(|w| w[0].joint_targets != w[1].joint_targets)
+        .count();
+    assert!(
+        moved > steps.len() / 2,
+        "the targets moved in {moved} of {} steps",
+        steps.len()
+    );
+    let (mut err, mut n) = (0.0, 0);
+    for w in steps[10..].windows(2) {
+        for (p, t) in w[1].joint_positions.iter().zip(&w[0].joint_targets) {
+            err += f64::from((p - t).abs());
+            n += 1;
+        }
+    }
+    let mean = err / n as f64;
+    eprintln!("mean |position - previous target| = {mean:.3} rad");
+    assert!(
+        mean < 0.1,
+        "the hand does not follow its targets: {mean:.3} rad on average"
+    );
+
+    // Hindsight goals: every step's goal is the final achieved one, and the episode ends there.
+    let last = steps.last().unwrap();
+    assert!(steps.iter().all(|s| s.desired_goal == last.achieved_goal));
+    assert!(last.success);
+
+    ok(dexlfd(
+        dir,
+        &[
+            "view",
+            "hand",
+            "--save",
+            "hand.rrd",
+            "--screenshot",
+            "hand.png",
+        ],
+    ));
+    let (entities, _, _) = rrd_contents(&dir.join("hand.rrd"));
+    assert_entities(
+        &entities,
+        &[
+            "/world/robot/object/visual_0",
+            "/world/robot/robot0_ffdistal/visual_0",
+            "/world/achieved",
+            "/world/desired",
+        ],
+    );
+    let bright = bright_fraction(&dir.join("hand.png"));
+    assert!(
+        bright > 0.03,
+        "the scene fills too little of the view ({:.2}%)",
+        100.0 * bright
     );
 }

@@ -349,6 +349,79 @@ class GymEnv:
     def close(self):
         self.env.close()
 
+    def teleop_setup(self, names):
+        """Maps a hand's joint targets onto this env's Shadow hand, for teleoperation. `names` are
+        the retargeter's joints in its order, with Shadow's numbering (WRJ2, FFJ4 .. FFJ1, ...,
+        THJ5 .. THJ1); Gymnasium-Robotics' hand numbers each finger's joints from 0 instead
+        (robot0:FFJ3 is Shadow's FFJ4; the limits are the same). Each actuator drives one joint
+        in absolute position (`relative_control` off), the distal joints following through the
+        model's tendons. Returns what could not be mapped (empty when the env is teleoperable)."""
+        import re
+
+        import mujoco
+
+        u = self.env.unwrapped
+        m = u.model
+        problems = []
+        if getattr(u, "relative_control", False):
+            problems.append("relative_control (actions move the joints relative to where they are)")
+        self._names = list(names)
+        self._qadr = []
+        for n in names:
+            mt = re.fullmatch(r"(?:[a-z]+_)?([A-Z]{2}J)(\d)", n)
+            j = -1 if mt is None else mujoco.mj_name2id(
+                m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{mt.group(1)}{int(mt.group(2)) - 1}")
+            if j < 0:
+                problems.append(f"joint {n}")
+            self._qadr.append(int(m.jnt_qposadr[j]) if j >= 0 else -1)
+        index_of = {a: k for k, a in enumerate(self._qadr) if a >= 0}
+        self._act = []
+        for i in range(m.nu):
+            name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
+            k = None
+            if m.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT:
+                k = index_of.get(int(m.jnt_qposadr[m.actuator_trnid[i, 0]]))
+            if k is None:
+                problems.append(f"actuator {name} (no joint of the hand drives it)")
+                continue
+            lo, hi = (float(x) for x in m.actuator_ctrlrange[i])
+            self._act.append((k, 0.5 * (lo + hi), 0.5 * (hi - lo)))
+        obj = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "object:joint")
+        self._obj = int(m.jnt_qposadr[obj]) if obj >= 0 else -1
+        return problems
+
+    def targets_to_action(self, targets):
+        """The normalised action whose actuator controls are these joint targets (clipped)."""
+        return [min(1.0, max(-1.0, (targets[k] - c) / r)) if r > 0 else 0.0
+                for k, c, r in self._act]
+
+    def action_to_targets(self, action):
+        """The joint targets a normalised action means: the actuated joints' controls, each
+        distal J1 at its J2 (the tendon coupling), the rest where they are."""
+        out = self.joint_positions()
+        for (k, c, r), a in zip(self._act, action):
+            out[k] = c + r * min(1.0, max(-1.0, float(a)))
+        for k, n in enumerate(self._names):
+            if n.endswith("J1") and n[:-1] + "2" in self._names and not n.startswith(("TH", "WR")):
+                out[k] = out[self._names.index(n[:-1] + "2")]
+        return out
+
+    def joint_positions(self):
+        d = self.env.unwrapped.data
+        return [float(d.qpos[a]) if a >= 0 else 0.0 for a in self._qadr]
+
+    def object_and_goal(self):
+        """The object's pose ((x, y, z), (qx, qy, qz, qw)) and the goal's orientation
+        (qx, qy, qz, qw); None where the env has no object."""
+        u = self.env.unwrapped
+        if self._obj < 0:
+            return None
+        q = u.data.qpos[self._obj:self._obj + 7]
+        g = u.goal
+        return ((float(q[0]), float(q[1]), float(q[2])),
+                (float(q[4]), float(q[5]), float(q[6]), float(q[3])),
+                (float(g[4]), float(g[5]), float(g[6]), float(g[3])))
+
     def _scene_of(self):
         """The scene of this env (built once)."""
         if getattr(self, "_scene", None) is None:

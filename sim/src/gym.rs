@@ -42,7 +42,21 @@ pub struct GymEnv {
     env: Py<PyAny>,
     clock: EpisodeClock,
     joint_reads: String,
+    /// Set by [`GymEnv::teleoperable`].
+    teleop: Option<Teleop>,
 }
+
+/// What teleoperation keeps between steps.
+struct Teleop {
+    /// The joint targets last sent (the hand's layout).
+    targets: Vec<f64>,
+    /// Where the object started this episode.
+    object_start: Option<[f64; 3]>,
+}
+
+/// Half the edge of Gymnasium-Robotics' block (its `object` geom, 0.025 m): the object counts
+/// as held while its centre stays above two of them below where it started.
+const GYM_BLOCK_HALF_EDGE_M: f64 = 0.025;
 
 impl GymEnv {
     /// `id` without the `gym:` prefix, with the default [`GymConfig`].
@@ -126,7 +140,140 @@ impl GymEnv {
             env,
             clock: EpisodeClock::default(),
             joint_reads: facts.joint_reads,
+            teleop: None,
         })
+    }
+
+    /// Makes the env teleoperable with joint targets laid out as `hand_joints` (Shadow's
+    /// joint names, the retargeter's order): each actuator of the env's hand is mapped to the
+    /// joint it drives. An error names what cannot be mapped (an env without the Shadow hand).
+    pub fn teleoperable(&mut self, hand_joints: &[String]) -> Result<(), SimError> {
+        let names = hand_joints.to_vec();
+        let problems: Vec<String> = with_python(&format!("{} teleop", self.spec.name), |py| {
+            self.env
+                .bind(py)
+                .call_method1("teleop_setup", (names,))?
+                .extract()
+        })?;
+        if !problems.is_empty() {
+            return Err(SimError::Unsupported {
+                task: self.spec.name.clone(),
+                what: format!(
+                    "teleoperation with the Shadow hand's joints ({})",
+                    problems.join(", ")
+                ),
+            });
+        }
+        self.teleop = Some(Teleop {
+            targets: vec![0.0; hand_joints.len()],
+            object_start: None,
+        });
+        Ok(())
+    }
+
+    fn teleop_ready(&self, what: &str) -> Result<(), SimError> {
+        match self.teleop {
+            Some(_) => Ok(()),
+            None => Err(SimError::Unsupported {
+                task: self.spec.name.clone(),
+                what: format!("{what} before GymEnv::teleoperable"),
+            }),
+        }
+    }
+
+    /// The normalised action whose actuator controls are `targets` (clipped into the
+    /// controls' ranges); the targets are kept as the last sent.
+    pub(crate) fn targets_to_action(&mut self, targets: &[f64]) -> Result<Vec<f64>, SimError> {
+        let want = self.teleop.as_ref().map_or(0, |t| t.targets.len());
+        if targets.len() != want {
+            return Err(SimError::TargetShape {
+                task: self.spec.name.clone(),
+                expected: want,
+                found: targets.len(),
+            });
+        }
+        if let Some((index, &value)) = targets.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(SimError::NonFiniteAction {
+                task: self.spec.name.clone(),
+                index,
+                value,
+            });
+        }
+        self.teleop_ready("targets_to_action")?;
+        let t = targets.to_vec();
+        let action: Vec<f64> = with_python(&format!("{} targets", self.spec.name), |py| {
+            self.env
+                .bind(py)
+                .call_method1("targets_to_action", (t,))?
+                .extract()
+        })?;
+        if let Some(t) = self.teleop.as_mut() {
+            t.targets = targets.to_vec();
+        }
+        Ok(action)
+    }
+
+    pub(crate) fn action_to_targets(&self, action: &[f64]) -> Result<Vec<f64>, SimError> {
+        self.teleop_ready("action_to_targets")?;
+        let a = action.to_vec();
+        Ok(with_python(
+            &format!("{} action targets", self.spec.name),
+            |py| {
+                self.env
+                    .bind(py)
+                    .call_method1("action_to_targets", (a,))?
+                    .extract()
+            },
+        )?)
+    }
+
+    pub(crate) fn teleop_targets(&self) -> &[f64] {
+        self.teleop.as_ref().map_or(&[], |t| &t.targets)
+    }
+
+    /// The hand's joint positions in the teleop layout.
+    pub fn joint_positions(&self) -> Result<Vec<f64>, SimError> {
+        self.teleop_ready("joint_positions")?;
+        Ok(with_python(
+            &format!("{} joint positions", self.spec.name),
+            |py| self.env.bind(py).call_method0("joint_positions")?.extract(),
+        )?)
+    }
+
+    /// The object's pose (position, x y z w) and the goal orientation (x y z w).
+    pub(crate) fn object_and_goal(&self) -> Option<([f64; 3], [f64; 4], [f64; 4])> {
+        self.teleop_ready("object_and_goal").ok()?;
+        with_python(&format!("{} object pose", self.spec.name), |py| {
+            self.env.bind(py).call_method0("object_and_goal")?.extract()
+        })
+        .ok()
+        .flatten()
+    }
+
+    /// Whether the object is still in the hand: its centre has not sunk more than two half
+    /// edges below where it started and is within 0.1 m of it horizontally.
+    pub(crate) fn object_held_now(&self) -> Option<bool> {
+        let (p, _, _) = self.object_and_goal()?;
+        let s = self.teleop.as_ref()?.object_start?;
+        let (dx, dy) = (p[0] - s[0], p[1] - s[1]);
+        Some(p[2] >= s[2] - 2.0 * GYM_BLOCK_HALF_EDGE_M && (dx * dx + dy * dy).sqrt() <= 0.1)
+    }
+
+    /// World poses of the scene model's links now (without `&mut`: reading them leaves the
+    /// simulation as it was).
+    pub(crate) fn scene_poses_now(&self) -> Result<Vec<LinkPose>, SimError> {
+        let rows: Vec<(String, [f64; 3], [f64; 4])> =
+            with_python(&format!("{} scene poses", self.spec.name), |py| {
+                self.env.bind(py).call_method0("scene_poses")?.extract()
+            })?;
+        Ok(rows
+            .into_iter()
+            .map(|(link, position, orientation_xyzw)| LinkPose {
+                link,
+                position,
+                orientation_xyzw,
+            })
+            .collect())
     }
 
     /// How the observations read the robot's joints: `indexed` (dexlfd's index arrays) or
@@ -203,6 +350,14 @@ impl GoalEnv for GymEnv {
             self.env.bind(py).call_method1("reset", (seed,))?.extract()
         })?;
         self.clock.start();
+        if self.teleop.is_some() {
+            let start = self.object_and_goal().map(|(p, _, _)| p);
+            let targets = self.joint_positions()?;
+            if let Some(t) = self.teleop.as_mut() {
+                t.object_start = start;
+                t.targets = targets;
+            }
+        }
         Ok(obs_from(&v))
     }
 
@@ -240,18 +395,7 @@ impl GoalEnv for GymEnv {
     }
 
     fn scene_poses(&mut self) -> Result<Vec<LinkPose>, SimError> {
-        let rows: Vec<(String, [f64; 3], [f64; 4])> =
-            with_python(&format!("{} scene poses", self.spec.name), |py| {
-                self.env.bind(py).call_method0("scene_poses")?.extract()
-            })?;
-        Ok(rows
-            .into_iter()
-            .map(|(link, position, orientation_xyzw)| LinkPose {
-                link,
-                position,
-                orientation_xyzw,
-            })
-            .collect())
+        self.scene_poses_now()
     }
 
     fn step(&mut self, action: &[f64]) -> Result<Step, SimError> {

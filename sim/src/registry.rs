@@ -32,7 +32,7 @@ pub fn shadow_task(name: &str) -> Option<ShadowTask> {
     })
 }
 
-fn parse<T: serde::de::DeserializeOwned + Default>(
+pub(crate) fn parse<T: serde::de::DeserializeOwned + Default>(
     task: &str,
     config: &serde_json::Value,
 ) -> Result<T, SimError> {

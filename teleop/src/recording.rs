@@ -9,13 +9,14 @@ use dexlfd_datasets::DatasetWriter;
 use dexlfd_retarget::filter::FilterConfig;
 use dexlfd_retarget::retargeter::{InvalidFramePolicy, WristMode};
 use dexlfd_retarget::{Method, RetargetConfig, Retargeter};
-use dexlfd_sim::registry::shadow_task;
 use dexlfd_sim::robot::{shadow_model, ModelSource};
-use dexlfd_sim::shadow::{ShadowConfig, ShadowEnv};
-use dexlfd_sim::TeleopEnv;
+use dexlfd_sim::teleop_env::make_teleop;
+use dexlfd_sim::{SimError, TeleopEnv};
 
 use crate::pipeline::RetargetPipeline;
-use crate::session::{open_dataset, Event, Session, SessionConfig, SessionError, SessionStats};
+use crate::session::{
+    open_dataset, Event, OpenError, Session, SessionConfig, SessionError, SessionStats,
+};
 use crate::source::HandSource;
 
 /// Everything a recording needs besides its source; the defaults are `dexlfd record`'s.
@@ -58,7 +59,9 @@ impl RecordingSettings {
 pub enum RecordingError {
     #[error(
         "--task {0}: teleop drives the Shadow hand; use one of shadow-block-rotate-z, \
-         shadow-block-rotate-parallel, shadow-block-rotate-xyz, shadow-reach"
+         shadow-block-rotate-parallel, shadow-block-rotate-xyz, shadow-block-thesis, shadow-reach, \
+         or a Gymnasium-Robotics hand task (gym:HandManipulateBlockRotateZ-v1 and the other \
+         gym:HandManipulate* tasks)"
     )]
     NotShadow(String),
     #[error("--task-config for {task}: {message}")]
@@ -100,22 +103,25 @@ pub struct Recording {
 impl Recording {
     /// Makes the task's env, the retargeting pipeline and opens (or creates) the dataset.
     pub fn open(s: RecordingSettings) -> Result<Self, RecordingError> {
-        let task = shadow_task(&s.task).ok_or_else(|| RecordingError::NotShadow(s.task.clone()))?;
-        let cfg: ShadowConfig =
-            dexlfd_sim::registry::shadow_config(task, &s.task_config).map_err(|e| {
-                RecordingError::TaskConfig {
-                    task: s.task.clone(),
-                    message: e.to_string(),
-                }
-            })?;
-        let env: Box<dyn TeleopEnv> =
-            Box::new(ShadowEnv::new(task, cfg.clone()).map_err(SessionError::from)?);
-        let env_config = serde_json::to_value(&cfg).map_err(|e| RecordingError::TaskConfig {
-            task: s.task.clone(),
-            message: e.to_string(),
-        })?;
         let hand = shadow_model(&ModelSource::default())
             .map_err(|e| RecordingError::Model(e.to_string()))?;
+        let joints: Vec<String> = hand
+            .model
+            .dof_joints()
+            .into_iter()
+            .map(|j| hand.model.joints[j].name.clone())
+            .collect();
+        let (mut env, env_config) =
+            make_teleop(&s.task, &s.task_config, &joints).map_err(|e| match e {
+                SimError::Config { message, .. } => RecordingError::TaskConfig {
+                    task: s.task.clone(),
+                    message,
+                },
+                SimError::Unsupported { .. } if !is_hand_task(&s.task) => {
+                    RecordingError::NotShadow(s.task.clone())
+                }
+                e => RecordingError::Session(SessionError::from(e)),
+            })?;
         let config = RetargetConfig {
             method: s.method,
             scale: s.scale,
@@ -125,11 +131,12 @@ impl Recording {
         };
         let retargeter = Retargeter::new(&hand.model, config).map_err(SessionError::from)?;
         let pipeline = RetargetPipeline::new(retargeter, s.filter);
-        let ds = open_dataset(&s.out, env.as_ref(), &env_config).map_err(|source| {
-            RecordingError::Dataset {
+        let ds = open_dataset(&s.out, env.as_mut(), &env_config).map_err(|e| match e {
+            OpenError::Dataset(source) => RecordingError::Dataset {
                 out: s.out.clone(),
                 source,
-            }
+            },
+            OpenError::Model(e) => RecordingError::Session(SessionError::from(e)),
         })?;
         Ok(Recording {
             env,
@@ -195,4 +202,13 @@ impl Recording {
         }
         Ok(stats)
     }
+}
+
+/// Whether `task` names a task with a hand to teleoperate (a `shadow-` task or a
+/// Gymnasium-Robotics `HandManipulate` task).
+fn is_hand_task(task: &str) -> bool {
+    dexlfd_sim::registry::shadow_task(task).is_some()
+        || task
+            .strip_prefix("gym:")
+            .is_some_and(|id| id.starts_with("HandManipulate"))
 }

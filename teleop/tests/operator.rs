@@ -143,7 +143,7 @@ fn record_with(
     let mut env =
         ShadowEnv::new(ShadowTask::BlockRotate(RotateVariant::Z), env_cfg.clone()).unwrap();
     let ec = serde_json::to_value(&env_cfg).unwrap();
-    let mut ds = open_dataset(dir, &env, &ec).unwrap();
+    let mut ds = open_dataset(dir, &mut env, &ec).unwrap();
     let rc = RetargetConfig {
         invalid_frames: InvalidFramePolicy::HoldLast,
         wrist,

@@ -53,7 +53,7 @@ fn run(items: Vec<SourceItem>, cfg: SessionConfig, dir: &Path) -> SessionStats {
     let mut env =
         ShadowEnv::new(ShadowTask::BlockRotate(RotateVariant::Z), env_cfg.clone()).unwrap();
     let ec = serde_json::to_value(&env_cfg).unwrap();
-    let mut ds = open_dataset(dir, &env, &ec).unwrap();
+    let mut ds = open_dataset(dir, &mut env, &ec).unwrap();
     let rc = RetargetConfig {
         invalid_frames: InvalidFramePolicy::HoldLast,
         ..Default::default()

@@ -1,7 +1,7 @@
 //! The dataset a session records into: its robot files and index, opened or resumed.
 use dexlfd_datasets::{DatasetError, DatasetIndex, DatasetWriter, Dims, RobotFiles};
 use dexlfd_sim::robot::ShadowModel;
-use dexlfd_sim::TeleopEnv;
+use dexlfd_sim::{SceneModel, SimError, TeleopEnv};
 use sha2::Digest;
 use std::path::Path;
 
@@ -14,12 +14,31 @@ pub fn robot_files(hand: &ShadowModel) -> RobotFiles {
     }
 }
 
-/// Opens `dir` for appending, or creates a dataset for the env's task with the robot model.
+/// The dataset robot files of a task's model ([`TeleopEnv::model_files`]).
+pub fn scene_files(m: SceneModel) -> RobotFiles {
+    RobotFiles {
+        urdf: m.urdf,
+        asset_dirs: m.asset_dirs,
+        hash: m.hash,
+    }
+}
+
+/// Why a dataset could not be opened for a session.
+#[derive(Debug, thiserror::Error)]
+pub enum OpenError {
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error("the task's model files: {0}")]
+    Model(#[from] SimError),
+}
+
+/// Opens `dir` for appending, or creates a dataset for the env's task with its model files.
 pub fn open_dataset(
     dir: &Path,
-    env: &dyn TeleopEnv,
+    env: &mut dyn TeleopEnv,
     env_config: &serde_json::Value,
-) -> Result<DatasetWriter, DatasetError> {
+) -> Result<DatasetWriter, OpenError> {
+    let files = scene_files(env.model_files()?);
     let spec = env.spec();
     let distance = spec.goal_distance;
     let index = DatasetIndex::new(
@@ -33,7 +52,7 @@ pub fn open_dataset(
         spec.dt_secs,
         env_config.clone(),
     );
-    DatasetWriter::create_or_append(dir, index, Some(&robot_files(env.hand_model())))
+    Ok(DatasetWriter::create_or_append(dir, index, Some(&files))?)
 }
 
 /// sha256 of a file, hex (empty when it cannot be read).
