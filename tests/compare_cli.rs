@@ -7,10 +7,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use dexlfd_imitation::trainer::run_dir::{self, RunConfig};
-use dexlfd_imitation::{Builtin, EpochMetrics, TrainConfig};
+use dexlfd_imitation::{EpochMetrics, TrainConfig};
 
 /// Writes a run directory whose test-success curve is `curve`.
-fn fake_run(dir: &Path, method: Builtin, seed: u64, curve: &[f64]) {
+fn fake_run(dir: &Path, method: &str, seed: u64, curve: &[f64]) {
     let cfg = RunConfig {
         task: "point-push".into(),
         task_config: String::new(),
@@ -18,7 +18,7 @@ fn fake_run(dir: &Path, method: Builtin, seed: u64, curve: &[f64]) {
         workers: 0,
         label: None,
         train: TrainConfig {
-            method: method.name().into(),
+            method: method.into(),
             seed,
             epochs: curve.len(),
             ..Default::default()
@@ -73,18 +73,13 @@ fn compare_gives_the_known_stage_statistics() {
     let lift = [[0.10, 0.30], [0.05, 0.35], [0.12, 0.25], [0.08, 0.40]];
     for seed in 0..4u64 {
         let b: Vec<f64> = (0..epochs).map(|e| base(seed, e)).collect();
-        fake_run(
-            &root.join(format!("runs/her-s{seed}")),
-            Builtin::Her,
-            seed,
-            &b,
-        );
+        fake_run(&root.join(format!("runs/her-s{seed}")), "her", seed, &b);
         let d: Vec<f64> = (0..epochs)
             .map(|e| base(seed, e) + lift[seed as usize][e / 10])
             .collect();
         fake_run(
             &root.join(format!("runs/ddpgfd-s{seed}")),
-            Builtin::Ddpgfd,
+            "ddpgfd",
             seed,
             &d,
         );
@@ -95,7 +90,7 @@ fn compare_gives_the_known_stage_statistics() {
                 .collect();
             fake_run(
                 &root.join(format!("runs/gail-s{seed}")),
-                Builtin::GoalGail,
+                "goal-gail",
                 seed,
                 &g,
             );
@@ -231,12 +226,12 @@ fn compare_draws_goal_sgails_expert_buffer_over_the_epochs() {
     for seed in 0..2u64 {
         fake_run(
             &root.join(format!("runs/her-s{seed}")),
-            Builtin::Her,
+            "her",
             seed,
             &[0.1; 6],
         );
         let dir = root.join(format!("runs/sgail-s{seed}"));
-        fake_run(&dir, Builtin::GoalSgail, seed, &[]);
+        fake_run(&dir, "goal-sgail", seed, &[]);
         for i in 0..6usize {
             let size = 50 + 5 * (i + 1) + seed as usize;
             let m = EpochMetrics {
@@ -289,12 +284,12 @@ fn compare_draws_the_gail_populations_apart() {
     for seed in 0..2u64 {
         fake_run(
             &root.join(format!("runs/her-s{seed}")),
-            Builtin::Her,
+            "her",
             seed,
             &[0.1; 4],
         );
         let dir = root.join(format!("runs/gail-s{seed}"));
-        fake_run(&dir, Builtin::GoalGail, seed, &[]);
+        fake_run(&dir, "goal-gail", seed, &[]);
         for i in 0..4usize {
             let m = EpochMetrics {
                 epoch: i + 1,

@@ -27,7 +27,11 @@ pub mod nn;
 pub mod samplers;
 pub mod trainer;
 
+/// Methods register themselves with `dexlfd_imitation::inventory::submit!` (a
+/// [`MethodEntry`]), here or in a crate that uses this one.
+pub use inventory;
+
 pub use crate::core::error::TrainError;
 pub use crate::core::metrics::EpochMetrics;
-pub use methods::{Builtin, Ctx, Method};
+pub use methods::{Ctx, Method, MethodEntry, MethodSettings, Tables};
 pub use trainer::{Envs, Parts, TrainConfig, TrainState};

@@ -7,9 +7,9 @@ use dexlfd_imitation::trainer::run_dir::{load_checkpoint, save_checkpoint};
 use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
-fn config(method: Builtin) -> TrainConfig {
+fn config(method: &str) -> TrainConfig {
     let mut c = TrainConfig {
-        method: method.name().into(),
+        method: method.into(),
         seed: 3,
         epochs: 2,
         cycles: 3,
@@ -19,9 +19,16 @@ fn config(method: Builtin) -> TrainConfig {
         ..Default::default()
     };
     c.set_networks(&[32, 32], 32);
-    c.goal_gail.disc_hidden = vec![16];
-    c.goal_gail.disc_batches = 2;
-    c.goal_gail.disc_batch_size = 32;
+    c.tables
+        .update(
+            "goal_gail",
+            |g: &mut dexlfd_imitation::methods::goal_gail::Config| {
+                g.disc_hidden = vec![16];
+                g.disc_batches = 2;
+                g.disc_batch_size = 32;
+            },
+        )
+        .unwrap();
     c
 }
 
@@ -62,7 +69,7 @@ fn error_of(dir: &std::path::Path) -> String {
 #[test]
 fn a_checkpoint_of_the_burn_engine_is_refused_by_name_and_a_fused_one_with_the_old_setting_loads() {
     let mut e = envs();
-    let mut state = TrainState::new(config(Builtin::GoalGail), e.spec().unwrap(), demos()).unwrap();
+    let mut state = TrainState::new(config("goal-gail"), e.spec().unwrap(), demos()).unwrap();
     state.run_epoch(&mut e, &mut |_, _| {}).unwrap();
     let dir = tempfile::tempdir().unwrap();
     save_checkpoint(dir.path(), &state).unwrap();
@@ -98,12 +105,8 @@ fn a_checkpoint_of_the_burn_engine_is_refused_by_name_and_a_fused_one_with_the_o
 
 #[test]
 fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
-    for method in [Builtin::Her, Builtin::Ddpgfd, Builtin::GoalSgail] {
-        let d = if method == Builtin::Her {
-            vec![]
-        } else {
-            demos()
-        };
+    for method in ["her", "ddpgfd", "goal-sgail"] {
+        let d = if method == "her" { vec![] } else { demos() };
         let mut e = envs();
         let mut straight = TrainState::new(config(method), e.spec().unwrap(), d.clone()).unwrap();
         let a1 = straight.run_epoch(&mut e, &mut |_, _| {}).unwrap();
@@ -148,12 +151,8 @@ fn resuming_from_a_checkpoint_equals_an_uninterrupted_run() {
 /// epoch is timed into the next epoch's row.
 #[test]
 fn each_epoch_records_where_its_time_went() {
-    for method in [Builtin::Her, Builtin::GoalGail] {
-        let d = if method == Builtin::Her {
-            Vec::new()
-        } else {
-            demos()
-        };
+    for method in ["her", "goal-gail"] {
+        let d = if method == "her" { Vec::new() } else { demos() };
         let mut e = envs();
         let mut s = TrainState::new(config(method), e.spec().unwrap(), d).unwrap();
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
@@ -179,7 +178,7 @@ fn each_epoch_records_where_its_time_went() {
             m.checkpoint_secs, 0.0,
             "no checkpoint before the first epoch"
         );
-        if method == Builtin::GoalGail {
+        if method == "goal-gail" {
             assert!(m.disc_secs > 0.0 && m.disc_score_secs > 0.0, "{m:?}");
             assert!(m.disc_score_secs < m.update_secs, "{m:?}");
         } else {

@@ -6,9 +6,9 @@ use dexlfd_imitation::*;
 use dexlfd_sim::make;
 
 /// The shared point-reach run (`common::point_reach_config`), 20 epochs.
-fn point_config(method: Builtin, seed: u64) -> TrainConfig {
+fn point_config(method: &str, seed: u64) -> TrainConfig {
     TrainConfig {
-        method: method.name().into(),
+        method: method.into(),
         seed,
         ..common::point_reach_config(20)
     }
@@ -26,7 +26,7 @@ fn envs(task: &str, n: usize) -> Envs {
 fn ddpg_her_learns_point_reach() {
     let t0 = std::time::Instant::now();
     let mut e = envs("point-reach", 2);
-    let mut s = TrainState::new(point_config(Builtin::Her, 1), e.spec().unwrap(), vec![]).unwrap();
+    let mut s = TrainState::new(point_config("her", 1), e.spec().unwrap(), vec![]).unwrap();
     let mut best = 0.0f64;
     for _ in 0..20 {
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();

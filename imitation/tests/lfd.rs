@@ -30,7 +30,7 @@ fn task() -> PointConfig {
 }
 
 /// A method and the demos it learns from.
-type Setup = (Builtin, Demos);
+type Setup = (&'static str, Demos);
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Demos {
@@ -41,7 +41,7 @@ enum Demos {
 
 /// Test-success curve of one run of `epochs` epochs.
 fn run(
-    method: Builtin,
+    method: &str,
     demos: Demos,
     seed: u64,
     epochs: usize,
@@ -54,7 +54,7 @@ fn run(
         Demos::Optimal => (common::study_config("train.toml"), sets[0].clone()),
         Demos::Teleop => (common::study_config("train-teleop.toml"), sets[1].clone()),
     };
-    c.method = method.name().into();
+    c.method = method.into();
     c.seed = seed;
     c.epochs = epochs;
     let mut s = TrainState::new(c, envs.spec().unwrap(), d).unwrap();
@@ -78,32 +78,32 @@ struct Claim {
 const CLAIMS: [Claim; 4] = [
     Claim {
         what: "DDPGfD+HER learns far faster than HER from optimal demos (stages 1-2)",
-        method: (Builtin::Ddpgfd, Demos::Optimal),
-        baseline: (Builtin::Her, Demos::None),
+        method: ("ddpgfd", Demos::Optimal),
+        baseline: ("her", Demos::None),
         epochs: (1, 24),
         study: 0.484,
         margin: 0.3,
     },
     Claim {
         what: "Goal-SGAIL beats HER in stage 2 with optimal demos",
-        method: (Builtin::GoalSgail, Demos::Optimal),
-        baseline: (Builtin::Her, Demos::None),
+        method: ("goal-sgail", Demos::Optimal),
+        baseline: ("her", Demos::None),
         epochs: (13, 24),
         study: 0.239,
         margin: 0.08,
     },
     Claim {
         what: "Goal-SGAIL beats HER in stage 2 with teleop-like demos",
-        method: (Builtin::GoalSgail, Demos::Teleop),
-        baseline: (Builtin::Her, Demos::None),
+        method: ("goal-sgail", Demos::Teleop),
+        baseline: ("her", Demos::None),
         epochs: (13, 24),
         study: 0.224,
         margin: 0.1,
     },
     Claim {
         what: "Goal-SGAIL beats Goal-GAIL in stage 3 with teleop-like demos (thesis Table 4.3)",
-        method: (Builtin::GoalSgail, Demos::Teleop),
-        baseline: (Builtin::GoalGail, Demos::Teleop),
+        method: ("goal-sgail", Demos::Teleop),
+        baseline: ("goal-gail", Demos::Teleop),
         epochs: (25, 36),
         study: 0.172,
         margin: 0.07,

@@ -1,17 +1,24 @@
-//! The training parts are open: a method, a goal sampler and a goal curriculum defined here,
-//! outside the crate, train through `TrainState::with_parts` and resume from checkpoints.
+//! The training parts are open. A method defined here, outside the crate, registers itself
+//! (`inventory::submit!` of a `MethodEntry`, with its own settings table) and is then trained
+//! by name, from a run's TOML, and resumed from checkpoints, with no edit anywhere else; a
+//! goal sampler and a goal curriculum defined here train through `TrainState::with_parts`
+//! and resume from checkpoints.
 
 mod common;
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 
+use serde::{Deserialize, Serialize};
+
 use dexlfd_imitation::agent::engine::ActorLoss;
 use dexlfd_imitation::agent::steps::{bellman_target, critic_step, UpdateStats};
 use dexlfd_imitation::core::replay::{Batch, ReplayBuffer};
 use dexlfd_imitation::curricula::GoalCurriculum;
 use dexlfd_imitation::samplers::GoalSampler;
-use dexlfd_imitation::trainer::run_dir::{load_checkpoint_with, save_checkpoint};
+use dexlfd_imitation::trainer::run_dir::{
+    load_checkpoint, load_checkpoint_with, parse_train_config, save_checkpoint,
+};
 use dexlfd_imitation::*;
 use rand::{Rng, RngCore};
 
@@ -20,7 +27,41 @@ use rand::{Rng, RngCore};
 struct DelayedActor {
     delay: usize,
     n: usize,
-    actor_steps: Arc<AtomicUsize>,
+}
+
+/// Its settings, the `[delayed_actor]` table of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct DelayedActorConfig {
+    /// Critic steps per actor step.
+    delay: usize,
+}
+
+impl Default for DelayedActorConfig {
+    fn default() -> Self {
+        DelayedActorConfig { delay: 2 }
+    }
+}
+
+/// Actor steps taken by every `DelayedActor` of this test process.
+static ACTOR_STEPS: AtomicUsize = AtomicUsize::new(0);
+
+dexlfd_imitation::inventory::submit! {
+    MethodEntry {
+        name: "delayed-actor",
+        aliases: &[],
+        needs_demos: false,
+        tables: &["delayed_actor"],
+        order: 100,
+        build: |s| {
+            let c: DelayedActorConfig = s.tables.get("delayed_actor")?;
+            if c.delay == 0 {
+                return Err("delayed_actor.delay must be at least 1".into());
+            }
+            Ok(Box::new(DelayedActor { delay: c.delay, n: 0 }))
+        },
+        complete: |t| t.update::<DelayedActorConfig>("delayed_actor", |_| {}),
+    }
 }
 
 impl Method for DelayedActor {
@@ -40,38 +81,89 @@ impl Method for DelayedActor {
         };
         if self.n.is_multiple_of(self.delay) {
             stats.actor_loss = ctx.agent.step_actor(&c.inputs, &ActorLoss::ddpg()).loss;
-            self.actor_steps.fetch_add(1, Ordering::Relaxed);
+            ACTOR_STEPS.fetch_add(1, Ordering::Relaxed);
         }
         stats
+    }
+
+    fn save(&self, dir: &std::path::Path) -> Result<(), TrainError> {
+        std::fs::write(dir.join("delayed_actor.txt"), self.n.to_string())
+            .map_err(|e| TrainError::Run(e.to_string()))
+    }
+
+    fn load(&mut self, dir: &std::path::Path) -> Result<(), TrainError> {
+        let text = std::fs::read_to_string(dir.join("delayed_actor.txt"))
+            .map_err(|e| TrainError::Run(e.to_string()))?;
+        self.n = text
+            .trim()
+            .parse()
+            .map_err(|_| TrainError::Run(text.clone()))?;
+        Ok(())
     }
 }
 
 use common::{point_reach_config as config, point_reach_envs as envs};
 
 #[test]
-fn a_method_defined_outside_the_crate_learns_point_reach() {
+fn a_method_defined_outside_the_crate_is_trained_by_name_and_resumed() {
+    // Its name and its table, from a run's TOML like any built-in method's.
+    let dir = tempfile::tempdir().unwrap();
+    let toml = dir.path().join("train.toml");
+    std::fs::write(
+        &toml,
+        "method = \"delayed-actor\"\n[delayed_actor]\ndelay = 3\n",
+    )
+    .unwrap();
+    let parsed = parse_train_config(&toml).unwrap();
+    assert_eq!(parsed.method, "delayed-actor");
+    assert_eq!(
+        parsed.tables.get::<DelayedActorConfig>("delayed_actor"),
+        Ok(DelayedActorConfig { delay: 3 })
+    );
+    assert!(dexlfd_imitation::methods::methods()
+        .iter()
+        .any(|m| m.name == "delayed-actor"));
+    // A table that no registered part owns is refused, naming the ones that exist.
+    std::fs::write(
+        &toml,
+        "method = \"delayed-actor\"\n[delayed_actr]\ndelay = 3\n",
+    )
+    .unwrap();
+    let err = parse_train_config(&toml).unwrap_err().to_string();
+    assert!(
+        err.contains("delayed_actr") && err.contains("delayed_actor"),
+        "{err}"
+    );
+
     let mut e = envs();
-    let steps = Arc::new(AtomicUsize::new(0));
-    let cfg = config(20);
-    let method = DelayedActor {
-        delay: 2,
-        n: 0,
-        actor_steps: steps.clone(),
-    };
-    let parts = Parts::with_method(Box::new(method), &cfg);
-    let mut s = TrainState::with_parts(cfg, e.spec().unwrap(), parts, vec![]).unwrap();
-    assert_eq!(s.config.method, "delayed-actor");
+    let mut cfg = config(20);
+    cfg.method = "delayed-actor".into();
+    cfg.tables
+        .set("delayed_actor", &DelayedActorConfig { delay: 2 })
+        .unwrap();
+    let mut s = TrainState::new(cfg, e.spec().unwrap(), vec![]).unwrap();
     let mut best = 0.0f64;
+    let mut epochs = 0;
     for _ in 0..20 {
         let m = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
         eprintln!("epoch {} test {:.2}", m.epoch, m.test_success);
         best = best.max(m.test_success);
+        epochs += 1;
         if best >= 0.9 {
             break;
         }
     }
     assert!(best >= 0.9, "test success only reached {best}");
-    assert_eq!(steps.load(Ordering::Relaxed), s.updates / 2);
+    assert_eq!(ACTOR_STEPS.load(Ordering::Relaxed), s.updates / 2);
+
+    // A checkpoint resumes by name: the next epoch is the one the run would have had.
+    save_checkpoint(dir.path(), &s).unwrap();
+    let going_on = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    let mut r = load_checkpoint(dir.path()).unwrap();
+    assert_eq!(r.config.method, "delayed-actor");
+    assert_eq!(r.epoch, epochs);
+    let resumed = r.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    assert_eq!(going_on.without_timings(), resumed.without_timings());
 }
 
 /// HER with the `final` strategy: relabel with the episode's last achieved goal.
@@ -153,7 +245,7 @@ impl GoalCurriculum for NearGoals {
 
 fn custom_parts(cfg: &TrainConfig, calls: &Arc<AtomicUsize>) -> Parts {
     Parts {
-        method: dexlfd_imitation::trainer::build_method(Builtin::Her, cfg, &envs().spec().unwrap()),
+        method: dexlfd_imitation::trainer::build_method(cfg, &envs().spec().unwrap()).unwrap(),
         sampler: Box::new(FinalGoal {
             p: 0.8,
             calls: calls.clone(),

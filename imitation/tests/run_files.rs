@@ -3,7 +3,6 @@
 
 use dexlfd_imitation::core::metrics::{self, EpochMetrics};
 use dexlfd_imitation::trainer::run_dir::parse_train_config;
-use dexlfd_imitation::TrainConfig;
 
 fn write(dir: &std::path::Path, name: &str, text: &str) -> std::path::PathBuf {
     let p = dir.join(name);
@@ -26,11 +25,25 @@ fn one_ddpg_table_serves_every_method_and_unknown_keys_are_named() {
         (3, vec![8], 16)
     );
     assert_eq!(
-        (c.goal_gail.gail_weight, c.goal_sgail.capacity_factor),
+        (
+            c.tables
+                .get::<dexlfd_imitation::methods::goal_gail::Config>("goal_gail")
+                .unwrap()
+                .gail_weight,
+            c.tables
+                .get::<dexlfd_imitation::methods::goal_sgail::Config>("goal_sgail")
+                .unwrap()
+                .capacity_factor
+        ),
         (0.3, 4)
     );
     // Everything not given keeps the thesis's defaults.
-    assert_eq!(c.ddpgfd, TrainConfig::default().ddpgfd);
+    assert!(!c.tables.0.contains_key("ddpgfd"));
+    assert_eq!(
+        c.tables
+            .get::<dexlfd_imitation::methods::ddpgfd::Config>("ddpgfd"),
+        Ok(Default::default())
+    );
 
     // The old per-method copies are refused, naming the valid keys.
     let old = write(d.path(), "old.toml", "[her.ddpg]\nhidden = [8]\n");

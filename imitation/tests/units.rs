@@ -349,7 +349,7 @@ fn c_comb_defaults_to_a_sixth_of_the_goal_range_in_the_tasks_units() {
 
 #[test]
 fn goal_sgail_logs_its_buffer_each_epoch_and_the_counts_add_up() {
-    use dexlfd_imitation::{Builtin, Envs, TrainConfig, TrainState};
+    use dexlfd_imitation::{Envs, TrainConfig, TrainState};
     // point-reach with a wide threshold, so that exploring episodes often succeed; demos
     // from a scripted move-to-goal policy.
     let cfg = serde_json::json!({"threshold": 0.25, "horizon": 20, "goal_range": 0.6});
@@ -358,7 +358,7 @@ fn goal_sgail_logs_its_buffer_each_epoch_and_the_counts_add_up() {
     assert!(demos.iter().all(|e| e.success));
     let mut envs = Envs::Local(vec![env]);
     let mut c = TrainConfig {
-        method: Builtin::GoalSgail.name().into(),
+        method: "goal-sgail".into(),
         seed: 3,
         epochs: 4,
         cycles: 4,
@@ -368,12 +368,26 @@ fn goal_sgail_logs_its_buffer_each_epoch_and_the_counts_add_up() {
         ..Default::default()
     };
     c.set_networks(&[32], 64);
-    c.goal_gail.disc_hidden = vec![32];
-    c.goal_gail.disc_batches = 2;
-    c.goal_gail.disc_batch_size = 64;
-    c.goal_sgail.capacity_factor = 2;
-    // A large C_comb: every success is compared by return with its nearest demo.
-    c.goal_sgail.c_comb = Some(10.0);
+    c.tables
+        .update(
+            "goal_gail",
+            |g: &mut dexlfd_imitation::methods::goal_gail::Config| {
+                g.disc_hidden = vec![32];
+                g.disc_batches = 2;
+                g.disc_batch_size = 64;
+            },
+        )
+        .unwrap();
+    c.tables
+        .update(
+            "goal_sgail",
+            |g: &mut dexlfd_imitation::methods::goal_sgail::Config| {
+                g.capacity_factor = 2;
+                // A large C_comb: every success is compared by return with its nearest demo.
+                g.c_comb = Some(10.0);
+            },
+        )
+        .unwrap();
     let mut s = TrainState::new(c, envs.spec().unwrap(), demos).unwrap();
     let rows: Vec<_> = (0..4)
         .map(|_| s.run_epoch(&mut envs, &mut |_, _| {}).unwrap())
@@ -425,14 +439,14 @@ fn move_to_goal_demos(
 /// larger mixed reward (and the critic values them higher).
 #[test]
 fn the_discriminator_trains_at_the_data_rate_and_the_populations_are_logged_apart() {
-    use dexlfd_imitation::{Builtin, Envs, TrainConfig, TrainState};
+    use dexlfd_imitation::{Envs, TrainConfig, TrainState};
     let cfg = serde_json::json!({"threshold": 0.25, "horizon": 20, "goal_range": 0.6});
     let mut env = make("point-reach", &cfg).unwrap();
     let demos = move_to_goal_demos(&mut *env, 200..206);
     let run = |rate: f64, epochs: usize, penalty: f64| {
         let mut envs = Envs::Local(vec![make("point-reach", &cfg).unwrap()]);
         let mut c = TrainConfig {
-            method: Builtin::GoalGail.name().into(),
+            method: "goal-gail".into(),
             seed: 4,
             epochs,
             cycles: 4,
@@ -442,11 +456,18 @@ fn the_discriminator_trains_at_the_data_rate_and_the_populations_are_logged_apar
             ..Default::default()
         };
         c.set_networks(&[32], 64);
-        c.goal_gail.disc_hidden = vec![32];
-        c.goal_gail.disc_batches = 40;
-        c.goal_gail.disc_batch_size = 64;
-        c.goal_gail.disc_batches_per_episode = Some(rate);
-        c.goal_gail.grad_penalty = penalty;
+        c.tables
+            .update(
+                "goal_gail",
+                |g: &mut dexlfd_imitation::methods::goal_gail::Config| {
+                    g.disc_hidden = vec![32];
+                    g.disc_batches = 40;
+                    g.disc_batch_size = 64;
+                    g.disc_batches_per_episode = Some(rate);
+                    g.grad_penalty = penalty;
+                },
+            )
+            .unwrap();
         let mut s = TrainState::new(c, envs.spec().unwrap(), demos.clone()).unwrap();
         (0..epochs)
             .map(|_| s.run_epoch(&mut envs, &mut |_, _| {}).unwrap())

@@ -311,3 +311,23 @@ pub trait GoalEnv: Send {
 pub fn clip_action(action: &[f64], max: f64) -> Vec<f64> {
     action.iter().map(|a| a.clamp(-max, max)).collect()
 }
+
+/// Joint targets for `task` checked before they reach a simulator: `expected` of them, all
+/// finite.
+pub fn check_joint_targets(task: &str, targets: &[f64], expected: usize) -> Result<(), SimError> {
+    if targets.len() != expected {
+        return Err(SimError::TargetShape {
+            task: task.into(),
+            expected,
+            found: targets.len(),
+        });
+    }
+    match targets.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((index, &value)) => Err(SimError::NonFiniteAction {
+            task: task.into(),
+            index,
+            value,
+        }),
+        None => Ok(()),
+    }
+}

@@ -185,20 +185,7 @@ impl GymEnv {
     /// controls' ranges); the targets are kept as the last sent.
     pub(crate) fn targets_to_action(&mut self, targets: &[f64]) -> Result<Vec<f64>, SimError> {
         let want = self.teleop.as_ref().map_or(0, |t| t.targets.len());
-        if targets.len() != want {
-            return Err(SimError::TargetShape {
-                task: self.spec.name.clone(),
-                expected: want,
-                found: targets.len(),
-            });
-        }
-        if let Some((index, &value)) = targets.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(SimError::NonFiniteAction {
-                task: self.spec.name.clone(),
-                index,
-                value,
-            });
-        }
+        crate::env::check_joint_targets(&self.spec.name, targets, want)?;
         self.teleop_ready("targets_to_action")?;
         let t = targets.to_vec();
         let action: Vec<f64> = with_python(&format!("{} targets", self.spec.name), |py| {

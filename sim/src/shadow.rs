@@ -424,20 +424,7 @@ impl ShadowEnv {
     /// 24 joint targets -> (the targets actually used, the equivalent normalised action):
     /// clamped into the limits, each J1 replaced by its J2.
     pub fn targets_to_action(&self, targets: &[f64]) -> Result<(Vec<f64>, Vec<f64>), SimError> {
-        if targets.len() != self.coupling.full_count() {
-            return Err(SimError::TargetShape {
-                task: self.spec.name.clone(),
-                expected: self.coupling.full_count(),
-                found: targets.len(),
-            });
-        }
-        if let Some((index, &value)) = targets.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(SimError::NonFiniteAction {
-                task: self.spec.name.clone(),
-                index,
-                value,
-            });
-        }
+        crate::env::check_joint_targets(&self.spec.name, targets, self.coupling.full_count())?;
         let act: Vec<f64> = self
             .coupling
             .actuated_of(targets)

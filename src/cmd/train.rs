@@ -109,8 +109,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         if (a.variants.is_some() || a.window.is_some()) && !train.is_pses() {
             bail!("--variants and --window belong to --method pses");
         }
-        let needs_demos =
-            !train.is_pses() && train.builtin().map_err(anyhow::Error::msg)?.needs_demos();
+        let needs_demos = train.needs_demos().map_err(anyhow::Error::msg)?;
         if let Some(s) = a.seed {
             train.seed = s;
         }

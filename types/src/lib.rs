@@ -78,12 +78,7 @@ impl GoalDistance {
     /// for the comparison).
     pub fn distance(&self, achieved: &[f64], desired: &[f64]) -> f64 {
         match *self {
-            GoalDistance::Euclidean => achieved
-                .iter()
-                .zip(desired)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt(),
+            GoalDistance::Euclidean => euclidean(achieved, desired),
             GoalDistance::RotationAngle => {
                 if achieved.len() < 4 || desired.len() < 4 {
                     return f64::INFINITY;
@@ -103,12 +98,7 @@ impl GoalDistance {
                 if achieved.len() < 7 || desired.len() < 7 {
                     return f64::INFINITY;
                 }
-                let dp = achieved[..3]
-                    .iter()
-                    .zip(&desired[..3])
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
+                let dp = euclidean(&achieved[..3], &desired[..3]);
                 let dr = quat_angle(achieved, desired);
                 (dp / position_threshold).max(dr / rotation_threshold)
             }
@@ -119,12 +109,7 @@ impl GoalDistance {
                 if achieved.len() < 7 || desired.len() < 7 {
                     return f64::INFINITY;
                 }
-                let dp = achieved[..3]
-                    .iter()
-                    .zip(&desired[..3])
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
+                let dp = euclidean(&achieved[..3], &desired[..3]);
                 let (qa, qb) = (&achieved[3..7], &desired[3..7]);
                 let w: f64 = qa.iter().zip(qb).map(|(x, y)| x * y).sum();
                 let dr = 2.0 * w.clamp(-1.0, 1.0).acos();
@@ -134,6 +119,14 @@ impl GoalDistance {
             }
         }
     }
+}
+
+fn euclidean(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
 }
 
 fn quat_angle(a: &[f64], b: &[f64]) -> f64 {

@@ -60,9 +60,10 @@ pub fn create(dir: &Path, mut cfg: RunConfig) -> Result<RunConfig, TrainError> {
     let needs_demos = if cfg.train.is_pses() {
         false
     } else {
-        let m = cfg.train.builtin().map_err(TrainError::Run)?;
-        cfg.train.method = m.name().to_string();
-        m.needs_demos()
+        let m = cfg.train.method_entry().map_err(TrainError::Run)?;
+        cfg.train.method = m.name.to_string();
+        (m.complete)(&mut cfg.train.tables).map_err(TrainError::Run)?;
+        m.needs_demos
     };
     cfg.train.validate().map_err(TrainError::Run)?;
     task_config_value(&cfg.task_config)?;
@@ -198,7 +199,7 @@ pub fn train(
         state
     } else {
         let spec = envs.spec()?;
-        let needs = cfg.train.builtin().map_err(TrainError::Run)?.needs_demos();
+        let needs = cfg.train.needs_demos().map_err(TrainError::Run)?;
         let demos = match (&cfg.demos, needs) {
             (Some(d), true) => {
                 let demos = load_demos(d, &spec)?;

@@ -15,12 +15,24 @@
 use crate::agent::steps::{bellman_target, ddpg_step, UpdateStats};
 use crate::agent::Agent;
 use crate::core::replay::Batch;
-use crate::methods::{Ctx, Method};
+use crate::methods::{Ctx, Method, MethodEntry};
 
 /// DDPG + HER: no state of its own beyond the shared actor-critic; its settings are the run's
 /// `[ddpg]` table.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct DdpgHer;
+
+inventory::submit! {
+    MethodEntry {
+        name: "her",
+        aliases: &["ddpg-her"],
+        needs_demos: false,
+        tables: &[],
+        order: 0,
+        build: |_| Ok(Box::new(DdpgHer)),
+        complete: |_| Ok(()),
+    }
+}
 
 impl Method for DdpgHer {
     fn name(&self) -> &str {

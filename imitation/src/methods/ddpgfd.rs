@@ -19,7 +19,7 @@ use crate::agent::Agent;
 use crate::core::error::TrainError;
 use crate::core::metrics::EpochMetrics;
 use crate::core::replay::{read_episodes, write_episodes, Batch, EpisodeData, ReplayBuffer};
-use crate::methods::{Ctx, Method};
+use crate::methods::{Ctx, Method, MethodEntry};
 
 /// DDPGfD settings (`[ddpgfd]`; the actor-critic's are the run's `[ddpg]`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -58,6 +58,27 @@ impl Ddpgfd {
             cfg,
             demos: ReplayBuffer::new(usize::MAX),
         }
+    }
+}
+
+inventory::submit! {
+    MethodEntry {
+        name: "ddpgfd",
+        aliases: &["ddpgfd-her"],
+        needs_demos: true,
+        tables: &["ddpgfd"],
+        order: 1,
+        build: |s| {
+            let cfg: Config = s.tables.get("ddpgfd")?;
+            if !(0.0..=1.0).contains(&cfg.expert_ratio) {
+                return Err(format!(
+                    "ddpgfd.expert_ratio must be within [0, 1], not {}",
+                    cfg.expert_ratio
+                ));
+            }
+            Ok(Box::new(Ddpgfd::new(cfg)))
+        },
+        complete: |t| t.update::<Config>("ddpgfd", |_| {}),
     }
 }
 

@@ -45,7 +45,7 @@ use crate::core::metrics::EpochMetrics;
 use crate::core::replay::{read_episodes, write_episodes, Batch, EpisodeData};
 use crate::methods::ddpgfd::demo_batch_size;
 use crate::methods::goal_sgail::ExpertBuffer;
-use crate::methods::{Ctx, Method};
+use crate::methods::{Ctx, Method, MethodEntry, MethodSettings};
 use crate::nn::classifier::Classifier;
 use crate::nn::nets::LayerParams;
 use dexlfd_sim::EnvSpec;
@@ -250,6 +250,32 @@ struct GailState {
     /// Batches owed under `disc_batches_per_episode`.
     #[serde(default)]
     disc_credit: f64,
+}
+
+inventory::submit! {
+    MethodEntry {
+        name: "goal-gail",
+        aliases: &["gail"],
+        needs_demos: true,
+        tables: &["goal_gail"],
+        order: 2,
+        build: |s| Ok(Box::new(GoalGail::new(config(s)?, s.spec, s.seed))),
+        complete: |t| t.update::<Config>("goal_gail", |_| {}),
+    }
+}
+
+/// The `[goal_gail]` table, checked (Goal-SGAIL reads it too).
+pub fn config(s: &MethodSettings<'_>) -> Result<Config, String> {
+    let cfg: Config = s.tables.get("goal_gail")?;
+    for (name, v) in [
+        ("goal_gail.expert_ratio", cfg.expert_ratio),
+        ("goal_gail.gail_weight", cfg.gail_weight),
+    ] {
+        if !(0.0..=1.0).contains(&v) {
+            return Err(format!("{name} must be within [0, 1], not {v}"));
+        }
+    }
+    Ok(cfg)
 }
 
 impl Method for GoalGail {

@@ -30,7 +30,7 @@ use crate::core::error::{read_json, write_json};
 use crate::core::metrics::EpochMetrics;
 use crate::core::replay::{EpisodeData, ReplayBuffer};
 use crate::methods::goal_gail::{self, GoalGail};
-use crate::methods::{Ctx, Method};
+use crate::methods::{Ctx, Method, MethodEntry};
 use dexlfd_sim::EnvSpec;
 
 /// Goal-SGAIL settings (`[goal_sgail]`: R_E's rules; the GAIL settings are `[goal_gail]`'s).
@@ -84,6 +84,24 @@ struct RulesState {
     total: Counts,
     epoch: Counts,
     is_demo: VecDeque<bool>,
+}
+
+inventory::submit! {
+    MethodEntry {
+        name: "goal-sgail",
+        aliases: &["sgail"],
+        needs_demos: true,
+        tables: &["goal_sgail", "goal_gail"],
+        order: 3,
+        build: |s| {
+            let gail = goal_gail::config(s)?;
+            Ok(Box::new(GoalSgail::new(s.tables.get("goal_sgail")?, gail, s.spec, s.seed)))
+        },
+        complete: |t| {
+            t.update::<Config>("goal_sgail", |_| {})?;
+            t.update::<goal_gail::Config>("goal_gail", |_| {})
+        },
+    }
 }
 
 impl Method for GoalSgail {

@@ -1,5 +1,6 @@
 //! Methods as parts: the [`Method`] trait through which each algorithm owns its state (demo
-//! buffers, discriminators, counters) and its hooks, and the registry of the built-in ones.
+//! buffers, discriminators, counters) and its hooks, and the [`registry`] every method's file
+//! adds itself to.
 //!
 //! The trainer ([`crate::trainer`]) owns the schedule and calls the hooks in this order:
 //!
@@ -16,19 +17,21 @@
 //!
 //! A method draws its batches through [`Ctx::sample`] (the run's goal sampler) and its random
 //! numbers from [`Ctx::rng`], so that a run stays one deterministic stream. Adding a method is
-//! one file with one type implementing [`Method`] (see `imitation/README.md`); a method defined
-//! outside this crate trains through [`crate::TrainState::with_parts`].
+//! one file: one type implementing [`Method`] and its [`MethodEntry`] (see
+//! `imitation/README.md`), in this crate or in one that uses it.
 
 pub mod ddpg_her;
 pub mod ddpgfd;
 pub mod goal_gail;
 pub mod goal_sgail;
+pub mod registry;
+
+pub use registry::{method, methods, MethodEntry, MethodSettings, Tables};
 
 use std::path::Path;
 
 use dexlfd_sim::EnvSpec;
 use rand::RngCore;
-use serde::{Deserialize, Serialize};
 
 use crate::agent::steps::UpdateStats;
 use crate::agent::Agent;
@@ -136,60 +139,5 @@ pub trait Method: Send {
     /// Restores what [`Method::save`] wrote (into a method built from the run's config).
     fn load(&mut self, _dir: &Path) -> Result<(), TrainError> {
         Ok(())
-    }
-}
-
-/// The methods dexlfd ships.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Builtin {
-    /// DDPG + HER, the baseline.
-    Her,
-    /// DDPGfD + HER.
-    Ddpgfd,
-    GoalGail,
-    GoalSgail,
-}
-
-impl Builtin {
-    pub const ALL: [Builtin; 4] = [
-        Builtin::Her,
-        Builtin::Ddpgfd,
-        Builtin::GoalGail,
-        Builtin::GoalSgail,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Builtin::Her => "her",
-            Builtin::Ddpgfd => "ddpgfd",
-            Builtin::GoalGail => "goal-gail",
-            Builtin::GoalSgail => "goal-sgail",
-        }
-    }
-
-    pub fn needs_demos(self) -> bool {
-        self != Builtin::Her
-    }
-}
-
-impl std::str::FromStr for Builtin {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "her" | "ddpg-her" => Ok(Builtin::Her),
-            "ddpgfd" | "ddpgfd-her" => Ok(Builtin::Ddpgfd),
-            "goal-gail" | "gail" => Ok(Builtin::GoalGail),
-            "goal-sgail" | "sgail" => Ok(Builtin::GoalSgail),
-            _ => Err(format!(
-                "unknown method '{s}' (her, ddpgfd, goal-gail, goal-sgail)"
-            )),
-        }
-    }
-}
-
-impl std::fmt::Display for Builtin {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
     }
 }

@@ -34,15 +34,19 @@ use crate::core::replay::{EpisodeData, HerSampler, ReplayBuffer};
 use crate::core::seeds;
 use crate::curricula::pl_cgs::{PlCgs, PlCgsConfig, PlCgsModel};
 use crate::curricula::{AcceptAll, GoalCurriculum, MAX_RESETS};
-use crate::methods::{Builtin, Ctx, Method};
+use crate::methods::{Ctx, Method, MethodEntry};
+use crate::methods::{MethodSettings, Tables};
 use crate::samplers::prioritised::{DensitySampler, GdpConfig, MepConfig};
 use crate::samplers::GoalSampler;
-use crate::{methods::ddpgfd, methods::goal_gail, methods::goal_sgail};
 
 /// The run's settings: the schedule (thesis protocol defaults), one set of DDPG settings, and
 /// each method's own table (read only by that method).
+///
+/// The methods' tables are not fields here: each method reads its own from [`Tables`]
+/// (`methods::registry`), so a key that neither a field nor a registered method names is
+/// refused by [`TrainConfig::validate`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(default)]
 pub struct TrainConfig {
     /// `her`, `ddpgfd`, `goal-gail`, `goal-sgail`, or the name of a method given to
     /// [`TrainState::with_parts`].
@@ -59,11 +63,6 @@ pub struct TrainConfig {
     pub test_episodes: usize,
     /// The actor-critic, replay and HER settings every method uses.
     pub ddpg: DdpgParams,
-    pub ddpgfd: ddpgfd::Config,
-    /// Goal-GAIL's settings; Goal-SGAIL uses them too.
-    pub goal_gail: goal_gail::Config,
-    /// Goal-SGAIL's R_E rules.
-    pub goal_sgail: goal_sgail::Config,
     /// How update batches are drawn and relabelled: `future` (HER), `gdp` or `mep` (thesis
     /// chapter 3; [`crate::samplers::prioritised`]).
     pub goal_sampler: String,
@@ -78,6 +77,10 @@ pub struct TrainConfig {
     /// Also keep every epoch's policy (`policies/epoch-NNN.json`, [`crate::trainer::run_dir::policy_of_epoch`]):
     /// an operator of a chosen skill for `dexlfd record --source operator:FILE`.
     pub keep_policies: bool,
+    /// The methods' own tables (`[ddpgfd]`, `[goal_gail]`, `[goal_sgail]`, or a registered
+    /// method's), read by the method that owns each.
+    #[serde(flatten)]
+    pub tables: Tables,
 }
 
 /// The goal samplers a run may name.
@@ -96,9 +99,6 @@ impl Default for TrainConfig {
             batches_per_cycle: 40,
             test_episodes: 100,
             ddpg: Default::default(),
-            ddpgfd: Default::default(),
-            goal_gail: Default::default(),
-            goal_sgail: Default::default(),
             goal_sampler: "future".into(),
             curriculum: "none".into(),
             gdp: Default::default(),
@@ -106,25 +106,35 @@ impl Default for TrainConfig {
             pl_cgs: Default::default(),
             pses: Default::default(),
             keep_policies: false,
+            tables: Tables::default(),
         }
     }
 }
 
 impl TrainConfig {
     /// The settings of `method` with the defaults for everything else.
-    pub fn for_method(method: Builtin) -> Self {
+    pub fn for_method(method: &str) -> Self {
         TrainConfig {
-            method: method.name().into(),
+            method: method.into(),
             ..Default::default()
         }
     }
 
-    /// The built-in method named by `method` (aliases like `gail` resolve).
-    pub fn builtin(&self) -> Result<Builtin, String> {
+    /// The registered method named by `method` (aliases like `gail` resolve).
+    pub fn method_entry(&self) -> Result<&'static MethodEntry, String> {
         if self.is_pses() {
             return Err("pses is not a single method: it trains its [pses] variants (experiment::train runs it)".into());
         }
-        self.method.parse()
+        crate::methods::method(&self.method)
+    }
+
+    /// Whether the run's method trains on demonstrations (false for PSES, whose variants
+    /// are DDPG + HER).
+    pub fn needs_demos(&self) -> Result<bool, String> {
+        if self.is_pses() {
+            return Ok(false);
+        }
+        Ok(self.method_entry()?.needs_demos)
     }
 
     /// Whether this is a PSES run (several variants, [`crate::experiment::pses`]).
@@ -141,7 +151,7 @@ impl TrainConfig {
         self.method = if method == "pses" {
             method.to_string()
         } else {
-            method.parse::<Builtin>()?.name().to_string()
+            crate::methods::method(method)?.name.to_string()
         };
         for p in parts {
             if GOAL_SAMPLERS.contains(&p) {
@@ -270,15 +280,31 @@ impl TrainConfig {
         {
             return Err("pl_cgs: unfiltered must be within [0, 1], c_min below c_max, buffer_episodes at least 1".into());
         }
-        let g = &self.goal_gail;
-        for (name, v) in [
-            ("ddpgfd.expert_ratio", self.ddpgfd.expert_ratio),
-            ("goal_gail.expert_ratio", g.expert_ratio),
-            ("goal_gail.gail_weight", g.gail_weight),
-        ] {
-            if !(0.0..=1.0).contains(&v) {
-                return Err(format!("{name} must be within [0, 1], not {v}"));
+        self.check_keys()
+    }
+
+    /// Refuses a key that is neither a setting nor the table of a registered method, naming
+    /// the valid ones (a typo in a run's TOML is an error, not a default).
+    pub fn check_keys(&self) -> Result<(), String> {
+        for (key, value) in &self.tables.0 {
+            if value.is_table() && crate::methods::registry::owns_table(key) {
+                continue;
             }
+            let fields: Vec<String> = match toml::Value::try_from(TrainConfig::default()) {
+                Ok(toml::Value::Table(t)) => t.keys().map(|k| format!("`{k}`")).collect(),
+                _ => Vec::new(),
+            };
+            let mut tables: Vec<String> = crate::methods::methods()
+                .iter()
+                .flat_map(|m| m.tables.iter().map(|t| format!("`{t}`")))
+                .collect();
+            tables.sort();
+            tables.dedup();
+            return Err(format!(
+                "unknown field `{key}`, expected one of {}, or a method's table: {}",
+                fields.join(", "),
+                tables.join(", ")
+            ));
         }
         Ok(())
     }
@@ -301,9 +327,8 @@ impl Parts {
     /// A built-in method (from `config.method`) with HER `future` relabelling (k from
     /// `[ddpg]`) and no curriculum.
     pub fn builtin(config: &TrainConfig, spec: &EnvSpec) -> Result<Self, TrainError> {
-        let m = config.builtin().map_err(TrainError::Run)?;
         Ok(Parts {
-            method: build_method(m, config, spec),
+            method: build_method(config, spec).map_err(TrainError::Run)?,
             sampler: config.build_sampler().map_err(TrainError::Run)?,
             curriculum: config.build_curriculum(spec).map_err(TrainError::Run)?,
         })
@@ -746,23 +771,15 @@ impl PhaseClock {
     }
 }
 
-/// A built-in method with the run's settings, before any data.
-pub fn build_method(builtin: Builtin, config: &TrainConfig, spec: &EnvSpec) -> Box<dyn Method> {
-    match builtin {
-        Builtin::Her => Box::new(crate::methods::ddpg_her::DdpgHer),
-        Builtin::Ddpgfd => Box::new(crate::methods::ddpgfd::Ddpgfd::new(config.ddpgfd.clone())),
-        Builtin::GoalGail => Box::new(crate::methods::goal_gail::GoalGail::new(
-            config.goal_gail.clone(),
-            spec,
-            config.seed,
-        )),
-        Builtin::GoalSgail => Box::new(crate::methods::goal_sgail::GoalSgail::new(
-            config.goal_sgail.clone(),
-            config.goal_gail.clone(),
-            spec,
-            config.seed,
-        )),
-    }
+/// The run's method (`config.method`, a registered one) with the run's settings, before any
+/// data.
+pub fn build_method(config: &TrainConfig, spec: &EnvSpec) -> Result<Box<dyn Method>, String> {
+    let entry = config.method_entry()?;
+    (entry.build)(&MethodSettings {
+        tables: &config.tables,
+        spec,
+        seed: config.seed,
+    })
 }
 
 /// PSES's settings (`[pses]` in a run's TOML).

@@ -103,13 +103,17 @@ pub fn rewrite_metrics(dir: &Path, rows: &[EpochMetrics]) -> Result<(), TrainErr
 pub fn read_config(dir: &Path) -> Result<RunConfig, TrainError> {
     let p = dir.join("config.toml");
     let text = std::fs::read_to_string(&p).map_err(|e| err(&p, e))?;
-    toml::from_str(&text).map_err(|e| err(&p, e))
+    let c: RunConfig = toml::from_str(&text).map_err(|e| err(&p, e))?;
+    c.train.check_keys().map_err(|e| err(&p, e))?;
+    Ok(c)
 }
 
 /// Parses a configuration file given with `--config` (TOML, fields of [`TrainConfig`]).
 pub fn parse_train_config(path: &Path) -> Result<TrainConfig, TrainError> {
     let text = std::fs::read_to_string(path).map_err(|e| err(path, e))?;
-    toml::from_str(&text).map_err(|e| err(path, e))
+    let c: TrainConfig = toml::from_str(&text).map_err(|e| err(path, e))?;
+    c.check_keys().map_err(|e| err(path, e))?;
+    Ok(c)
 }
 
 /// Appends an epoch's row to `metrics.csv`.

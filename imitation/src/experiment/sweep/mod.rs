@@ -179,7 +179,7 @@ pub fn plan(f: &SweepFile, base: &Path) -> Result<Vec<PlannedRun>, TrainError> {
             // `method[+sampler][+curriculum]` or `pses`.
             let mut spec = settings.clone();
             spec.apply_spec(m).map_err(fail)?;
-            let needs_demos = !spec.is_pses() && spec.builtin().map_err(fail)?.needs_demos();
+            let needs_demos = spec.needs_demos().map_err(fail)?;
             let demo_sets: Vec<(Option<&String>, Option<&PathBuf>)> = if needs_demos {
                 if f.demos.is_empty() {
                     return Err(fail(format!("method {m} needs demonstrations: add a [demos] table (name = \"dataset dir\")")));
