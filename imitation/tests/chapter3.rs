@@ -228,7 +228,12 @@ fn pl_cgs_accepts_the_pairs_of_intermediate_difficulty() {
 
 fn config(epochs: usize) -> TrainConfig {
     let mut c = common::point_reach_config(epochs);
-    c.pl_cgs.buffer_episodes = 20;
+    c.tables
+        .update(
+            "pl_cgs",
+            |p: &mut dexlfd_imitation::curricula::pl_cgs::PlCgsConfig| p.buffer_episodes = 20,
+        )
+        .unwrap();
     c
 }
 

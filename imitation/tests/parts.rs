@@ -1,8 +1,8 @@
 //! The training parts are open. A method defined here, outside the crate, registers itself
 //! (`inventory::submit!` of a `MethodEntry`, with its own settings table) and is then trained
-//! by name, from a run's TOML, and resumed from checkpoints, with no edit anywhere else; a
-//! goal sampler and a goal curriculum defined here train through `TrainState::with_parts`
-//! and resume from checkpoints.
+//! by name, from a run's TOML, and resumed from checkpoints, with no edit anywhere else; so
+//! are a goal sampler and a goal curriculum defined here (`SamplerEntry`, `CurriculumEntry`),
+//! which also train as given parts through `TrainState::with_parts`.
 
 mod common;
 
@@ -14,8 +14,8 @@ use serde::{Deserialize, Serialize};
 use dexlfd_imitation::agent::engine::ActorLoss;
 use dexlfd_imitation::agent::steps::{bellman_target, critic_step, UpdateStats};
 use dexlfd_imitation::core::replay::{Batch, ReplayBuffer};
-use dexlfd_imitation::curricula::GoalCurriculum;
-use dexlfd_imitation::samplers::GoalSampler;
+use dexlfd_imitation::curricula::{CurriculumEntry, GoalCurriculum};
+use dexlfd_imitation::samplers::{GoalSampler, SamplerEntry};
 use dexlfd_imitation::trainer::run_dir::{
     load_checkpoint, load_checkpoint_with, parse_train_config, save_checkpoint,
 };
@@ -296,4 +296,87 @@ fn a_sampler_and_a_curriculum_of_our_own_shape_training_and_resume() {
 /// rejection.
 fn s_seen_after_epoch_1(m: &EpochMetrics, cfg: &TrainConfig) -> usize {
     cfg.cycles * cfg.episodes_per_cycle + m.curriculum_rejected
+}
+
+/// `[her_final]`: the share of rows relabelled with the episode's final goal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct FinalGoalConfig {
+    p: f64,
+}
+
+impl Default for FinalGoalConfig {
+    fn default() -> Self {
+        FinalGoalConfig { p: 0.8 }
+    }
+}
+
+/// `[near_goals]`: how far from the start a goal may be.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct NearGoalsConfig {
+    max: f64,
+}
+
+impl Default for NearGoalsConfig {
+    fn default() -> Self {
+        NearGoalsConfig { max: 0.4 }
+    }
+}
+
+dexlfd_imitation::inventory::submit! {
+    SamplerEntry {
+        name: "her-final",
+        tables: &["her_final"],
+        order: 100,
+        build: |s| {
+            let c: FinalGoalConfig = s.tables.get("her_final")?;
+            Ok(Box::new(FinalGoal { p: c.p, calls: Arc::new(AtomicUsize::new(0)) }))
+        },
+        complete: |t| t.update::<FinalGoalConfig>("her_final", |_| {}),
+    }
+}
+
+dexlfd_imitation::inventory::submit! {
+    CurriculumEntry {
+        name: "near-goals",
+        tables: &["near_goals"],
+        order: 100,
+        build: |s| {
+            let c: NearGoalsConfig = s.tables.get("near_goals")?;
+            Ok(Box::new(NearGoals { max: c.max, seen: 0 }))
+        },
+        complete: |t| t.update::<NearGoalsConfig>("near_goals", |_| {}),
+    }
+}
+
+#[test]
+fn a_sampler_and_a_curriculum_registered_outside_the_crate_are_named_by_a_run() {
+    let mut cfg = config(2);
+    cfg.apply_spec("her+her-final+near-goals").unwrap();
+    assert_eq!(
+        (cfg.goal_sampler.as_str(), cfg.curriculum.as_str()),
+        ("her-final", "near-goals")
+    );
+    assert_eq!(cfg.label(), "her+her-final+near-goals");
+    cfg.tables
+        .set("near_goals", &NearGoalsConfig { max: 0.3 })
+        .unwrap();
+    cfg.validate().unwrap();
+    let mut e = envs();
+    let mut s = TrainState::new(cfg, e.spec().unwrap(), vec![]).unwrap();
+    let m1 = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    assert!(m1.curriculum_rejected > 0, "{m1:?}");
+    for ep in s.replay.episodes() {
+        let (start, goal) = ep.goal_pair();
+        let d = ((start[0] - goal[0]).powi(2) + (start[1] - goal[1]).powi(2)).sqrt();
+        assert!(d < 0.3, "an episode with a goal {d:.2} away got through");
+    }
+    // Resumed by name from a checkpoint, the next epoch is the one the run would have had.
+    let dir = tempfile::tempdir().unwrap();
+    save_checkpoint(dir.path(), &s).unwrap();
+    let going_on = s.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    let mut r = load_checkpoint(dir.path()).unwrap();
+    let resumed = r.run_epoch(&mut e, &mut |_, _| {}).unwrap();
+    assert_eq!(going_on.without_timings(), resumed.without_timings());
 }

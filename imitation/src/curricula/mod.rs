@@ -9,9 +9,59 @@
 
 pub mod pl_cgs;
 
+use dexlfd_sim::EnvSpec;
 use rand::RngCore;
 
 use crate::core::replay::{EpisodeData, ReplayBuffer};
+use crate::core::tables::Tables;
+
+/// What a curriculum is built from.
+pub struct CurriculumSettings<'a> {
+    pub tables: &'a Tables,
+    pub spec: &'a EnvSpec,
+    /// Updates per cycle (PL-CGS's MLP trains as often).
+    pub batches_per_cycle: usize,
+    pub seed: u64,
+}
+
+/// One goal curriculum a run can name (`curriculum = "..."`, `--method her+NAME`),
+/// registered by its file like a method ([`crate::methods::MethodEntry`]).
+pub struct CurriculumEntry {
+    pub name: &'static str,
+    pub tables: &'static [&'static str],
+    pub order: u32,
+    pub build: fn(&CurriculumSettings<'_>) -> Result<Box<dyn GoalCurriculum>, String>,
+    /// Writes every field of its tables into `tables` (defaults where none was given).
+    pub complete: fn(&mut Tables) -> Result<(), String>,
+}
+
+inventory::collect!(CurriculumEntry);
+
+inventory::submit! {
+    CurriculumEntry {
+        name: "none",
+        tables: &[],
+        order: 0,
+        build: |_| Ok(Box::new(AcceptAll)),
+        complete: |_| Ok(()),
+    }
+}
+
+/// Every registered curriculum, in listing order.
+pub fn curricula() -> Vec<&'static CurriculumEntry> {
+    let mut all: Vec<_> = inventory::iter::<CurriculumEntry>.into_iter().collect();
+    all.sort_by_key(|c| (c.order, c.name));
+    all
+}
+
+/// The curriculum named `name`.
+pub fn curriculum(name: &str) -> Result<&'static CurriculumEntry, String> {
+    let all = curricula();
+    all.iter().copied().find(|c| c.name == name).ok_or_else(|| {
+        let names: Vec<&str> = all.iter().map(|c| c.name).collect();
+        format!("unknown curriculum '{name}' (one of {})", names.join(", "))
+    })
+}
 
 /// Resets per episode before a rejected pair is kept anyway.
 pub const MAX_RESETS: usize = 100;

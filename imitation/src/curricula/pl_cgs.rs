@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::core::metrics::EpochMetrics;
 use crate::core::replay::{EpisodeData, ReplayBuffer};
-use crate::curricula::GoalCurriculum;
+use crate::curricula::{CurriculumEntry, CurriculumSettings, GoalCurriculum};
 use crate::nn::classifier::Classifier;
 use crate::nn::nets::LayerParams;
 use crate::samplers::gmm::{BayesGmm, GmmConfig};
@@ -76,6 +76,45 @@ impl Default for PlCgsConfig {
             disc_batch_size: 256,
             disc_lr: 1e-3,
         }
+    }
+}
+
+/// The `[pl_cgs]` table, checked.
+fn config(s: &CurriculumSettings<'_>) -> Result<PlCgsConfig, String> {
+    let pl: PlCgsConfig = s.tables.get("pl_cgs")?;
+    if !(0.0..=1.0).contains(&pl.unfiltered) || pl.c_min >= pl.c_max || pl.buffer_episodes == 0 {
+        return Err("pl_cgs: unfiltered must be within [0, 1], c_min below c_max, buffer_episodes at least 1".into());
+    }
+    Ok(pl)
+}
+
+fn build(s: &CurriculumSettings<'_>, kind: PlCgsModel) -> Result<Box<dyn GoalCurriculum>, String> {
+    Ok(Box::new(PlCgs::new(
+        config(s)?,
+        kind,
+        s.spec,
+        s.batches_per_cycle,
+        s.seed,
+    )))
+}
+
+inventory::submit! {
+    CurriculumEntry {
+        name: "pl-cgs-gmm",
+        tables: &["pl_cgs"],
+        order: 1,
+        build: |s| build(s, PlCgsModel::Gmm),
+        complete: |t| t.update::<PlCgsConfig>("pl_cgs", |_| {}),
+    }
+}
+
+inventory::submit! {
+    CurriculumEntry {
+        name: "pl-cgs-mlp",
+        tables: &["pl_cgs"],
+        order: 2,
+        build: |s| build(s, PlCgsModel::Mlp),
+        complete: |t| t.update::<PlCgsConfig>("pl_cgs", |_| {}),
     }
 }
 

@@ -62,10 +62,10 @@ pub fn create(dir: &Path, mut cfg: RunConfig) -> Result<RunConfig, TrainError> {
     } else {
         let m = cfg.train.method_entry().map_err(TrainError::Run)?;
         cfg.train.method = m.name.to_string();
-        (m.complete)(&mut cfg.train.tables).map_err(TrainError::Run)?;
         m.needs_demos
     };
     cfg.train.validate().map_err(TrainError::Run)?;
+    cfg.train.complete_tables().map_err(TrainError::Run)?;
     task_config_value(&cfg.task_config)?;
     match (&cfg.demos, needs_demos) {
         (None, true) => {

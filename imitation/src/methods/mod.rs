@@ -26,7 +26,8 @@ pub mod goal_gail;
 pub mod goal_sgail;
 pub mod registry;
 
-pub use registry::{method, methods, MethodEntry, MethodSettings, Tables};
+pub use crate::core::tables::Tables;
+pub use registry::{method, methods, MethodEntry, MethodSettings};
 
 use std::path::Path;
 

@@ -5,48 +5,9 @@
 //! registers one) is trained by name, resumed from checkpoints and compared like the built-in
 //! ones.
 
-use std::collections::BTreeMap;
-
-use dexlfd_sim::EnvSpec;
-use serde::de::DeserializeOwned;
-use serde::{Deserialize, Serialize};
-
 use super::Method;
-
-/// The settings tables of a run that its parts own (`[goal_gail]`, `[ddpgfd]`, ...), each
-/// read by the part that owns it as its own type, with its defaults where a table or a
-/// field is not given.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(transparent)]
-pub struct Tables(pub BTreeMap<String, toml::Value>);
-
-impl Tables {
-    /// The table `name` as `T` (its defaults where the table or a field is missing).
-    pub fn get<T: DeserializeOwned + Default>(&self, name: &str) -> Result<T, String> {
-        match self.0.get(name) {
-            None => Ok(T::default()),
-            Some(v) => v.clone().try_into().map_err(|e| format!("[{name}]: {e}")),
-        }
-    }
-
-    /// Sets the table `name` to `value`.
-    pub fn set<T: Serialize>(&mut self, name: &str, value: &T) -> Result<(), String> {
-        let v = toml::Value::try_from(value).map_err(|e| format!("[{name}]: {e}"))?;
-        self.0.insert(name.into(), v);
-        Ok(())
-    }
-
-    /// Changes the table `name` through its type (tests and small budgets).
-    pub fn update<T: DeserializeOwned + Default + Serialize>(
-        &mut self,
-        name: &str,
-        change: impl FnOnce(&mut T),
-    ) -> Result<(), String> {
-        let mut v: T = self.get(name)?;
-        change(&mut v);
-        self.set(name, &v)
-    }
-}
+use crate::core::tables::Tables;
+use dexlfd_sim::EnvSpec;
 
 /// What a method is built from: the run's tables, the task and the run seed.
 pub struct MethodSettings<'a> {
@@ -93,9 +54,4 @@ pub fn method(name: &str) -> Result<&'static MethodEntry, String> {
             let names: Vec<&str> = all.iter().map(|m| m.name).collect();
             format!("unknown method '{name}' ({})", names.join(", "))
         })
-}
-
-/// Whether some registered method reads the table `name`.
-pub fn owns_table(name: &str) -> bool {
-    methods().iter().any(|m| m.tables.contains(&name))
 }

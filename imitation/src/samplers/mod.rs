@@ -15,6 +15,56 @@ use rand::RngCore;
 
 use crate::core::metrics::EpochMetrics;
 use crate::core::replay::{Batch, HerSampler, ReplayBuffer};
+use crate::core::tables::Tables;
+
+/// What a goal sampler is built from: the run's tables and HER's k (`[ddpg] replay_k`).
+pub struct SamplerSettings<'a> {
+    pub tables: &'a Tables,
+    pub replay_k: usize,
+}
+
+/// One goal sampler a run can name (`goal_sampler = "..."`, `--method her+NAME`), registered
+/// by its file like a method ([`crate::methods::MethodEntry`]).
+pub struct SamplerEntry {
+    pub name: &'static str,
+    /// The tables it reads.
+    pub tables: &'static [&'static str],
+    pub order: u32,
+    pub build: fn(&SamplerSettings<'_>) -> Result<Box<dyn GoalSampler>, String>,
+    /// Writes every field of its tables into `tables` (defaults where none was given).
+    pub complete: fn(&mut Tables) -> Result<(), String>,
+}
+
+inventory::collect!(SamplerEntry);
+
+inventory::submit! {
+    SamplerEntry {
+        name: "future",
+        tables: &[],
+        order: 0,
+        build: |s| Ok(Box::new(HerSampler { replay_k: s.replay_k })),
+        complete: |_| Ok(()),
+    }
+}
+
+/// Every registered goal sampler, in listing order.
+pub fn samplers() -> Vec<&'static SamplerEntry> {
+    let mut all: Vec<_> = inventory::iter::<SamplerEntry>.into_iter().collect();
+    all.sort_by_key(|s| (s.order, s.name));
+    all
+}
+
+/// The goal sampler named `name`.
+pub fn sampler(name: &str) -> Result<&'static SamplerEntry, String> {
+    let all = samplers();
+    all.iter().copied().find(|s| s.name == name).ok_or_else(|| {
+        let names: Vec<&str> = all.iter().map(|s| s.name).collect();
+        format!(
+            "unknown goal sampler '{name}' (one of {})",
+            names.join(", ")
+        )
+    })
+}
 
 /// Draws relabelled transitions from a buffer of episodes.
 pub trait GoalSampler: Send {

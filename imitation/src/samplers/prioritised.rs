@@ -34,7 +34,7 @@ use serde::{Deserialize, Serialize};
 use crate::core::metrics::EpochMetrics;
 use crate::core::replay::{Batch, EpisodeData, HerSampler, ReplayBuffer};
 use crate::samplers::gmm::{BayesGmm, GmmConfig};
-use crate::samplers::GoalSampler;
+use crate::samplers::{GoalSampler, SamplerEntry};
 
 /// GDP's settings (`[gdp]` in a run's TOML).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -118,6 +118,32 @@ pub struct DensitySampler {
     table: Option<Table>,
     /// The last fit: seconds, iterations, points.
     last_fit: (f64, usize, usize),
+}
+
+inventory::submit! {
+    SamplerEntry {
+        name: "gdp",
+        tables: &["gdp"],
+        order: 1,
+        build: |s| {
+            let her = HerSampler { replay_k: s.replay_k };
+            Ok(Box::new(DensitySampler::gdp(&s.tables.get("gdp")?, her)))
+        },
+        complete: |t| t.update::<GdpConfig>("gdp", |_| {}),
+    }
+}
+
+inventory::submit! {
+    SamplerEntry {
+        name: "mep",
+        tables: &["mep"],
+        order: 2,
+        build: |s| {
+            let her = HerSampler { replay_k: s.replay_k };
+            Ok(Box::new(DensitySampler::mep(&s.tables.get("mep")?, her)))
+        },
+        complete: |t| t.update::<MepConfig>("mep", |_| {}),
+    }
 }
 
 impl DensitySampler {

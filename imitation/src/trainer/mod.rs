@@ -32,12 +32,10 @@ use crate::core::error::TrainError;
 pub use crate::core::metrics::EpochMetrics;
 use crate::core::replay::{EpisodeData, HerSampler, ReplayBuffer};
 use crate::core::seeds;
-use crate::curricula::pl_cgs::{PlCgs, PlCgsConfig, PlCgsModel};
-use crate::curricula::{AcceptAll, GoalCurriculum, MAX_RESETS};
+use crate::curricula::{AcceptAll, CurriculumSettings, GoalCurriculum, MAX_RESETS};
 use crate::methods::{Ctx, Method, MethodEntry};
 use crate::methods::{MethodSettings, Tables};
-use crate::samplers::prioritised::{DensitySampler, GdpConfig, MepConfig};
-use crate::samplers::GoalSampler;
+use crate::samplers::{GoalSampler, SamplerSettings};
 
 /// The run's settings: the schedule (thesis protocol defaults), one set of DDPG settings, and
 /// each method's own table (read only by that method).
@@ -69,24 +67,63 @@ pub struct TrainConfig {
     /// Which goal pairs start training episodes: `none`, `pl-cgs-gmm` or `pl-cgs-mlp`
     /// ([`crate::curricula::pl_cgs`]).
     pub curriculum: String,
-    pub gdp: GdpConfig,
-    pub mep: MepConfig,
-    pub pl_cgs: PlCgsConfig,
     /// `method = "pses"`: the variants and the selection window ([`crate::experiment::pses`]).
     pub pses: PsesConfig,
     /// Also keep every epoch's policy (`policies/epoch-NNN.json`, [`crate::trainer::run_dir::policy_of_epoch`]):
     /// an operator of a chosen skill for `dexlfd record --source operator:FILE`.
     pub keep_policies: bool,
-    /// The methods' own tables (`[ddpgfd]`, `[goal_gail]`, `[goal_sgail]`, or a registered
-    /// method's), read by the method that owns each.
+    /// The parts' own tables (`[ddpgfd]`, `[goal_gail]`, `[goal_sgail]`, `[gdp]`, `[mep]`,
+    /// `[pl_cgs]`, or a registered part's), read by the part that owns each.
     #[serde(flatten)]
     pub tables: Tables,
 }
 
-/// The goal samplers a run may name.
-pub const GOAL_SAMPLERS: [&str; 3] = ["future", "gdp", "mep"];
-/// The goal curricula a run may name.
-pub const CURRICULA: [&str; 3] = ["none", "pl-cgs-gmm", "pl-cgs-mlp"];
+/// The names of the registered goal samplers (`samplers::SamplerEntry`).
+pub fn goal_samplers() -> Vec<&'static str> {
+    crate::samplers::samplers().iter().map(|s| s.name).collect()
+}
+
+/// The names of the registered goal curricula (`curricula::CurriculumEntry`).
+pub fn curricula() -> Vec<&'static str> {
+    crate::curricula::curricula()
+        .iter()
+        .map(|c| c.name)
+        .collect()
+}
+
+/// Whether a registered part (method, goal sampler or curriculum) reads the table `name`.
+pub fn owns_table(name: &str) -> bool {
+    crate::methods::methods()
+        .iter()
+        .any(|m| m.tables.contains(&name))
+        || crate::samplers::samplers()
+            .iter()
+            .any(|s| s.tables.contains(&name))
+        || crate::curricula::curricula()
+            .iter()
+            .any(|c| c.tables.contains(&name))
+}
+
+/// The tables of every registered part, sorted.
+fn all_tables() -> Vec<&'static str> {
+    let mut all: Vec<&'static str> = crate::methods::methods()
+        .iter()
+        .flat_map(|m| m.tables.iter().copied())
+        .chain(
+            crate::samplers::samplers()
+                .iter()
+                .flat_map(|s| s.tables.iter().copied()),
+        )
+        .chain(
+            crate::curricula::curricula()
+                .iter()
+                .flat_map(|c| c.tables.iter().copied()),
+        )
+        .collect();
+    all.sort();
+    all.dedup();
+    all
+}
 
 impl Default for TrainConfig {
     fn default() -> Self {
@@ -101,9 +138,6 @@ impl Default for TrainConfig {
             ddpg: Default::default(),
             goal_sampler: "future".into(),
             curriculum: "none".into(),
-            gdp: Default::default(),
-            mep: Default::default(),
-            pl_cgs: Default::default(),
             pses: Default::default(),
             keep_policies: false,
             tables: Tables::default(),
@@ -154,15 +188,15 @@ impl TrainConfig {
             crate::methods::method(method)?.name.to_string()
         };
         for p in parts {
-            if GOAL_SAMPLERS.contains(&p) {
+            if goal_samplers().contains(&p) {
                 self.goal_sampler = p.to_string();
-            } else if CURRICULA.contains(&p) {
+            } else if curricula().contains(&p) {
                 self.curriculum = p.to_string();
             } else {
                 return Err(format!(
                     "'{p}' in '{spec}' is neither a goal sampler ({}) nor a curriculum ({})",
-                    GOAL_SAMPLERS.join(", "),
-                    CURRICULA.join(", ")
+                    goal_samplers().join(", "),
+                    curricula().join(", ")
                 ));
             }
         }
@@ -185,46 +219,35 @@ impl TrainConfig {
         s
     }
 
-    /// The run's goal sampler.
+    /// The run's goal sampler (a registered one).
     pub fn build_sampler(&self) -> Result<Box<dyn GoalSampler>, String> {
-        let her = HerSampler {
+        let entry = crate::samplers::sampler(&self.goal_sampler)?;
+        (entry.build)(&SamplerSettings {
+            tables: &self.tables,
             replay_k: self.ddpg.replay_k,
-        };
-        Ok(match self.goal_sampler.as_str() {
-            "future" => Box::new(her),
-            "gdp" => Box::new(DensitySampler::gdp(&self.gdp, her)),
-            "mep" => Box::new(DensitySampler::mep(&self.mep, her)),
-            other => {
-                return Err(format!(
-                    "unknown goal sampler '{other}' (one of {})",
-                    GOAL_SAMPLERS.join(", ")
-                ))
-            }
         })
     }
 
-    /// The run's goal curriculum.
+    /// The run's goal curriculum (a registered one).
     pub fn build_curriculum(&self, spec: &EnvSpec) -> Result<Box<dyn GoalCurriculum>, String> {
-        let pl = |kind| {
-            Box::new(PlCgs::new(
-                self.pl_cgs.clone(),
-                kind,
-                spec,
-                self.batches_per_cycle,
-                self.seed,
-            )) as Box<dyn GoalCurriculum>
-        };
-        Ok(match self.curriculum.as_str() {
-            "none" => Box::new(AcceptAll),
-            "pl-cgs-gmm" => pl(PlCgsModel::Gmm),
-            "pl-cgs-mlp" => pl(PlCgsModel::Mlp),
-            other => {
-                return Err(format!(
-                    "unknown curriculum '{other}' (one of {})",
-                    CURRICULA.join(", ")
-                ))
-            }
+        let entry = crate::curricula::curriculum(&self.curriculum)?;
+        (entry.build)(&CurriculumSettings {
+            tables: &self.tables,
+            spec,
+            batches_per_cycle: self.batches_per_cycle,
+            seed: self.seed,
         })
+    }
+
+    /// Writes every field of the tables the run's method, sampler and curriculum read into
+    /// [`TrainConfig::tables`] (the defaults where none was given), so that a run's
+    /// `config.toml` records every setting in force.
+    pub fn complete_tables(&mut self) -> Result<(), String> {
+        if !self.is_pses() {
+            (self.method_entry()?.complete)(&mut self.tables)?;
+        }
+        (crate::samplers::sampler(&self.goal_sampler)?.complete)(&mut self.tables)?;
+        (crate::curricula::curriculum(&self.curriculum)?.complete)(&mut self.tables)
     }
 
     /// Refuses settings that cannot run (zero sizes, ratios outside [0, 1]).
@@ -243,17 +266,17 @@ impl TrainConfig {
                 return Err(format!("{name} must be at least 1"));
             }
         }
-        if !GOAL_SAMPLERS.contains(&self.goal_sampler.as_str()) {
+        if !goal_samplers().contains(&self.goal_sampler.as_str()) {
             return Err(format!(
                 "goal_sampler must be one of {}, not '{}'",
-                GOAL_SAMPLERS.join(", "),
+                goal_samplers().join(", "),
                 self.goal_sampler
             ));
         }
-        if !CURRICULA.contains(&self.curriculum.as_str()) {
+        if !curricula().contains(&self.curriculum.as_str()) {
             return Err(format!(
                 "curriculum must be one of {}, not '{}'",
-                CURRICULA.join(", "),
+                curricula().join(", "),
                 self.curriculum
             ));
         }
@@ -267,18 +290,13 @@ impl TrainConfig {
             if let Some(v) = p
                 .variants
                 .iter()
-                .find(|v| v.as_str() != "her" && !GOAL_SAMPLERS.contains(&v.as_str()))
+                .find(|v| v.as_str() != "her" && !goal_samplers().contains(&v.as_str()))
             {
                 return Err(format!(
                     "pses variant '{v}' is not a goal sampler ({})",
-                    GOAL_SAMPLERS.join(", ")
+                    goal_samplers().join(", ")
                 ));
             }
-        }
-        let pl = &self.pl_cgs;
-        if !(0.0..=1.0).contains(&pl.unfiltered) || pl.c_min >= pl.c_max || pl.buffer_episodes == 0
-        {
-            return Err("pl_cgs: unfiltered must be within [0, 1], c_min below c_max, buffer_episodes at least 1".into());
         }
         self.check_keys()
     }
@@ -287,21 +305,16 @@ impl TrainConfig {
     /// the valid ones (a typo in a run's TOML is an error, not a default).
     pub fn check_keys(&self) -> Result<(), String> {
         for (key, value) in &self.tables.0 {
-            if value.is_table() && crate::methods::registry::owns_table(key) {
+            if value.is_table() && owns_table(key) {
                 continue;
             }
             let fields: Vec<String> = match toml::Value::try_from(TrainConfig::default()) {
                 Ok(toml::Value::Table(t)) => t.keys().map(|k| format!("`{k}`")).collect(),
                 _ => Vec::new(),
             };
-            let mut tables: Vec<String> = crate::methods::methods()
-                .iter()
-                .flat_map(|m| m.tables.iter().map(|t| format!("`{t}`")))
-                .collect();
-            tables.sort();
-            tables.dedup();
+            let tables: Vec<String> = all_tables().iter().map(|t| format!("`{t}`")).collect();
             return Err(format!(
-                "unknown field `{key}`, expected one of {}, or a method's table: {}",
+                "unknown field `{key}`, expected one of {}, or a part's table: {}",
                 fields.join(", "),
                 tables.join(", ")
             ));
