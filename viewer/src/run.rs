@@ -6,34 +6,27 @@ use std::path::Path;
 /// `cycle` (cycles counted over the whole run) and `wall_time`.
 pub(super) fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, ViewerError> {
     let file = dir.join("metrics.csv");
-    let text = std::fs::read_to_string(&file).map_err(|e| ViewerError::Input {
+    // The trainer's own reader: typed rows by column name (a file that does not parse names
+    // its line).
+    let history = dexlfd_imitation::core::metrics::read(&file).map_err(|e| ViewerError::Input {
         path: file.clone(),
         message: e.to_string(),
     })?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
+    // The columns the file has (older files lack some; the typed rows hold them at 0).
+    let header: Vec<String> = std::fs::read_to_string(&file)
+        .unwrap_or_default()
+        .lines()
         .next()
-        .ok_or_else(|| ViewerError::Input {
-            path: file.clone(),
-            message: "empty metrics.csv".into(),
-        })?
+        .unwrap_or_default()
         .split(',')
+        .map(|h| h.trim().to_string())
         .collect();
-    let col = |name: &str| header.iter().position(|h| *h == name);
-    let (Some(epoch), Some(cycle)) = (col("epoch"), col("cycle")) else {
-        return Err(ViewerError::Input {
-            path: file,
-            message: "metrics.csv has no epoch/cycle columns".into(),
-        });
+    let value = |m: &dexlfd_imitation::EpochMetrics, name: &str| -> f64 {
+        serde_json::to_value(m)
+            .ok()
+            .and_then(|v| v.get(name).and_then(|x| x.as_f64()))
+            .unwrap_or(f64::NAN)
     };
-    let rows: Vec<Vec<f64>> = lines
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| {
-            l.split(',')
-                .map(|v| v.parse().unwrap_or(f64::NAN))
-                .collect()
-        })
-        .collect();
     let group = |name: &str| {
         if name.contains("success") {
             Some("success")
@@ -49,22 +42,23 @@ pub(super) fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, View
         }
     };
     let mut curves = 0;
-    for (i, name) in header.iter().enumerate() {
+    for name in &header {
         let Some(g) = group(name) else { continue };
         curves += 1;
         rec.log_static(
             format!("curves/{g}/{name}"),
             Arch::new("SeriesLines").with("names", vec![name.to_string()]),
         )?;
-        for r in &rows {
-            if r.len() != header.len() || !r[i].is_finite() {
+        for m in &history {
+            let v = value(m, name);
+            if !v.is_finite() {
                 continue;
             }
-            rec.set_duration_secs("wall_time", r[col("wall_secs").unwrap_or(0)]);
-            rec.set_time_sequence("epoch", r[epoch] as i64);
+            rec.set_duration_secs("wall_time", m.wall_secs);
+            rec.set_time_sequence("epoch", m.epoch as i64);
             // `cycle` counts the cycles finished over the whole run (EpochMetrics::cycle).
-            rec.set_time_sequence("cycle", r[cycle] as i64);
-            rec.log(format!("curves/{g}/{name}"), Arch::scalars(r[i]))?;
+            rec.set_time_sequence("cycle", m.cycle as i64);
+            rec.log(format!("curves/{g}/{name}"), Arch::scalars(v))?;
         }
     }
     let config = std::fs::read_to_string(dir.join("config.toml")).unwrap_or_default();
@@ -73,7 +67,7 @@ pub(super) fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, View
         Arch::markdown(format!(
             "# Run {}\n\n{} rows of metrics.csv\n\n```toml\n{config}\n```\n",
             dir.display(),
-            rows.len()
+            history.len()
         )),
     )?;
     Ok(Summary {
