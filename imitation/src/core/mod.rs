@@ -7,6 +7,7 @@
 pub mod demos;
 pub mod error;
 pub mod metrics;
+pub mod named;
 pub mod normalizer;
 pub mod replay;
 pub mod seeds;

@@ -12,6 +12,7 @@ pub mod pl_cgs;
 use dexlfd_sim::EnvSpec;
 use rand::RngCore;
 
+use crate::core::named::{find, sorted, Named};
 use crate::core::replay::{EpisodeData, ReplayBuffer};
 use crate::core::tables::Tables;
 
@@ -47,20 +48,23 @@ inventory::submit! {
     }
 }
 
+impl Named for CurriculumEntry {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn order(&self) -> u32 {
+        self.order
+    }
+}
+
 /// Every registered curriculum, in listing order.
 pub fn curricula() -> Vec<&'static CurriculumEntry> {
-    let mut all: Vec<_> = inventory::iter::<CurriculumEntry>.into_iter().collect();
-    all.sort_by_key(|c| (c.order, c.name));
-    all
+    sorted(inventory::iter::<CurriculumEntry>)
 }
 
 /// The curriculum named `name`.
 pub fn curriculum(name: &str) -> Result<&'static CurriculumEntry, String> {
-    let all = curricula();
-    all.iter().copied().find(|c| c.name == name).ok_or_else(|| {
-        let names: Vec<&str> = all.iter().map(|c| c.name).collect();
-        format!("unknown curriculum '{name}' (one of {})", names.join(", "))
-    })
+    find(&curricula(), name, "curriculum")
 }
 
 /// Resets per episode before a rejected pair is kept anyway.

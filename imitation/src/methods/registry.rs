@@ -6,6 +6,7 @@
 //! ones.
 
 use super::Method;
+use crate::core::named::{find, sorted, Named};
 use crate::core::tables::Tables;
 use dexlfd_sim::EnvSpec;
 
@@ -37,21 +38,24 @@ pub struct MethodEntry {
 
 inventory::collect!(MethodEntry);
 
+impl Named for MethodEntry {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn order(&self) -> u32 {
+        self.order
+    }
+    fn aliases(&self) -> &'static [&'static str] {
+        self.aliases
+    }
+}
+
 /// Every registered method, in listing order.
 pub fn methods() -> Vec<&'static MethodEntry> {
-    let mut all: Vec<_> = inventory::iter::<MethodEntry>.into_iter().collect();
-    all.sort_by_key(|m| (m.order, m.name));
-    all
+    sorted(inventory::iter::<MethodEntry>)
 }
 
 /// The method named `name` (or one of its aliases).
 pub fn method(name: &str) -> Result<&'static MethodEntry, String> {
-    let all = methods();
-    all.iter()
-        .copied()
-        .find(|m| m.name == name || m.aliases.contains(&name))
-        .ok_or_else(|| {
-            let names: Vec<&str> = all.iter().map(|m| m.name).collect();
-            format!("unknown method '{name}' ({})", names.join(", "))
-        })
+    find(&methods(), name, "method")
 }

@@ -14,6 +14,7 @@ pub mod prioritised;
 use rand::RngCore;
 
 use crate::core::metrics::EpochMetrics;
+use crate::core::named::{find, sorted, Named};
 use crate::core::replay::{Batch, HerSampler, ReplayBuffer};
 use crate::core::tables::Tables;
 
@@ -47,23 +48,23 @@ inventory::submit! {
     }
 }
 
+impl Named for SamplerEntry {
+    fn name(&self) -> &'static str {
+        self.name
+    }
+    fn order(&self) -> u32 {
+        self.order
+    }
+}
+
 /// Every registered goal sampler, in listing order.
 pub fn samplers() -> Vec<&'static SamplerEntry> {
-    let mut all: Vec<_> = inventory::iter::<SamplerEntry>.into_iter().collect();
-    all.sort_by_key(|s| (s.order, s.name));
-    all
+    sorted(inventory::iter::<SamplerEntry>)
 }
 
 /// The goal sampler named `name`.
 pub fn sampler(name: &str) -> Result<&'static SamplerEntry, String> {
-    let all = samplers();
-    all.iter().copied().find(|s| s.name == name).ok_or_else(|| {
-        let names: Vec<&str> = all.iter().map(|s| s.name).collect();
-        format!(
-            "unknown goal sampler '{name}' (one of {})",
-            names.join(", ")
-        )
-    })
+    find(&samplers(), name, "goal sampler")
 }
 
 /// Draws relabelled transitions from a buffer of episodes.
