@@ -48,6 +48,18 @@ pub trait TeleopEnv: GoalEnv {
     fn model_files(&mut self) -> Result<SceneModel, SimError>;
 }
 
+/// The Gymnasium-Robotics id of a `gym:HandManipulate*` task (the ones with the Shadow hand).
+fn gym_hand_task(task: &str) -> Option<&str> {
+    task.strip_prefix("gym:")
+        .filter(|id| id.starts_with("HandManipulate"))
+}
+
+/// Whether [`make_teleop`] makes `task`: a `shadow-` task or a Gymnasium-Robotics
+/// `HandManipulate` task.
+pub fn is_teleop_task(task: &str) -> bool {
+    shadow_task(task).is_some() || gym_hand_task(task).is_some()
+}
+
 /// A task to teleoperate, with its configuration in force (every field, as datasets record
 /// it). `hand_joints` are the retargeter's joints in its order, the layout of the joint
 /// targets the task will be stepped with.
@@ -61,10 +73,7 @@ pub fn make_teleop(
         let value = config_value(task, &cfg)?;
         return Ok((Box::new(ShadowEnv::new(t, cfg)?), value));
     }
-    if let Some(id) = task
-        .strip_prefix("gym:")
-        .filter(|id| id.starts_with("HandManipulate"))
-    {
+    if let Some(id) = gym_hand_task(task) {
         let cfg = parse::<crate::gym::GymConfig>(task, config)?;
         let value = config_value(task, &cfg)?;
         let mut env = GymEnv::with_config(id, &cfg)?;

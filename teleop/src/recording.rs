@@ -10,7 +10,7 @@ use dexlfd_retarget::filter::FilterConfig;
 use dexlfd_retarget::retargeter::{InvalidFramePolicy, WristMode};
 use dexlfd_retarget::{Method, RetargetConfig, Retargeter};
 use dexlfd_sim::robot::{shadow_model, ModelSource};
-use dexlfd_sim::teleop_env::make_teleop;
+use dexlfd_sim::teleop_env::{is_teleop_task, make_teleop};
 use dexlfd_sim::{SimError, TeleopEnv};
 
 use crate::pipeline::RetargetPipeline;
@@ -117,7 +117,7 @@ impl Recording {
                     task: s.task.clone(),
                     message,
                 },
-                SimError::Unsupported { .. } if !is_hand_task(&s.task) => {
+                SimError::Unsupported { .. } if !is_teleop_task(&s.task) => {
                     RecordingError::NotShadow(s.task.clone())
                 }
                 e => RecordingError::Session(SessionError::from(e)),
@@ -202,13 +202,4 @@ impl Recording {
         }
         Ok(stats)
     }
-}
-
-/// Whether `task` names a task with a hand to teleoperate (a `shadow-` task or a
-/// Gymnasium-Robotics `HandManipulate` task).
-fn is_hand_task(task: &str) -> bool {
-    dexlfd_sim::registry::shadow_task(task).is_some()
-        || task
-            .strip_prefix("gym:")
-            .is_some_and(|id| id.starts_with("HandManipulate"))
 }

@@ -21,12 +21,11 @@ pub(super) fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, View
         .split(',')
         .map(|h| h.trim().to_string())
         .collect();
-    let value = |m: &dexlfd_imitation::EpochMetrics, name: &str| -> f64 {
-        serde_json::to_value(m)
-            .ok()
-            .and_then(|v| v.get(name).and_then(|x| x.as_f64()))
-            .unwrap_or(f64::NAN)
-    };
+    // Each row by column name, once.
+    let by_name: Vec<serde_json::Value> = history
+        .iter()
+        .map(|m| serde_json::to_value(m).unwrap_or_default())
+        .collect();
     let group = |name: &str| {
         if name.contains("success") {
             Some("success")
@@ -49,8 +48,8 @@ pub(super) fn log_run(rec: &RecordingStream, dir: &Path) -> Result<Summary, View
             format!("curves/{g}/{name}"),
             Arch::new("SeriesLines").with("names", vec![name.to_string()]),
         )?;
-        for m in &history {
-            let v = value(m, name);
+        for (m, row) in history.iter().zip(&by_name) {
+            let v = row.get(name).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
             if !v.is_finite() {
                 continue;
             }

@@ -93,15 +93,7 @@ pub fn curricula() -> Vec<&'static str> {
 
 /// Whether a registered part (method, goal sampler or curriculum) reads the table `name`.
 pub fn owns_table(name: &str) -> bool {
-    crate::methods::methods()
-        .iter()
-        .any(|m| m.tables.contains(&name))
-        || crate::samplers::samplers()
-            .iter()
-            .any(|s| s.tables.contains(&name))
-        || crate::curricula::curricula()
-            .iter()
-            .any(|c| c.tables.contains(&name))
+    all_tables().contains(&name)
 }
 
 /// The tables of every registered part, sorted.
