@@ -39,7 +39,7 @@ export CARGO_TERM_COLOR ?= never
 BUILD_FLAGS := --release --workspace --all-targets
 BIN := $${CARGO_TARGET_DIR:-target}/release/dexlfd
 
-.PHONY: setup venv zstd vulkan egl fonts ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-teleop-thesis reproduce-chapter3 check-deps check-fmt check-clippy clean
+.PHONY: setup venv zstd vulkan egl fonts chromium ray lerobot test-lerobot build build-dev python wheel test-wheel test-sb3 test test-slurm test-rust test-doc demo bench bench-sb3 reproduce-point-push reproduce-fetchpush reproduce-teleop reproduce-teleop-thesis reproduce-chapter3 check-deps check-fmt check-clippy clean
 
 setup: $(STAMP) vulkan egl fonts
 
@@ -85,6 +85,17 @@ else
 	@true
 endif
 export ZSTD_SYS_USE_PKG_CONFIG := 1
+
+# The operator console's browser test (tests/console.rs) and `dexlfd bench console` open the
+# console in headless Chromium (Debian's package).
+CHROMIUM := $(shell command -v chromium 2>/dev/null || command -v chromium-browser 2>/dev/null)
+chromium:
+ifeq ($(CHROMIUM),)
+	@echo "installing Chromium (Debian's chromium) for the operator console's browser test"
+	@$(call apt_install,chromium,needed by the console's browser test)
+else
+	@true
+endif
 
 # Figures (plotters) draw their text with DejaVu Sans (dexlfd_imitation::figures).
 FONT := $(wildcard /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf)
@@ -175,7 +186,7 @@ TEST_RUN = $(shell $(CARGO) nextest --version >/dev/null 2>&1 && echo "nextest r
 
 # .venv-lerobot (torch, LeRobot, Stable-Baselines3: several GB from the package registry) is
 # created in the background while the workspace builds: two of the tests run in it.
-test: venv zstd check-deps check-fmt check-clippy
+test: venv zstd chromium check-deps check-fmt check-clippy
 	@mkdir -p out
 	@echo "make lerobot in the background while the workspace builds (log: out/venv-lerobot.log)"
 	@$(MAKE) --no-print-directory lerobot > out/venv-lerobot.log 2>&1 & echo $$! > out/venv-lerobot.pid
@@ -228,10 +239,12 @@ reproduce-chapter3: build
 demo: build
 	VIDEO="$(VIDEO)" bash scripts/demo.sh
 
-bench: build
+bench: build chromium
 	$(CARGO) bench --workspace
 	target/release/dexlfd bench view
 	target/release/dexlfd bench retarget
+	target/release/dexlfd bench console
+	target/release/dexlfd bench console --viewer
 	target/release/dexlfd bench env --task shadow-block-rotate-xyz
 	target/release/dexlfd bench env --task gym:FetchPush-v4
 	target/release/dexlfd bench train

@@ -1,7 +1,9 @@
-"""Hand video in and out: MediaPipe Hands on a video file or camera (``VideoTracker``), the
+"""Hand video in and out: MediaPipe Hands on a video file or camera (``VideoTracker``) and on
+images that arrive one at a time (``ImageTracker``, the operator console's browser camera), the
 project's synthetic hand video, the Shadow hand rendered by PyBullet with known joint angles
 (``HandRenderer``, ``render_hand_video``), and a rendered hand tracked frame by frame
-(``RenderedHandTracker``, for dexlfd's goal-directed operator).
+(``RenderedHandTracker``, for dexlfd's goal-directed operator), and video as YUV4MPEG2 for
+Chromium's fake camera (``write_y4m``).
 
 Loaded by the embedded interpreter (sim::tracking). Thin on purpose: decoding, detection
 and drawing only; resampling, retargeting and everything after are in Rust.
@@ -148,6 +150,73 @@ class VideoTracker:
                     self.surveyor.close()
         finally:
             self.cap.release()
+
+
+class ImageTracker:
+    """MediaPipe Hands (video mode) on encoded images that arrive one at a time: the operator
+    console's browser camera, whose frames come over a WebSocket as JPEG.
+
+    Finds up to two hands; when there are two, follows the one labelled ``prefer_label`` (the
+    MediaPipe label of the hand the Shadow hand is, for the console's handedness rule)."""
+
+    def __init__(self, model_complexity, min_detection_confidence, min_tracking_confidence):
+        self.cv2 = _import_cv2()
+        self.hands = _hands(model_complexity, min_detection_confidence,
+                            min_tracking_confidence, 2)
+
+    def track(self, data, t, prefer_label):
+        """One image (bytes OpenCV decodes: JPEG, PNG) at time ``t``: the tracked tuple of
+        ``VideoTracker.next`` plus the number of hands found, or None when the bytes are not
+        an image."""
+        import numpy as np
+
+        t_start = time.perf_counter()
+        bgr = self.cv2.imdecode(np.frombuffer(data, dtype=np.uint8), self.cv2.IMREAD_COLOR)
+        if bgr is None:
+            return None
+        rgb = self.cv2.cvtColor(bgr, self.cv2.COLOR_BGR2RGB)
+        decode_ms = (time.perf_counter() - t_start) * 1e3
+        t0 = time.perf_counter()
+        res = self.hands.process(rgb)
+        track_ms = (time.perf_counter() - t0) * 1e3
+        found = res.multi_hand_world_landmarks or []
+        if not found:
+            return (t, False, [], [], "", 0.0, decode_ms, track_ms, 0)
+        labels = [h.classification[0] for h in res.multi_handedness]
+        pick = next((i for i, c in enumerate(labels) if c.label == prefer_label), 0)
+        world = [c for lm in found[pick].landmark for c in (lm.x, lm.y, lm.z)]
+        image = [c for lm in res.multi_hand_landmarks[pick].landmark for c in (lm.x, lm.y, lm.z)]
+        cls = labels[pick]
+        return (t, True, world, image, cls.label, float(cls.score), decode_ms, track_ms,
+                len(found))
+
+    def close(self):
+        self.hands.close()
+
+
+def write_y4m(src, out_path, width, height, max_frames):
+    """The first ``max_frames`` frames of the video ``src``, scaled to ``width`` x ``height``,
+    as an uncompressed YUV4MPEG2 file (4:2:0): what Chromium's fake camera plays
+    (``--use-file-for-fake-video-capture``). Returns (frames written, fps)."""
+    cv2 = _import_cv2()
+    cap = cv2.VideoCapture(src)
+    if not cap.isOpened():
+        return (0, 0.0)
+    fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
+    rate = int(round(fps))
+    n = 0
+    with open(out_path, "wb") as f:
+        f.write(f"YUV4MPEG2 W{width} H{height} F{rate}:1 Ip A1:1 C420jpeg\n".encode())
+        while n < max_frames:
+            ok, bgr = cap.read()
+            if not ok:
+                break
+            bgr = cv2.resize(bgr, (width, height), interpolation=cv2.INTER_AREA)
+            f.write(b"FRAME\n")
+            f.write(cv2.cvtColor(bgr, cv2.COLOR_BGR2YUV_I420).tobytes())
+            n += 1
+    cap.release()
+    return (n, float(rate))
 
 
 class HandRenderer:

@@ -148,6 +148,19 @@ pub fn run(args: BenchArgs) -> anyhow::Result<()> {
             rounds,
             json,
         } => bench_ops::view(dataset, episode, steps, rounds, json),
+        BenchCommand::Console {
+            video,
+            frames,
+            episodes,
+            viewer,
+            json,
+        } => super::bench_console::run(
+            &video.unwrap_or_else(|| PathBuf::from(SHARED_VIDEO)),
+            frames,
+            episodes,
+            viewer,
+            json,
+        ),
         BenchCommand::Retarget {
             keypoints,
             repeat,

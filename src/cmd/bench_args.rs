@@ -39,6 +39,26 @@ pub(super) enum BenchCommand {
         #[arg(long)]
         json: bool,
     },
+    /// The operator console's loop latency (page camera -> tracked -> sim step -> HUD back in
+    /// the page, p50/p95) in headless Chromium with a video as its camera, beside the offline
+    /// `record` of the same frames (its cost per frame) in the same run.
+    Console {
+        /// The camera's video; default ../shared/data/human_hand_video.mp4.
+        #[arg(long)]
+        video: Option<PathBuf>,
+        /// Frames of it played (looped) as the camera, at 640 x 360.
+        #[arg(long, default_value_t = 150)]
+        frames: usize,
+        #[arg(long, default_value_t = 3)]
+        episodes: usize,
+        /// With the embedded rerun web viewer (software WebGL without a GPU, on the same cores).
+        #[arg(long)]
+        viewer: bool,
+        /// JSON: {frames, offline_ms_per_frame, offline_tracker_ms_per_frame, control_step_ms,
+        /// console_frames, console_frames_per_sec, latency: {tracked, stepped, whole_loop}}.
+        #[arg(long)]
+        json: bool,
+    },
     /// Retargeting time per frame and tip-vector error on recorded keypoints.
     Retarget {
         /// Keypoints (.npz or .jsonl); default ../shared/data/human_hand_video.mediapipe.npz.

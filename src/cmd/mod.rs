@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_args;
+mod bench_console;
 mod bench_ops;
 mod compare;
 mod dataset;

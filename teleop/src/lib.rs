@@ -17,9 +17,12 @@
 //! - [`synthetic`]: the project's own hand video with ground-truth joint angles, and Leap
 //!   Motion frames made from known poses (written by [`synthetic::write_hand_video`] and
 //!   [`synthetic::write_lmc_log`]); [`synth_dataset`]: synthetic datasets;
+//! - [`console`]: the operator console, live goal-directed teleoperation from a browser page
+//!   (its camera over a WebSocket, or any other source), and headless Chromium to drive it;
 //! - [`bench`]: recording and retargeting speeds on the installed Shadow hand.
 
 pub mod bench;
+pub mod console;
 pub mod keypoints;
 pub mod lmc;
 pub mod npz;

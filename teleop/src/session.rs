@@ -15,7 +15,8 @@
 //!   task's horizon, and the next one starts at the next frame with a hand.
 //! - [`Boundaries::Markers`]: an episode starts at the first frame with a hand after each
 //!   marker of the source (keypoint logs' `marker` lines) and runs the horizon; a marker that
-//!   comes earlier ends it as incomplete (not written).
+//!   comes earlier ends it as incomplete (not written). A discard of the source (the operator
+//!   console's `d` key) ends a running episode unwritten and disarms the next one.
 //!
 //! Episode `i` resets the env with seed `seed + i`, recorded in its metadata, so replaying the
 //! same source with the same seed reproduces it.
@@ -57,7 +58,7 @@ use dexlfd_sim::{Obs, SimError, CAMERA_SIZE};
 
 use crate::keypoints::HandFrame;
 use crate::pipeline::RetargetPipeline;
-use crate::source::{HandSource, Seen, SourceError, SourceItem};
+use crate::source::{EpisodeEnd, HandSource, Seen, SourceError, SourceItem};
 
 mod recorder;
 mod stats;
@@ -245,6 +246,25 @@ fn drop_incomplete(
     });
 }
 
+/// Tells the source how an episode ended (for the operator console's count of demos kept).
+fn tell_source(source: &mut dyn HandSource, e: &Event<'_>) {
+    if let Event::Episode {
+        index,
+        written,
+        success,
+        reason,
+        ..
+    } = e
+    {
+        source.episode_ended(&EpisodeEnd {
+            index: *index,
+            written: *written,
+            success: *success,
+            reason,
+        });
+    }
+}
+
 /// One teleop session over one source into one dataset.
 pub struct Session<'a> {
     env: &'a mut dyn TeleopEnv,
@@ -334,12 +354,19 @@ impl<'a> Session<'a> {
                 let item = source.next_item()?;
                 lp.stats.timing.source += t_src.elapsed().as_secs_f64();
                 let Some(item) = item else { break };
-                self.on_item(&mut phase, item, &mut lp, on_event)?;
+                let mut tell = |e: Event<'_>| {
+                    tell_source(&mut *source, &e);
+                    on_event(e)
+                };
+                self.on_item(&mut phase, item, &mut lp, &mut tell)?;
             }
             Ok(())
         })();
         if let Phase::Running(r) | Phase::Holding(r) = &phase {
-            drop_incomplete(r, "source-ended", &mut lp.stats, on_event);
+            drop_incomplete(r, "source-ended", &mut lp.stats, &mut |e| {
+                tell_source(&mut *source, &e);
+                on_event(e)
+            });
         }
         // What the user should know about the whole stream goes into the summary's notes.
         let mut stats = lp.stats;
@@ -361,7 +388,7 @@ impl<'a> Session<'a> {
     }
 
     /// One source item: a notice is passed on; a marker ends a running episode as incomplete
-    /// and arms the next; a frame first runs the control steps due before it (ending the
+    /// and arms the next; a discard ends it too and disarms; a frame first runs the control steps due before it (ending the
     /// episode at its horizon or after too long a tracking loss), then goes through the
     /// filter and the retargeter (or into the calibration), and may start an episode.
     fn on_item(
@@ -388,6 +415,22 @@ impl<'a> Session<'a> {
                         armed: true,
                     },
                     Phase::Waiting { .. } => Phase::Waiting { armed: true },
+                    Phase::Finished => Phase::Finished,
+                };
+                return Ok(());
+            }
+            SourceItem::Discard { .. } => {
+                *phase = match std::mem::replace(phase, Phase::Finished) {
+                    Phase::Running(r) | Phase::Holding(r) => {
+                        lp.stats.discarded += 1;
+                        drop_incomplete(&r, "discarded", &mut lp.stats, on_event);
+                        Phase::Waiting { armed: false }
+                    }
+                    Phase::Calibrating { frames, .. } => Phase::Calibrating {
+                        frames,
+                        armed: false,
+                    },
+                    Phase::Waiting { .. } => Phase::Waiting { armed: false },
                     Phase::Finished => Phase::Finished,
                 };
                 return Ok(());

@@ -34,6 +34,11 @@ pub enum SourceItem {
     },
     /// Something the operator should know (e.g. the tracker dropped and reconnected).
     Notice(String),
+    /// The operator threw the running episode away (the console's `d` key): it ends
+    /// unwritten, and no episode starts until the next marker.
+    Discard {
+        t_secs: f64,
+    },
 }
 
 /// Errors of hand sources.
@@ -45,6 +50,9 @@ pub enum SourceError {
     Tracking(#[from] TrackingError),
     #[error(transparent)]
     Lmc(#[from] LmcError),
+    /// The operator console could not start.
+    #[error("the operator console: {0}")]
+    Console(String),
     /// A source that renders the hand could not load the hand model.
     #[error("the Shadow hand model: {0}")]
     Model(String),
@@ -104,6 +112,19 @@ pub trait HandSource {
     fn metadata(&self) -> Vec<(String, String)> {
         Vec::new()
     }
+    /// Told when an episode ends, written or not (the operator console counts the demos
+    /// kept).
+    fn episode_ended(&mut self, _ended: &EpisodeEnd<'_>) {}
+}
+
+/// How an episode ended, as [`HandSource::episode_ended`] is told.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeEnd<'a> {
+    pub index: usize,
+    pub written: bool,
+    pub success: bool,
+    /// `horizon`, `tracking-lost`, `discarded`, `marker-before-horizon`, `source-ended`, ...
+    pub reason: &'a str,
 }
 
 /// A borrowed source is a source (so a [`Tee`] can wrap a `&mut dyn HandSource`).
@@ -134,6 +155,12 @@ impl<S: HandSource + ?Sized> HandSource for &mut S {
     }
     fn metadata(&self) -> Vec<(String, String)> {
         (**self).metadata()
+    }
+    fn episode_ended(&mut self, ended: &EpisodeEnd<'_>) {
+        (**self).episode_ended(ended)
+    }
+    fn closing_notices(&mut self) -> Vec<String> {
+        (**self).closing_notices()
     }
 }
 
@@ -384,7 +411,11 @@ impl<S: HandSource> HandSource for Tee<S> {
         let item = self.inner.next_item()?;
         match &item {
             Some(SourceItem::Frame(f)) => self.log.write(f)?,
-            Some(SourceItem::Marker { t_secs }) => self.log.write_marker(*t_secs)?,
+            // A replay of the log cannot tell a discard from a marker that came early: both
+            // end the episode unwritten.
+            Some(SourceItem::Marker { t_secs } | SourceItem::Discard { t_secs }) => {
+                self.log.write_marker(*t_secs)?
+            }
             _ => {}
         }
         Ok(item)
@@ -412,5 +443,11 @@ impl<S: HandSource> HandSource for Tee<S> {
     }
     fn metadata(&self) -> Vec<(String, String)> {
         self.inner.metadata()
+    }
+    fn episode_ended(&mut self, ended: &EpisodeEnd<'_>) {
+        self.inner.episode_ended(ended)
+    }
+    fn closing_notices(&mut self) -> Vec<String> {
+        self.inner.closing_notices()
     }
 }

@@ -368,6 +368,100 @@ impl Drop for VideoTracker {
     }
 }
 
+/// MediaPipe Hands on encoded images that arrive one at a time (the operator console's
+/// browser camera): up to two hands per image, following the one with a given label.
+pub struct ImageTracker {
+    obj: Py<PyAny>,
+}
+
+/// One image through [`ImageTracker::track`]: the tracked hand and how many hands were in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackedImage {
+    pub frame: TrackedFrame,
+    pub hands: usize,
+}
+
+impl ImageTracker {
+    pub fn new(cfg: &TrackerConfig) -> Result<Self, TrackingError> {
+        cfg.validate()?;
+        let cfg = cfg.clone();
+        let obj = with_python("starting MediaPipe Hands for the console", move |py| {
+            let m = import_module(py, &HAND_VIDEO)?;
+            let obj = m.getattr("ImageTracker")?.call1((
+                cfg.model_complexity,
+                cfg.min_detection_confidence,
+                cfg.min_tracking_confidence,
+            ))?;
+            Ok(obj.unbind())
+        })?;
+        Ok(ImageTracker { obj })
+    }
+
+    /// Tracks one encoded image (JPEG, PNG) taken at `t_secs`; with two hands in it, follows
+    /// the one MediaPipe labels `prefer_label`. `None`: the bytes are not an image.
+    pub fn track(
+        &mut self,
+        image: &[u8],
+        t_secs: f64,
+        prefer_label: &str,
+    ) -> Result<Option<TrackedImage>, TrackingError> {
+        type Raw = (f64, bool, Vec<f64>, Vec<f64>, String, f64, f64, f64, usize);
+        let raw: Option<Raw> = with_python("tracking a console frame", |py| {
+            let bytes = pyo3::types::PyBytes::new(py, image);
+            self.obj
+                .bind(py)
+                .call_method1("track", (bytes, t_secs, prefer_label))?
+                .extract()
+        })?;
+        Ok(raw.map(|(t, d, w, i, l, s, dm, tm, hands)| TrackedImage {
+            frame: TrackedFrame::from_raw((t, d, w, i, l, s, dm, tm)),
+            hands,
+        }))
+    }
+}
+
+impl Drop for ImageTracker {
+    fn drop(&mut self) {
+        let _ = with_python("closing the console's tracker", |py| {
+            self.obj.bind(py).call_method0("close")?;
+            Ok(())
+        });
+    }
+}
+
+/// Writes the first `max_frames` frames of `video`, scaled to `width` x `height`, as a
+/// YUV4MPEG2 file (what Chromium's fake camera plays). Returns the frames written and the
+/// frame rate.
+pub fn write_y4m(
+    video: &Path,
+    out: &Path,
+    width: usize,
+    height: usize,
+    max_frames: usize,
+) -> Result<(usize, f64), TrackingError> {
+    if !video.is_file() {
+        return Err(TrackingError::Missing {
+            path: video.to_path_buf(),
+        });
+    }
+    let (src, dst) = (
+        video.to_string_lossy().into_owned(),
+        out.to_string_lossy().into_owned(),
+    );
+    let (n, fps): (usize, f64) = with_python("writing the y4m video", move |py| {
+        let m = import_module(py, &HAND_VIDEO)?;
+        m.getattr("write_y4m")?
+            .call1((src, dst, width, height, max_frames))?
+            .extract()
+    })?;
+    if n == 0 {
+        return Err(TrackingError::Unreadable {
+            source_name: video.display().to_string(),
+        });
+    }
+    Ok((n, fps))
+}
+
 /// How the synthetic hand video is filmed. The defaults are where MediaPipe was measured to
 /// detect the rendered Shadow hand reliably: small in frame (1.2 m away at a 45 degree field
 /// of view, 640 x 480), skin-coloured, on white, seen from above the little-finger side.

@@ -185,6 +185,37 @@ fn markers_start_episodes_and_an_early_marker_ends_one_incomplete() {
 }
 
 #[test]
+fn a_discard_drops_the_running_episode_and_waits_for_the_next_marker() {
+    let (t, h) = hands(3.5);
+    let mut items = frames(&t, &h, |_| true);
+    // Marker at 0.5 s, discarded at 0.9 s, before its horizon (the frames after it start
+    // nothing), marker at 2.0 s.
+    for (at, pos, discard) in [(2.0, 60, false), (0.9, 27, true), (0.5, 15, false)] {
+        let item = if discard {
+            SourceItem::Discard { t_secs: at }
+        } else {
+            SourceItem::Marker { t_secs: at }
+        };
+        items.insert(pos, item);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = SessionConfig {
+        keep_failures: true,
+        boundaries: Boundaries::Markers,
+        ..Default::default()
+    };
+    let stats = run(items, cfg, dir.path());
+    assert_eq!(stats.episodes_started, 2, "{stats:?}");
+    assert_eq!((stats.incomplete, stats.discarded), (1, 1));
+    assert_eq!(stats.written, 1, "only the episode after the second marker");
+    let reader = DatasetReader::open(dir.path()).unwrap();
+    let start: f64 = reader.episode(0).unwrap().meta.extra["start_t_secs"]
+        .parse()
+        .unwrap();
+    assert!((start - 2.0).abs() < 0.05, "{start}");
+}
+
+#[test]
 fn hindsight_goals_turn_held_blocks_into_marked_demos() {
     let (t, h) = hands(6.0);
     let dir = tempfile::tempdir().unwrap();

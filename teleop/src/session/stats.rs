@@ -40,6 +40,8 @@ pub struct SessionStats {
     pub tracking_lost: usize,
     pub block_dropped: usize,
     pub incomplete: usize,
+    /// Of `incomplete`, the episodes the operator discarded.
+    pub discarded: usize,
     pub control_steps: usize,
     /// Control steps run on held targets, while the hand was lost.
     pub held_steps: usize,
@@ -61,7 +63,7 @@ impl SessionStats {
     pub fn summary(&self, what: &str, out: &Path) -> String {
         let t = &self.timing;
         let mut s = format!(
-            "{what}: {} frames ({:.1} s), hand in {:.1}%; {} episodes ({} complete, {} successful, {} tracking lost, {} block dropped, {} incomplete) -> {} written to {}\n",
+            "{what}: {} frames ({:.1} s), hand in {:.1}%; {} episodes ({} complete, {} successful, {} tracking lost, {} block dropped, {} incomplete{}) -> {} written to {}\n",
             self.frames,
             self.source_secs,
             100.0 * self.detection_rate(),
@@ -71,6 +73,11 @@ impl SessionStats {
             self.tracking_lost,
             self.block_dropped,
             self.incomplete,
+            if self.discarded > 0 {
+                format!(", {} of them discarded", self.discarded)
+            } else {
+                String::new()
+            },
             self.written,
             out.display()
         );
