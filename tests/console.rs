@@ -6,15 +6,13 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use common::{dexlfd_in, ok};
 use dexlfd_datasets::DatasetReader;
-use dexlfd_teleop::console::browser::{chromium_binary, Browser, BrowserOptions};
+use dexlfd_teleop::console::browser::{chromium_binary, Browser, BrowserOptions, ConsoleProcess};
 use dexlfd_teleop::keypoints::{read_log, read_npz, HandFrame, HandednessRule};
 
 /// Writes the first `frames` frames of `video` at 640 x 360 as a y4m (the project's own
@@ -85,64 +83,41 @@ fn camera_video(d: &Path, frames: usize) -> Option<PathBuf> {
     Some(y4m)
 }
 
-/// A running `dexlfd teleop --console` in `d`, its page's address and its stderr lines.
-struct Console {
-    child: Child,
-    url: String,
-    stderr: mpsc::Receiver<String>,
-}
+/// A running `dexlfd teleop --console` in `d`.
+struct Console(ConsoleProcess);
 
 impl Console {
     /// Starts the console on any free port with `args` after the common ones.
     fn start(d: &Path, args: &[&str]) -> Console {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_dexlfd"))
-            .args([
-                "teleop",
-                "--console",
-                "--console-port",
-                "0",
-                "--countdown",
-                "0.5",
-                "--json",
-            ])
-            .args(["--task", "shadow-block-rotate-z", "--keep-failures"])
-            .args(args)
-            .current_dir(d)
-            .env("DEXLFD_DATA_DIR", d)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let (tx, rx) = mpsc::channel::<String>();
-        let stderr = child.stderr.take().unwrap();
-        // The session's output, also printed with the test's (shown when it fails).
-        std::thread::spawn(move || {
-            for l in BufReader::new(stderr).lines().map_while(Result::ok) {
-                if !l.starts_with("W0000") {
-                    eprintln!("teleop: {l}");
-                }
-                let _ = tx.send(l);
-            }
-        });
-        let url = loop {
-            let l = rx
-                .recv_timeout(Duration::from_secs(120))
-                .expect("the console printed its address");
-            if let Some(rest) = l.strip_prefix("operator console: ") {
-                break rest.split_whitespace().next().unwrap().to_string();
-            }
-        };
-        Console {
-            child,
-            url,
-            stderr: rx,
-        }
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_dexlfd"));
+        cmd.args([
+            "teleop",
+            "--console",
+            "--console-port",
+            "0",
+            "--countdown",
+            "0.5",
+        ])
+        .args([
+            "--json",
+            "--task",
+            "shadow-block-rotate-z",
+            "--keep-failures",
+        ])
+        .args(args)
+        .current_dir(d)
+        .env("DEXLFD_DATA_DIR", d);
+        Console(ConsoleProcess::spawn(cmd, true).unwrap())
+    }
+
+    fn url(&self) -> &str {
+        self.0.url()
     }
 
     /// Opens the page in headless Chromium with `y4m` as its camera; waits for tracked frames.
     fn open(&self, y4m: &Path, window: (u32, u32)) -> Browser {
         let mut b = Browser::launch(
-            &self.url,
+            self.url(),
             &BrowserOptions {
                 fake_video: Some(y4m.to_path_buf()),
                 window,
@@ -155,23 +130,8 @@ impl Console {
     }
 
     /// Waits for the session to end by itself; its stdout.
-    fn finish(mut self) -> String {
-        let t0 = Instant::now();
-        let status = loop {
-            if let Some(s) = self.child.try_wait().unwrap() {
-                break s;
-            }
-            assert!(
-                t0.elapsed() < Duration::from_secs(90),
-                "the session did not end"
-            );
-            std::thread::sleep(Duration::from_millis(100));
-        };
-        let mut stdout = String::new();
-        std::io::Read::read_to_string(&mut self.child.stdout.take().unwrap(), &mut stdout).unwrap();
-        let stderr: Vec<String> = self.stderr.try_iter().collect();
-        assert!(status.success(), "stdout:\n{stdout}\nstderr:\n{stderr:#?}");
-        stdout
+    fn finish(self) -> String {
+        self.0.finish(Duration::from_secs(90)).unwrap()
     }
 }
 
@@ -220,9 +180,9 @@ fn the_console_records_goal_directed_episodes_from_a_browser_camera() {
             con_log.to_str().unwrap(),
         ],
     );
-    assert!(con.url.starts_with("http://127.0.0.1:"), "{}", con.url);
+    assert!(con.url().starts_with("http://127.0.0.1:"), "{}", con.url());
     let port: u16 = con
-        .url
+        .url()
         .trim_end_matches('/')
         .rsplit(':')
         .next()
@@ -460,7 +420,7 @@ fn the_console_steers_a_leap_motion_session() {
         ],
     );
     // No camera: the page only shows and steers.
-    let mut b = Browser::launch(&con.url, &BrowserOptions::default()).unwrap();
+    let mut b = Browser::launch(con.url(), &BrowserOptions::default()).unwrap();
     wait(
         &mut b,
         "s.hud.connected && s.hud.tracking === 'right hand' && s.camera === 'off'",

@@ -1,13 +1,12 @@
 //! `dexlfd bench console`: the operator console's loop in headless Chromium with a video as
 //! its camera, beside the offline `record` of the same frames, in one run.
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use anyhow::{bail, Context as _};
-use dexlfd_teleop::console::browser::{Browser, BrowserOptions};
+use dexlfd_teleop::console::browser::{Browser, BrowserOptions, ConsoleProcess};
 use dexlfd_teleop::tracking::write_y4m;
 use serde_json::Value;
 
@@ -58,37 +57,21 @@ pub fn run(
     let offline_tracker_ms = 1e3 * stats["timing"]["tracker"].as_f64().unwrap_or(0.0) / off_frames;
 
     // The console: the page's camera plays the same frames, looped.
-    let mut child = Command::new(&exe)
-        .args([
-            "teleop",
-            "--console",
-            "--console-port",
-            "0",
-            "--countdown",
-            "0.5",
-        ])
-        .args(["--keep-failures", "--json", "--out", "console"])
-        .args(["--episodes", &episodes.to_string()])
-        .args(if viewer { None } else { Some("--no-viewer") })
-        .current_dir(d)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()?;
-    let stderr = child.stderr.take().context("the console's stderr")?;
-    let mut lines = BufReader::new(stderr).lines();
-    let url = loop {
-        let Some(l) = lines.next() else {
-            bail!("the console ended before it printed its address");
-        };
-        if let Some(rest) = l?.strip_prefix("operator console: ") {
-            break rest
-                .split_whitespace()
-                .next()
-                .unwrap_or_default()
-                .to_string();
-        }
-    };
-    std::thread::spawn(move || lines.for_each(drop));
+    let mut cmd = Command::new(&exe);
+    cmd.args([
+        "teleop",
+        "--console",
+        "--console-port",
+        "0",
+        "--countdown",
+        "0.5",
+    ])
+    .args(["--keep-failures", "--json", "--out", "console"])
+    .args(["--episodes", &episodes.to_string()])
+    .args(if viewer { None } else { Some("--no-viewer") })
+    .current_dir(d);
+    let console = ConsoleProcess::spawn(cmd, false)?;
+    let url = console.url().to_string();
     let long = Duration::from_secs(120);
     let mut b = Browser::launch(
         &url,
@@ -106,10 +89,10 @@ pub fn run(
     }
     let secs = t0.elapsed().as_secs_f64();
     let acks = b.eval("window.consoleState.acks")?.as_f64().unwrap_or(0.0);
-    let out = child.wait_with_output()?;
+    let stdout = console.finish(long)?;
     drop(b);
-    let lat = json_line(&String::from_utf8_lossy(&out.stdout), "console_latency")
-        .context("the console's latency line")?["console_latency"]
+    let lat = json_line(&stdout, "console_latency").context("the console's latency line")?
+        ["console_latency"]
         .clone();
     let row = serde_json::json!({
         "frames": n,

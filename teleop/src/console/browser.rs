@@ -1,7 +1,8 @@
 //! Headless Chromium driven over the Chrome DevTools Protocol: the operator console's page in
 //! a real browser, with a video file as its camera (`--use-file-for-fake-video-capture`),
-//! keys pressed as a person would, page values read and screenshots taken. Used by the
-//! console's browser test and by `dexlfd bench console`.
+//! keys pressed as a person would, page values read and screenshots taken; and the console
+//! process it opens ([`ConsoleProcess`]). Used by the console's browser test and by
+//! `dexlfd bench console`.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
@@ -22,6 +23,8 @@ pub enum BrowserError {
     Chromium(String),
     #[error("DevTools: {0}")]
     DevTools(String),
+    #[error("the console: {0}")]
+    Console(String),
     #[error("timed out after {secs:.0} s waiting for {what}")]
     Timeout { what: String, secs: f64 },
 }
@@ -303,6 +306,101 @@ impl Drop for Browser {
         let _ = self.child.kill();
         let _ = self.child.wait();
         let _ = std::fs::remove_dir_all(&self.profile);
+    }
+}
+
+/// A `dexlfd teleop --console ...` process and its page's address (read from its stderr).
+pub struct ConsoleProcess {
+    child: Child,
+    url: String,
+    stderr: std::sync::mpsc::Receiver<String>,
+}
+
+impl ConsoleProcess {
+    /// Starts `cmd` (a `dexlfd teleop --console` command line; its stdout and stderr are taken
+    /// here) and waits for the page's address. `echo`: also print its stderr lines (but
+    /// MediaPipe's warnings) as they come.
+    pub fn spawn(mut cmd: Command, echo: bool) -> Result<Self, BrowserError> {
+        let mut child = cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| BrowserError::Console(e.to_string()))?;
+        let (tx, rx) = std::sync::mpsc::channel::<String>();
+        let stderr = child.stderr.take().expect("piped stderr");
+        std::thread::spawn(move || {
+            for l in BufReader::new(stderr).lines().map_while(Result::ok) {
+                if echo && !l.starts_with("W0000") {
+                    eprintln!("teleop: {l}");
+                }
+                let _ = tx.send(l);
+            }
+        });
+        let url = loop {
+            let l = rx
+                .recv_timeout(Duration::from_secs(120))
+                .map_err(|_| BrowserError::Console("it printed no address within 120 s".into()))?;
+            if let Some(rest) = l.strip_prefix("operator console: ") {
+                break rest
+                    .split_whitespace()
+                    .next()
+                    .unwrap_or_default()
+                    .to_string();
+            }
+        };
+        Ok(ConsoleProcess {
+            child,
+            url,
+            stderr: rx,
+        })
+    }
+
+    pub fn url(&self) -> &str {
+        &self.url
+    }
+
+    /// Waits up to `timeout` for the session to end by itself; its stdout, or an error with
+    /// its output when it failed.
+    pub fn finish(mut self, timeout: Duration) -> Result<String, BrowserError> {
+        let t0 = Instant::now();
+        let status = loop {
+            if let Some(s) = self
+                .child
+                .try_wait()
+                .map_err(|e| BrowserError::Console(e.to_string()))?
+            {
+                break s;
+            }
+            if t0.elapsed() > timeout {
+                let _ = self.child.kill();
+                return Err(BrowserError::Timeout {
+                    what: "the console session to end".into(),
+                    secs: timeout.as_secs_f64(),
+                });
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        };
+        let mut stdout = String::new();
+        if let Some(mut o) = self.child.stdout.take() {
+            let _ = o.read_to_string(&mut stdout);
+        }
+        if !status.success() {
+            let stderr: Vec<String> = self.stderr.try_iter().collect();
+            return Err(BrowserError::Console(format!(
+                "{status}\nstdout:\n{stdout}\nstderr:\n{}",
+                stderr.join("\n")
+            )));
+        }
+        Ok(stdout)
+    }
+}
+
+impl Drop for ConsoleProcess {
+    fn drop(&mut self) {
+        if let Ok(None) = self.child.try_wait() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+        }
     }
 }
 

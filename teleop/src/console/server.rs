@@ -87,7 +87,17 @@ impl ConsoleServer {
             let (outbox, stop, config) = (outbox.clone(), stop.clone(), config.clone());
             std::thread::Builder::new()
                 .name("console-server".into())
-                .spawn(move || accept_loop(listener, tx, outbox, config, stop))?
+                .spawn(move || {
+                    accept_loop(
+                        listener,
+                        Shared {
+                            tx,
+                            outbox,
+                            config,
+                            stop,
+                        },
+                    )
+                })?
         };
         Ok(ConsoleServer {
             addr,
@@ -147,22 +157,27 @@ impl Drop for ConsoleServer {
     }
 }
 
-fn accept_loop(
-    listener: TcpListener,
+/// What every connection's thread shares with the server.
+#[derive(Clone)]
+struct Shared {
+    /// To the console source.
     tx: Sender<Inbound>,
+    /// The sender of the connected page's outgoing messages.
     outbox: Arc<Mutex<Option<Sender<String>>>>,
+    /// The configuration message for pages that connect.
     config: Arc<Mutex<String>>,
     stop: Arc<AtomicBool>,
-) {
+}
+
+fn accept_loop(listener: TcpListener, shared: Shared) {
     let mut workers: Vec<JoinHandle<()>> = Vec::new();
-    while !stop.load(Ordering::Relaxed) {
+    while !shared.stop.load(Ordering::Relaxed) {
         match listener.accept() {
             Ok((stream, _)) => {
-                let (tx, outbox, config, stop) =
-                    (tx.clone(), outbox.clone(), config.clone(), stop.clone());
+                let shared = shared.clone();
                 if let Ok(w) = std::thread::Builder::new()
                     .name("console-conn".into())
-                    .spawn(move || serve(stream, tx, outbox, config, stop))
+                    .spawn(move || serve(stream, shared))
                 {
                     workers.push(w);
                 }
@@ -196,13 +211,7 @@ fn peek_head(stream: &TcpStream) -> Option<String> {
     }
 }
 
-fn serve(
-    mut stream: TcpStream,
-    tx: Sender<Inbound>,
-    outbox: Arc<Mutex<Option<Sender<String>>>>,
-    config: Arc<Mutex<String>>,
-    stop: Arc<AtomicBool>,
-) {
+fn serve(mut stream: TcpStream, shared: Shared) {
     let _ = stream.set_nonblocking(false);
     let Some(head) = peek_head(&stream) else {
         return;
@@ -213,7 +222,7 @@ fn serve(
             && l.to_ascii_lowercase().contains("websocket")
     });
     if upgrade && path.starts_with("/ws") {
-        websocket(stream, tx, outbox, config, stop);
+        websocket(stream, shared);
         return;
     }
     // Plain HTTP: consume the head, answer, close.
@@ -231,13 +240,13 @@ fn serve(
     let _ = stream.write_all(body);
 }
 
-fn websocket(
-    stream: TcpStream,
-    tx: Sender<Inbound>,
-    outbox: Arc<Mutex<Option<Sender<String>>>>,
-    config: Arc<Mutex<String>>,
-    stop: Arc<AtomicBool>,
-) {
+fn websocket(stream: TcpStream, shared: Shared) {
+    let Shared {
+        tx,
+        outbox,
+        config,
+        stop,
+    } = shared;
     let Ok(mut ws) = tungstenite::accept(stream) else {
         return;
     };
