@@ -214,15 +214,24 @@ fn the_console_records_goal_directed_episodes_from_a_browser_camera() {
     press(&mut b, "d");
     wait(&mut b, "s.hud.discarded === 1");
     assert_eq!(b.eval("window.consoleState.hud.kept").unwrap(), 0);
-    // Episodes 1 and 2 run to the horizon.
-    for n in 1..=2 {
-        press(&mut b, " ");
-        wait(&mut b, "s.hud.phase === 'running'");
-        wait(&mut b, &format!("s.hud.complete === {n}"));
-    }
+    // Episode 1: started, then reset with r (discarded, and counted down again: episode 2
+    // starts by itself).
+    press(&mut b, " ");
+    wait(
+        &mut b,
+        "s.hud.phase === 'running' && s.hud.episode === 1 && s.hud.step > 5",
+    );
+    press(&mut b, "r");
+    wait(&mut b, "s.hud.discarded === 2");
+    wait(&mut b, "s.hud.phase === 'running' && s.hud.episode === 2");
+    wait(&mut b, "s.hud.complete === 1");
+    // Episode 3 runs to the horizon too.
+    press(&mut b, " ");
+    wait(&mut b, "s.hud.phase === 'running'");
+    wait(&mut b, "s.hud.complete === 2");
     let stdout = con.finish();
     drop(b);
-    assert!(stdout.contains("1 of them discarded"), "{stdout}");
+    assert!(stdout.contains("2 of them discarded"), "{stdout}");
 
     // The dataset: two valid goal-directed episodes from the browser camera.
     ok(dexlfd_in(d, &["dataset", "validate", "console"]));

@@ -23,6 +23,7 @@ mod session;
 mod session_options;
 mod sweep;
 mod teleop;
+mod teleop_console;
 mod train;
 mod view;
 

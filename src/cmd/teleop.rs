@@ -17,41 +17,41 @@ use super::session_options::{tracker_config, SessionOptions};
 pub struct TeleopArgs {
     /// Show the session live in the rerun viewer (started from the project's .venv).
     #[arg(long, group = "live_view")]
-    view: bool,
+    pub(super) view: bool,
     /// Stream the live view to a running viewer at this gRPC URL instead
     /// (e.g. rerun+http://127.0.0.1:9876/proxy).
     #[arg(long, group = "live_view")]
-    view_connect: Option<String>,
+    pub(super) view_connect: Option<String>,
     /// Write the live view to a recording file (.rrd) instead.
     #[arg(long, group = "live_view")]
-    view_save: Option<PathBuf>,
+    pub(super) view_save: Option<PathBuf>,
     /// The address the console and the viewers started here listen on (default: this machine
     /// only).
     #[arg(long, default_value = super::view::DEFAULT_BIND)]
-    bind: String,
+    pub(super) bind: String,
     /// lmc (the Leap Motion service on 127.0.0.1:6437), lmc:ws://HOST:PORT/v6.json,
     /// webcam:N, or (with --console, its default) browser: the console page's camera.
     #[arg(long)]
-    source: Option<String>,
+    pub(super) source: Option<String>,
     /// Serve the operator console: a page with the scene, the target, the episode's state and
     /// keys (space: start, d: discard, r: reset, q: finish). Episodes are goal-directed and
     /// start on the space key.
     #[arg(long, group = "live_view")]
-    console: bool,
+    pub(super) console: bool,
     /// The console's port (0: any free one; the address is printed).
     #[arg(long, default_value_t = 8700)]
-    console_port: u16,
+    pub(super) console_port: u16,
     /// Seconds from the space key to the episode's start.
     #[arg(long, default_value_t = 3.0)]
-    countdown: f64,
+    pub(super) countdown: f64,
     /// The console without its embedded rerun web viewer.
     #[arg(long)]
-    no_viewer: bool,
+    pub(super) no_viewer: bool,
     /// Also write the Leap Motion frames as received to this frame log.
     #[arg(long)]
-    save_lmc: Option<PathBuf>,
+    pub(super) save_lmc: Option<PathBuf>,
     #[command(flatten)]
-    session: SessionOptions,
+    pub(super) session: SessionOptions,
 }
 
 /// The live view's recording stream: a spawned viewer, a running one, or a file.
@@ -88,7 +88,7 @@ fn live_view(a: &TeleopArgs) -> anyhow::Result<Option<dexlfd_viewer::RecordingSt
 
 /// The source `--source` names (`browser` is the console's own camera, handled by
 /// [`console`]).
-fn named_source(name: &str, a: &TeleopArgs) -> anyhow::Result<Box<dyn HandSource>> {
+pub(super) fn named_source(name: &str, a: &TeleopArgs) -> anyhow::Result<Box<dyn HandSource>> {
     let o = &a.session;
     if let Some(rest) = name.strip_prefix("webcam:") {
         let index: u32 = rest
@@ -119,7 +119,7 @@ fn named_source(name: &str, a: &TeleopArgs) -> anyhow::Result<Box<dyn HandSource
 
 pub fn teleop(a: TeleopArgs) -> anyhow::Result<()> {
     if a.console {
-        return console(a);
+        return super::teleop_console::console(a);
     }
     let name = a.source.clone().unwrap_or_else(|| "lmc".into());
     if name == "browser" {
@@ -131,92 +131,5 @@ pub fn teleop(a: TeleopArgs) -> anyhow::Result<()> {
     if let Some(rec) = view {
         let _ = rec.flush();
     }
-    r
-}
-
-/// A free port on `bind`.
-fn free_port(bind: &str) -> anyhow::Result<u16> {
-    Ok(std::net::TcpListener::bind((bind, 0))?.local_addr()?.port())
-}
-
-/// The rerun web viewer the console embeds, killed with it.
-struct WebViewer(std::process::Child);
-
-impl Drop for WebViewer {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// `--console`: the operator console over the browser's camera or a named source.
-fn console(mut a: TeleopArgs) -> anyhow::Result<()> {
-    use dexlfd_teleop::console::{browser_frames, ConsoleConfig, ConsoleSource, Frames};
-    use dexlfd_teleop::session::Boundaries;
-    if a.session.hindsight_goals {
-        bail!("--console records goal-directed episodes (the operator aims at the task's target): drop --hindsight-goals");
-    }
-    a.session.boundaries = Boundaries::Markers;
-    let name = a.source.clone().unwrap_or_else(|| "browser".into());
-    let frames = if name == "browser" {
-        browser_frames(&tracker_config(&a.session), a.session.retarget.handedness)?
-    } else {
-        Frames::Source(named_source(&name, &a)?)
-    };
-    // The embedded viewer: rerun's web viewer and its gRPC proxy, which the live view feeds.
-    let (viewer, view) = if a.no_viewer {
-        (None, None)
-    } else {
-        let (web, grpc) = (free_port(&a.bind)?, free_port(&a.bind)?);
-        let child = super::view::rerun_command(&a.bind)?
-            .args(["--serve-web", "--port", &grpc.to_string()])
-            .args(["--web-viewer-port", &web.to_string()])
-            .stdout(std::process::Stdio::null())
-            .stderr(std::process::Stdio::null())
-            .spawn()
-            .context("starting the rerun web viewer")?;
-        let guard = WebViewer(child);
-        std::thread::sleep(std::time::Duration::from_millis(1500));
-        let rec = dexlfd_viewer::RecordingStream::new(
-            dexlfd_viewer::APP_ID,
-            dexlfd_viewer::Sink::Connect(Some(format!("rerun+http://{}:{grpc}/proxy", a.bind))),
-            false,
-        )?;
-        (Some((guard, web, grpc)), Some(rec))
-    };
-    let mut source = ConsoleSource::start(
-        frames,
-        ConsoleConfig {
-            bind: a.bind.clone(),
-            port: a.console_port,
-            countdown_secs: a.countdown,
-            episodes: a.session.episodes,
-            task: a.session.task.clone(),
-            viewer: viewer.as_ref().map(|(_, web, grpc)| (*web, *grpc)),
-        },
-    )?;
-    eprintln!(
-        "operator console: {} (space: start, d: discard, r: reset, q: finish)",
-        source.url()
-    );
-    let r = with_tee(&mut source, &a.session, true, view.as_ref());
-    if let Some(rec) = view {
-        let _ = rec.flush();
-    }
-    let lat = source.latency();
-    let line = |p: &dexlfd_teleop::console::Percentiles| {
-        format!("p50 {:.1} ms, p95 {:.1} ms ({} frames)", p.p50, p.p95, p.n)
-    };
-    println!(
-        "console latency: frame -> tracked {}; tracked -> stepped {}; whole loop (page) {}",
-        line(&lat.tracked),
-        line(&lat.stepped),
-        line(&lat.whole_loop)
-    );
-    if a.session.json {
-        println!("{}", serde_json::json!({ "console_latency": lat }));
-    }
-    drop(source);
-    drop(viewer);
     r
 }
