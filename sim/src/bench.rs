@@ -42,7 +42,11 @@ pub fn env_rate(env: &mut dyn GoalEnv, steps: usize) -> Result<f64, SimError> {
     Ok(steps as f64 / t0.elapsed().as_secs_f64())
 }
 
-/// Zero-action steps/s through a pool of `workers` worker processes.
+/// Untimed rounds before a pool's rate is measured.
+const WARMUP_ROUNDS: usize = 100;
+
+/// Zero-action steps/s through a pool of `workers` worker processes (after
+/// [`WARMUP_ROUNDS`] untimed rounds).
 pub fn pool_rate(task: &str, workers: usize, steps: usize) -> Result<f64, SimError> {
     let cmd = crate::worker::WorkerCommand::locate()?;
     let mut pool = crate::worker::WorkerPool::spawn(cmd, task, &serde_json::Value::Null, workers)?;
@@ -51,16 +55,25 @@ pub fn pool_rate(task: &str, workers: usize, steps: usize) -> Result<f64, SimErr
     let a = vec![vec![0.0; pool.spec().action_dim]; workers];
     let horizon = pool.spec().horizon;
     let rounds = steps / workers;
-    let t0 = Instant::now();
     let mut t = 0;
-    for _ in 0..rounds {
-        if t == horizon {
-            pool.reset(&seeds)?;
-            t = 0;
+    let mut run = |pool: &mut crate::worker::WorkerPool, n: usize| -> Result<(), SimError> {
+        for _ in 0..n {
+            if t == horizon {
+                pool.reset(&seeds)?;
+                t = 0;
+            }
+            pool.step(&a)?;
+            t += 1;
         }
-        pool.step(&a)?;
-        t += 1;
-    }
+        Ok(())
+    };
+    // Fresh worker processes start slow (their interpreter's and the physics engine's first
+    // steps); the in-process env they are compared with is warm from the measurements before
+    // it. Untimed warm-up steps first, as a training run's workers are warm for all but its
+    // first seconds.
+    run(&mut pool, WARMUP_ROUNDS)?;
+    let t0 = Instant::now();
+    run(&mut pool, rounds)?;
     Ok((rounds * workers) as f64 / t0.elapsed().as_secs_f64())
 }
 
