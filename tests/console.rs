@@ -89,24 +89,11 @@ struct Console(ConsoleProcess);
 impl Console {
     /// Starts the console on any free port with `args` after the common ones.
     fn start(d: &Path, args: &[&str]) -> Console {
-        let mut cmd = Command::new(env!("CARGO_BIN_EXE_dexlfd"));
-        cmd.args([
-            "teleop",
-            "--console",
-            "--console-port",
-            "0",
-            "--countdown",
-            "0.5",
-        ])
-        .args([
-            "--json",
-            "--task",
-            "shadow-block-rotate-z",
-            "--keep-failures",
-        ])
-        .args(args)
-        .current_dir(d)
-        .env("DEXLFD_DATA_DIR", d);
+        let mut cmd = ConsoleProcess::command(Path::new(env!("CARGO_BIN_EXE_dexlfd")));
+        cmd.args(["--task", "shadow-block-rotate-z", "--keep-failures"])
+            .args(args)
+            .current_dir(d)
+            .env("DEXLFD_DATA_DIR", d);
         Console(ConsoleProcess::spawn(cmd, true).unwrap())
     }
 

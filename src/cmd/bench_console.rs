@@ -57,19 +57,11 @@ pub fn run(
     let offline_tracker_ms = 1e3 * stats["timing"]["tracker"].as_f64().unwrap_or(0.0) / off_frames;
 
     // The console: the page's camera plays the same frames, looped.
-    let mut cmd = Command::new(&exe);
-    cmd.args([
-        "teleop",
-        "--console",
-        "--console-port",
-        "0",
-        "--countdown",
-        "0.5",
-    ])
-    .args(["--keep-failures", "--json", "--out", "console"])
-    .args(["--episodes", &episodes.to_string()])
-    .args(if viewer { None } else { Some("--no-viewer") })
-    .current_dir(d);
+    let mut cmd = ConsoleProcess::command(&exe);
+    cmd.args(["--keep-failures", "--out", "console"])
+        .args(["--episodes", &episodes.to_string()])
+        .args(if viewer { None } else { Some("--no-viewer") })
+        .current_dir(d);
     let console = ConsoleProcess::spawn(cmd, false)?;
     let url = console.url().to_string();
     let long = Duration::from_secs(120);

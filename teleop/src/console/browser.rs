@@ -317,6 +317,15 @@ pub struct ConsoleProcess {
 }
 
 impl ConsoleProcess {
+    /// `exe teleop --console` on any free port, with a short countdown and the JSON lines
+    /// (the latency) on stdout: the command line the test and the benchmark start from.
+    pub fn command(exe: &Path) -> Command {
+        let mut c = Command::new(exe);
+        c.args(["teleop", "--console", "--console-port", "0"])
+            .args(["--countdown", "0.5", "--json"]);
+        c
+    }
+
     /// Starts `cmd` (a `dexlfd teleop --console` command line; its stdout and stderr are taken
     /// here) and waits for the page's address. `echo`: also print its stderr lines (but
     /// MediaPipe's warnings) as they come.
