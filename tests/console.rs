@@ -437,3 +437,29 @@ fn the_console_steers_a_leap_motion_session() {
     );
     assert_eq!(ep.steps.len(), 31);
 }
+
+#[test]
+fn bad_console_settings_get_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    // A taken port is said before anything starts.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port().to_string();
+    let o = dexlfd_in(
+        d,
+        &["teleop", "--console", "--console-port", &port, "--out", "x"],
+    );
+    common::fails_with(o, "cannot listen on 127.0.0.1");
+    common::fails_with(
+        dexlfd_in(d, &["teleop", "--source", "browser", "--out", "x"]),
+        "add --console",
+    );
+    common::fails_with(
+        dexlfd_in(
+            d,
+            &["teleop", "--console", "--hindsight-goals", "--out", "x"],
+        ),
+        "goal-directed",
+    );
+    assert!(!d.join("x").exists(), "nothing was written");
+}
