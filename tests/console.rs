@@ -108,7 +108,6 @@ impl Console {
             &BrowserOptions {
                 fake_video: Some(y4m.to_path_buf()),
                 window,
-                ..BrowserOptions::default()
             },
         )
         .unwrap();

@@ -53,11 +53,6 @@ pub struct BrowserOptions {
     /// A `.y4m` (or `.mjpeg`) file played as the camera; `None`: Chromium's test pattern.
     pub fake_video: Option<PathBuf>,
     pub window: (u32, u32),
-    /// Keep the browser to the machine's last core (`taskset`; Chromium raises its own
-    /// processes' priority, so `nice` does not hold it): on a machine that also runs the
-    /// session, its software WebGL (the embedded viewer, without a GPU) then leaves the other
-    /// cores to the session, as a browser on the operator's own laptop would.
-    pub own_core: bool,
 }
 
 impl Default for BrowserOptions {
@@ -65,7 +60,6 @@ impl Default for BrowserOptions {
         BrowserOptions {
             fake_video: None,
             window: (1280, 800),
-            own_core: false,
         }
     }
 }
@@ -87,14 +81,7 @@ impl Browser {
             std::process::id(),
             rand::random::<u64>()
         ));
-        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let mut c = if o.own_core && cores > 1 {
-            let mut c = Command::new("taskset");
-            c.args(["-c", &(cores - 1).to_string()]).arg(&bin);
-            c
-        } else {
-            Command::new(&bin)
-        };
+        let mut c = Command::new(&bin);
         c.args([
             "--headless=new",
             "--no-sandbox",

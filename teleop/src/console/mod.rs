@@ -202,10 +202,6 @@ impl ConsoleSource {
         self.server.url()
     }
 
-    pub fn server(&self) -> &ConsoleServer {
-        &self.server
-    }
-
     /// The latency so far, by part (see [`Latency`]).
     pub fn latency(&self) -> Latency {
         Latency {
@@ -323,16 +319,6 @@ impl ConsoleSource {
         &mut self,
         f: server::BrowserFrame,
     ) -> Result<Option<HandFrame>, SourceError> {
-        let Frames::Browser { rule, .. } = &self.frames else {
-            return Ok(None);
-        };
-        let rule = *rule;
-        // The label MediaPipe gives the hand that the rule makes a right hand.
-        let prefer = if rule.apply("Left") == Handedness::Right {
-            "Left"
-        } else {
-            "Right"
-        };
         let t_secs = self.clock_at(f.received);
         if let Some((wall, _)) = self.last_frame {
             let gap = f.received.saturating_duration_since(wall).as_secs_f64();
@@ -342,8 +328,15 @@ impl ConsoleSource {
             }
         }
         self.last_frame = Some((f.received, t_secs));
-        let Frames::Browser { tracker, .. } = &mut self.frames else {
+        let Frames::Browser { tracker, rule } = &mut self.frames else {
             return Ok(None);
+        };
+        let rule = *rule;
+        // The label MediaPipe gives the hand that the rule makes a right hand.
+        let prefer = if rule.apply("Left") == Handedness::Right {
+            "Left"
+        } else {
+            "Right"
         };
         let Some(t) = tracker.track(&f.jpeg, t_secs, prefer)? else {
             self.hud.notice = "a frame from the page was not an image".into();
@@ -351,21 +344,10 @@ impl ConsoleSource {
         };
         self.tracker_ms += t.frame.decode_ms + t.frame.track_ms;
         let frame = t.frame.hand_frame(rule);
-        let side = |h: Handedness| match h {
-            Handedness::Right => "right",
-            Handedness::Left => "left",
-        };
-        self.hud.tracking = match (&frame.hand, t.hands) {
-            (None, _) => "no hand".into(),
-            (Some(h), n) if n >= 2 => {
-                self.two_hand_frames += 1;
-                format!("two hands: using the {} one", side(h.handedness))
-            }
-            (Some(h), _) if h.handedness == Handedness::Left => {
-                "left hand: mirrored onto the right Shadow hand".into()
-            }
-            (Some(_), _) => "right hand".into(),
-        };
+        if frame.hand.is_some() && t.hands >= 2 {
+            self.two_hand_frames += 1;
+        }
+        self.hud.tracking = tracking_state(&frame, t.hands);
         self.samples
             .tracked
             .push(f.received.elapsed().as_secs_f64() * 1e3);
@@ -433,13 +415,7 @@ impl HandSource for ConsoleSource {
             };
             let item = inner.next_item()?;
             if let Some(SourceItem::Frame(f)) = &item {
-                self.hud.tracking = match &f.hand {
-                    None => "no hand".into(),
-                    Some(h) if h.handedness == Handedness::Left => {
-                        "left hand: mirrored onto the right Shadow hand".into()
-                    }
-                    Some(_) => "right hand".into(),
-                };
+                self.hud.tracking = tracking_state(f, 1);
                 self.in_flight = Some(InFlight {
                     id: None,
                     tracked_at: Instant::now(),
@@ -563,6 +539,24 @@ impl Drop for ConsoleSource {
     fn drop(&mut self) {
         self.hud.phase = "done".into();
         self.send_hud(None);
+    }
+}
+
+/// What the HUD says of a frame's hand, `hands` being how many the tracker found.
+fn tracking_state(frame: &HandFrame, hands: usize) -> String {
+    let Some(h) = &frame.hand else {
+        return "no hand".into();
+    };
+    let side = match h.handedness {
+        Handedness::Right => "right",
+        Handedness::Left => "left",
+    };
+    if hands >= 2 {
+        format!("two hands: using the {side} one")
+    } else if h.handedness == Handedness::Left {
+        "left hand: mirrored onto the right Shadow hand".into()
+    } else {
+        "right hand".into()
     }
 }
 

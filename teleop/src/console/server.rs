@@ -67,7 +67,6 @@ pub struct ConsoleServer {
     addr: SocketAddr,
     inbox: Receiver<Inbound>,
     outbox: Arc<Mutex<Option<Sender<String>>>>,
-    config: Arc<Mutex<String>>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
@@ -82,9 +81,9 @@ impl ConsoleServer {
         let (tx, inbox) = channel();
         let outbox: Arc<Mutex<Option<Sender<String>>>> = Arc::default();
         let stop = Arc::new(AtomicBool::new(false));
-        let config = Arc::new(Mutex::new(config_message(config)));
+        let config = Arc::new(config_message(config));
         let thread = {
-            let (outbox, stop, config) = (outbox.clone(), stop.clone(), config.clone());
+            let (outbox, stop) = (outbox.clone(), stop.clone());
             std::thread::Builder::new()
                 .name("console-server".into())
                 .spawn(move || {
@@ -103,7 +102,6 @@ impl ConsoleServer {
             addr,
             inbox,
             outbox,
-            config,
             stop,
             thread: Some(thread),
         })
@@ -134,11 +132,6 @@ impl ConsoleServer {
             let _ = tx.send(msg.to_string());
         }
     }
-
-    /// Replaces the configuration sent to pages that connect from now on.
-    pub fn set_config(&self, config: serde_json::Value) {
-        *self.config.lock().expect("console config") = config_message(config);
-    }
 }
 
 fn config_message(mut config: serde_json::Value) -> String {
@@ -165,7 +158,7 @@ struct Shared {
     /// The sender of the connected page's outgoing messages.
     outbox: Arc<Mutex<Option<Sender<String>>>>,
     /// The configuration message for pages that connect.
-    config: Arc<Mutex<String>>,
+    config: Arc<String>,
     stop: Arc<AtomicBool>,
 }
 
@@ -258,8 +251,7 @@ fn websocket(stream: TcpStream, shared: Shared) {
     let (out_tx, out_rx) = channel::<String>();
     // The newest page is the operator's: a reload replaces the previous connection.
     *outbox.lock().expect("console outbox") = Some(out_tx);
-    let hello = config.lock().expect("console config").clone();
-    if ws.send(Message::text(hello)).is_err() {
+    if ws.send(Message::text(config.as_str())).is_err() {
         return;
     }
     let _ = tx.send(Inbound::Connected);
